@@ -1,0 +1,56 @@
+"""beamavc: active vibration control of flexible beams.
+
+The public API is imported lazily so that ``import beamavc`` (and the
+``beamavc`` command line) start fast; numpy and scipy load on first use.
+
+>>> from beamavc import Beam, LumpedBeam
+>>> LumpedBeam(Beam(), n_elements=5).modes().frequencies_hz.round(1)
+array([ 16.1, 103. , 291.9, 563.9, 839.4])
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING
+
+__version__ = "0.1.0"
+
+_EXPORTS = {
+    "Beam": "beam",
+    "PAPER_SPECIMEN": "beam",
+    "SlendernessWarning": "beam",
+    "LumpedBeam": "lumped",
+    "stiffness_factor": "lumped",
+    "Modes": "modal",
+    "participation_factors": "modal",
+    "RayleighDamping": "damping",
+    "ModalDamping": "damping",
+    "NO_DAMPING": "damping",
+    "PAPER_DAMPING": "damping",
+    "continuum": None,
+}
+
+__all__ = sorted(_EXPORTS) + ["__version__"]
+
+
+def __getattr__(name: str):
+    if name in _EXPORTS:
+        module = _EXPORTS[name]
+        if module is None:
+            return importlib.import_module(f".{name}", __name__)
+        value = getattr(importlib.import_module(f".{module}", __name__), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'beamavc' has no attribute {name!r}")
+
+
+def __dir__():
+    return __all__
+
+
+if TYPE_CHECKING:  # pragma: no cover
+    from . import continuum  # noqa: F401
+    from .beam import PAPER_SPECIMEN, Beam, SlendernessWarning  # noqa: F401
+    from .damping import NO_DAMPING, PAPER_DAMPING, ModalDamping, RayleighDamping  # noqa: F401
+    from .lumped import LumpedBeam, stiffness_factor  # noqa: F401
+    from .modal import Modes, participation_factors  # noqa: F401

@@ -1,0 +1,136 @@
+"""Boundary checks shared by every public constructor and the CLI.
+
+Each check raises :class:`ValueError` with one line that names the parameter,
+the offending value and the valid range, e.g.::
+
+    n_elements must be an integer >= 1, got 0
+
+The numeric core trusts its input; validation happens once, here.
+"""
+
+from __future__ import annotations
+
+import difflib
+import math
+import numbers
+from collections.abc import Iterable, Sequence
+
+__all__ = [
+    "check_positive",
+    "check_nonnegative",
+    "check_finite",
+    "check_int",
+    "check_choice",
+    "check_node",
+    "check_nodes",
+    "suggest",
+]
+
+
+def _describe(value: object) -> str:
+    if isinstance(value, str):
+        return repr(value)
+    return f"{value!r}"
+
+
+def _as_real(name: str, value: object) -> float:
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        try:
+            import numpy as np
+
+            if isinstance(value, np.ndarray) and value.shape == ():
+                return _as_real(name, value.item())
+        except ImportError:  # pragma: no cover - numpy is a core dependency
+            pass
+        raise ValueError(f"{name} must be a real number, got {_describe(value)}")
+    return float(value)
+
+
+def check_finite(name: str, value: object) -> float:
+    """Return ``value`` as float; raise if it is not a finite real number."""
+    x = _as_real(name, value)
+    if not math.isfinite(x):
+        raise ValueError(f"{name} must be a finite number, got {_describe(value)}")
+    return x
+
+
+def check_positive(name: str, value: object, unit: str = "") -> float:
+    """Return ``value`` as float; raise unless finite and > 0."""
+    x = _as_real(name, value)
+    if not (math.isfinite(x) and x > 0):
+        u = f" {unit}" if unit else ""
+        raise ValueError(f"{name} must be a finite number > 0{u}, got {_describe(value)}")
+    return x
+
+
+def check_nonnegative(name: str, value: object, unit: str = "") -> float:
+    """Return ``value`` as float; raise unless finite and >= 0."""
+    x = _as_real(name, value)
+    if not (math.isfinite(x) and x >= 0):
+        u = f" {unit}" if unit else ""
+        raise ValueError(f"{name} must be a finite number >= 0{u}, got {_describe(value)}")
+    return x
+
+
+def check_int(name: str, value: object, minimum: int | None = None,
+              maximum: int | None = None) -> int:
+    """Return ``value`` as int; raise unless an integer within [minimum, maximum]."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+        if isinstance(value, numbers.Real) and math.isfinite(float(value)) \
+                and float(value).is_integer():
+            value = int(value)
+        else:
+            raise ValueError(f"{name} must be an integer{_range(minimum, maximum)}, "
+                             f"got {_describe(value)}")
+    v = int(value)
+    if (minimum is not None and v < minimum) or (maximum is not None and v > maximum):
+        raise ValueError(f"{name} must be an integer{_range(minimum, maximum)}, got {v}")
+    return v
+
+
+def _range(minimum: int | None, maximum: int | None) -> str:
+    if minimum is not None and maximum is not None:
+        return f" in {minimum}..{maximum}"
+    if minimum is not None:
+        return f" >= {minimum}"
+    if maximum is not None:
+        return f" <= {maximum}"
+    return ""
+
+
+def suggest(word: str, choices: Iterable[str]) -> str:
+    """Return ``" (did you mean 'x'?)"`` for the closest choice, or ``""``."""
+    close = difflib.get_close_matches(str(word), list(choices), n=1, cutoff=0.6)
+    return f" (did you mean {close[0]!r}?)" if close else ""
+
+
+def check_choice(name: str, value: object, choices: Sequence[str]) -> str:
+    """Return ``value`` if it is one of ``choices`` (case-insensitive)."""
+    if isinstance(value, str) and value.lower() in choices:
+        return value.lower()
+    options = ", ".join(repr(c) for c in choices)
+    hint = suggest(value, choices) if isinstance(value, str) else ""
+    raise ValueError(f"{name} must be one of {options}, got {_describe(value)}{hint}")
+
+
+def check_node(name: str, value: object, n_nodes: int) -> int:
+    """Return a 1-based node number checked against ``1..n_nodes``.
+
+    Nodes are numbered as in the paper: 1 next to the clamp, ``n_nodes`` at
+    the free end.
+    """
+    return check_int(name, value, 1, n_nodes)
+
+
+def check_nodes(name: str, values: object, n_nodes: int) -> tuple[int, ...]:
+    """Return a tuple of 1-based node numbers (a single int is accepted)."""
+    if isinstance(values, numbers.Integral) and not isinstance(values, bool):
+        values = (values,)
+    try:
+        items = tuple(values)  # type: ignore[arg-type]
+    except TypeError:
+        raise ValueError(f"{name} must be a node number or a sequence of node numbers "
+                         f"in 1..{n_nodes}, got {_describe(values)}") from None
+    if not items:
+        raise ValueError(f"{name} must name at least one node in 1..{n_nodes}, got none")
+    return tuple(check_node(name, v, n_nodes) for v in items)

@@ -1,0 +1,117 @@
+"""Beam geometry and material (SI units), immutable and validated once."""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass, fields
+
+from ._validation import check_positive
+
+__all__ = ["Beam", "SlendernessWarning", "PAPER_SPECIMEN"]
+
+#: Below this length-to-thickness ratio Euler-Bernoulli theory stops holding
+#: (paper, section 2: "at least twenty times bigger than the thickness").
+MIN_SLENDERNESS = 20.0
+
+
+class SlendernessWarning(UserWarning):
+    """The beam is too thick for Euler-Bernoulli theory (L/h < 20)."""
+
+
+@dataclass(frozen=True)
+class Beam:
+    """A uniform beam of rectangular cross-section.
+
+    Parameters
+    ----------
+    length : float
+        Length L of the cantilever [m].
+    width : float
+        Width b of the cross-section [m].
+    thickness : float
+        Thickness h of the cross-section, in the plane of bending [m].
+    youngs_modulus : float
+        Young's modulus E [Pa].
+    density : float
+        Density rho [kg/m^3].
+
+    Notes
+    -----
+    The defaults are the paper's specimen (section 2.1): L = 0.5 m,
+    b = 0.04 m, h = 0.005 m, E = 2.14e11 Pa, rho = 7850 kg/m^3.
+    A :class:`SlendernessWarning` is issued when L/h < 20, where the paper
+    says Euler-Bernoulli theory (no shear deformation) stops holding.
+
+    Examples
+    --------
+    >>> beam = Beam()
+    >>> round(beam.mass, 4)
+    0.785
+    """
+
+    length: float = 0.5
+    width: float = 0.04
+    thickness: float = 0.005
+    youngs_modulus: float = 2.14e11
+    density: float = 7850.0
+
+    def __post_init__(self) -> None:
+        units = {"length": "m", "width": "m", "thickness": "m",
+                 "youngs_modulus": "Pa", "density": "kg/m^3"}
+        for f in fields(self):
+            if f.name in units:
+                object.__setattr__(self, f.name,
+                                   check_positive(f.name, getattr(self, f.name), units[f.name]))
+        if self.length / self.thickness < MIN_SLENDERNESS:
+            warnings.warn(
+                f"length/thickness = {self.length / self.thickness:.3g} < {MIN_SLENDERNESS:g}: "
+                "Euler-Bernoulli theory neglects shear and is not accurate for such a thick beam",
+                SlendernessWarning, stacklevel=3)
+
+    @property
+    def area(self) -> float:
+        """Cross-section area S = b h [m^2]."""
+        return self.width * self.thickness
+
+    @property
+    def second_moment_of_area(self) -> float:
+        """Area moment of inertia I_x = b h^3 / 12 [m^4]."""
+        return self.width * self.thickness ** 3 / 12.0
+
+    @property
+    def flexural_rigidity(self) -> float:
+        """Bending stiffness E I_x [N m^2]."""
+        return self.youngs_modulus * self.second_moment_of_area
+
+    @property
+    def mass_per_length(self) -> float:
+        """rho S [kg/m]."""
+        return self.density * self.area
+
+    @property
+    def mass(self) -> float:
+        """Total mass rho S L [kg]."""
+        return self.mass_per_length * self.length
+
+    @property
+    def slenderness(self) -> float:
+        """Length-to-thickness ratio L/h [-]."""
+        return self.length / self.thickness
+
+    def tip_deflection(self, force: float) -> float:
+        """Static tip deflection P L^3 / (3 E I) under a tip force [m] (eq. 12).
+
+        Parameters
+        ----------
+        force : float
+            Tip force P [N]; positive along +y.
+        """
+        return force * self.length ** 3 / (3.0 * self.flexural_rigidity)
+
+    def as_dict(self) -> dict[str, float]:
+        """The five parameters as a plain dict (SI units)."""
+        return {"length": self.length, "width": self.width, "thickness": self.thickness,
+                "youngs_modulus": self.youngs_modulus, "density": self.density}
+
+
+PAPER_SPECIMEN = Beam()

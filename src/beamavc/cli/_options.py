@@ -1,0 +1,141 @@
+"""Options shared by several commands, and their conversion to model objects."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+
+
+def stiffness_factor_arg(text: str):
+    """``auto`` or a positive number."""
+    if text.strip().lower() == "auto":
+        return None
+    try:
+        return float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected 'auto' or a number, got {text!r}") from None
+
+
+def add_model_options(parser: argparse.ArgumentParser) -> None:
+    """Beam, discretisation and damping options (SI units)."""
+    g = parser.add_argument_group("model (SI units; defaults: the paper's specimen)")
+    g.add_argument("--elements", "-N", type=int, default=5, metavar="N",
+                   help="number of elements N (nodes 1..N, 1 next to the clamp); default 5")
+    g.add_argument("--mass-model", default="uniform", metavar="{uniform,concentrated}",
+                   help="element mass: 'uniform' with rotary inertia (Fig. 1A) or "
+                        "'concentrated' at the centre (Fig. 1B); default uniform")
+    g.add_argument("--stiffness-factor", type=stiffness_factor_arg, default=None,
+                   metavar="auto|X",
+                   help="stiffness factor eta of eq. 13; 'auto' (default) = (N+1)(2N+1)/(2N^2)")
+    g.add_argument("--length", type=float, default=0.5, metavar="M", help="length L [m]; 0.5")
+    g.add_argument("--width", type=float, default=0.04, metavar="M", help="width b [m]; 0.04")
+    g.add_argument("--thickness", type=float, default=0.005, metavar="M",
+                   help="thickness h [m]; 0.005")
+    g.add_argument("--youngs-modulus", type=float, default=2.14e11, metavar="PA",
+                   help="Young's modulus E [Pa]; 2.14e11")
+    g.add_argument("--density", type=float, default=7850.0, metavar="KG/M3",
+                   help="density rho [kg/m^3]; 7850")
+    d = parser.add_argument_group("damping (default: the paper's Rayleigh damping)")
+    d.add_argument("--alpha", type=float, default=0.159, metavar="1/S",
+                   help="Rayleigh mass coefficient alpha [1/s]; 0.159")
+    d.add_argument("--beta", type=float, default=4.11e-5, metavar="S",
+                   help="Rayleigh stiffness coefficient beta [s]; 4.11e-5")
+    d.add_argument("--damping-ratio", type=float, nargs="+", default=None, metavar="ZETA",
+                   help="modal damping instead of Rayleigh: one ratio for every mode, "
+                        "or one per mode")
+    d.add_argument("--undamped", action="store_true",
+                   help="no passive damping (section 2.4)")
+
+
+def beam_from_args(args):
+    from ..beam import Beam
+
+    return Beam(length=args.length, width=args.width, thickness=args.thickness,
+                youngs_modulus=args.youngs_modulus, density=args.density)
+
+
+def damping_from_args(args):
+    from ..damping import NO_DAMPING, ModalDamping, RayleighDamping
+
+    if args.undamped:
+        return NO_DAMPING
+    if args.damping_ratio is not None:
+        return ModalDamping(tuple(args.damping_ratio))
+    return RayleighDamping(args.alpha, args.beta)
+
+
+def model_from_args(args):
+    """The structural model described by the model options."""
+    from ..lumped import LumpedBeam
+
+    return LumpedBeam(beam_from_args(args), n_elements=args.elements,
+                      mass_model=args.mass_model, stiffness_factor=args.stiffness_factor,
+                      damping=damping_from_args(args))
+
+
+def add_output_options(parser: argparse.ArgumentParser, csv: bool = True,
+                       plot: bool = False) -> None:
+    g = parser.add_argument_group("output")
+    g.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    if csv:
+        g.add_argument("--csv", metavar="FILE", default=None, help="write the table as CSV")
+    if plot:
+        g.add_argument("--plot", metavar="FILE", default=None,
+                       help="write a figure (.png, .svg or .pdf)")
+    g.add_argument("--force", action="store_true", help="overwrite existing output files")
+
+
+def check_outputs(args, *names: str) -> None:
+    """Fail early (before any computation) if an output file may not be written."""
+    from .._io import check_writable
+
+    for name in names:
+        path = getattr(args, name, None)
+        if path:
+            check_writable(path, force=args.force, name=f"--{name}")
+
+
+def print_json(data: object) -> None:
+    json.dump(_jsonable(data), sys.stdout, indent=2, allow_nan=False)
+    sys.stdout.write("\n")
+
+
+def _jsonable(x):
+    """Convert numpy scalars/arrays and non-finite floats for strict JSON."""
+    import numpy as np
+
+    if isinstance(x, dict):
+        return {str(k): _jsonable(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_jsonable(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return _jsonable(x.tolist())
+    if isinstance(x, np.generic):
+        return _jsonable(x.item())
+    if isinstance(x, float) and not math.isfinite(x):
+        return None
+    return x
+
+
+def format_table(header: list[str], rows: list[list[str]]) -> str:
+    """A plain, right-aligned text table."""
+    widths = [max(len(h), *(len(r[i]) for r in rows)) if rows else len(h)
+              for i, h in enumerate(header)]
+    line = "  ".join(h.rjust(w) for h, w in zip(header, widths))
+    out = [line, "  ".join("-" * w for w in widths)]
+    out += ["  ".join(c.rjust(w) for c, w in zip(r, widths)) for r in rows]
+    return "\n".join(out)
+
+
+def csv_text(header: list[str], rows) -> str:
+    import csv
+    import io
+
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(header)
+    for r in rows:
+        w.writerow([repr(float(v)) if isinstance(v, float) else v for v in r])
+    return buf.getvalue()

@@ -1,0 +1,382 @@
+"""The lumped-parameter cantilever of section 2 (eq. 1-13).
+
+N rigid elements of length dL = L/N are joined by torsion springs of
+stiffness K_delta = eta E I / dL (eq. 13); the first spring ties element 1
+to the clamp. The generalised coordinates are the vertical displacements
+y_1..y_N of the element ends (node 1 next to the clamp, node N the free
+end), with y_0 = 0 and zero slope at the clamp.
+
+Derivation (from the energies, eq. 4-6)
+---------------------------------------
+Element slopes delta_n = (y_n - y_{n-1}) / dL (eq. 2), delta_0 = 0. The
+spring n (n = 0..N-1) sits between elements n and n+1 and turns by
+Delta delta_n = delta_{n+1} - delta_n, so with the curvature operator
+D (N x N, (D y)_n = y_{n+1} - 2 y_n + y_{n-1}, y_0 = y_{-1} = 0)
+
+    V = 1/2 K_delta / dL^2 |D y|^2   =>   K = (K_delta / dL^2) D^T D
+                                          = (eta E I / dL^3) D^T D.
+
+The printed prefactor of eq. 8, K_delta / dL^3, is dimensionally wrong
+(it must be K_delta / dL^2, i.e. eta E I / dL^3). D^T D has the stencil
+1 -4 6 -4 1 inside, first row 6 -4 1 and the free-end rows
+[1 -4 5 -2] and [1 -2 1].
+
+Element n moves its centre at Y_n = (y_n + y_{n-1}) / 2 (eq. 3) and turns
+at delta_n, so T = sum 1/2 dm Y_n'^2 + 1/2 dJ delta_n'^2 (eq. 5) gives the
+element mass matrix ``dm/4 [[1, 1], [1, 1]] + dJ/dL^2 [[1, -1], [-1, 1]]``
+on (y_{n-1}, y_n); assembled, M is tridiagonal with B on the diagonal
+(B/2 at node N) and A off it, with A, B as printed in eq. 9-11.
+
+Stiffness factor eta (Table 1)
+------------------------------
+A tip force P bends spring n by P (N - n) dL / K_delta, hence the tip
+deflection ``P dL^2 / K_delta * sum_{m=1}^{N} m^2``. Equating it to the
+continuum value P L^3 / (3 E I) (eq. 12) gives the closed form
+
+    eta(N) = (N + 1) (2 N + 1) / (2 N^2),
+
+which reproduces every entry of Table 1 (3, 1.875, 1.32, 1.155, ...).
+
+Numerics
+--------
+K is ill-conditioned (cond ~ N^4) and forming it loses the cancellation
+that makes its lowest eigenvalues small. The solvers never factor K:
+K^-1 is applied exactly as four cumulative sums
+``K^-1 = (dL^2 / K_delta) S^-1 S^-1 S^-T S^-T`` (S the first-difference
+matrix), and the dense eigen-solver works on the singular values of
+``D L^-T`` (M = L L^T), which keeps relative accuracy ~ eps N^2 instead of
+eps N^4. See :meth:`LumpedBeam.modes`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+from functools import cached_property
+
+import numpy as np
+
+from ._validation import check_choice, check_int, check_node, check_positive
+from .beam import Beam
+from .damping import PAPER_DAMPING, ModalDamping, RayleighDamping
+from .modal import Modes, finalise_modes
+
+__all__ = ["LumpedBeam", "MASS_MODELS", "stiffness_factor", "STANDARD_GRAVITY"]
+
+MASS_MODELS = ("uniform", "concentrated")
+EIGEN_METHODS = ("auto", "dense", "sparse")
+STANDARD_GRAVITY = 9.80665  # [m/s^2]
+#: above this size ``modes(count=k)`` uses the sparse shift-invert solver
+_DENSE_LIMIT = 400
+
+
+def stiffness_factor(n_elements: int) -> float:
+    """Closed-form stiffness factor eta(N) = (N+1)(2N+1) / (2 N^2) (Table 1).
+
+    It makes the static tip deflection of the lumped model under a tip force
+    equal P L^3 / (3 E I) exactly.
+
+    Examples
+    --------
+    >>> [round(stiffness_factor(n), 4) for n in (1, 2, 5, 10)]
+    [3.0, 1.875, 1.32, 1.155]
+    """
+    N = check_int("n_elements", n_elements, 1)
+    return (N + 1) * (2 * N + 1) / (2.0 * N * N)
+
+
+def _readonly_sparse(a):
+    a.data.flags.writeable = False
+    return a
+
+
+@dataclass(frozen=True)
+class LumpedBeam:
+    """Lumped-parameter model of a cantilever (paper, section 2).
+
+    Parameters
+    ----------
+    beam : Beam
+        Geometry and material; default: the paper's specimen.
+    n_elements : int
+        Number N of rigid elements (and of nodes/degrees of freedom), >= 1.
+    mass_model : {'uniform', 'concentrated'}
+        Fig. 1: 'uniform' (A) spreads each element's mass along it, with
+        rotary inertia dJ = dm (dL^2 + h^2) / 12; 'concentrated' (B) puts it
+        at the element's centre of gravity (dJ = 0).
+    stiffness_factor : float or None
+        Factor eta of eq. 13. None (default, "auto") uses the closed form
+        :func:`stiffness_factor` so that the static tip deflection is exact;
+        a number overrides it (1.0 gives K_delta = E I / dL).
+    damping : RayleighDamping or ModalDamping
+        Passive damping; default: the paper's Rayleigh damping
+        (alpha = 0.159 1/s, beta = 4.11e-5 s). Use ``NO_DAMPING`` for the
+        undamped beam of section 2.4.
+
+    Examples
+    --------
+    >>> model = LumpedBeam(Beam(), n_elements=5)
+    >>> model.modes().frequencies_hz.round(1)
+    array([ 16.1, 103. , 291.9, 563.9, 839.4])
+    """
+
+    beam: Beam = field(default_factory=Beam)
+    n_elements: int = 5
+    mass_model: str = "uniform"
+    stiffness_factor: float | None = None
+    damping: RayleighDamping | ModalDamping = PAPER_DAMPING
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.beam, Beam):
+            raise ValueError(f"beam must be a Beam, got {type(self.beam).__name__}")
+        object.__setattr__(self, "n_elements", check_int("n_elements", self.n_elements, 1))
+        object.__setattr__(self, "mass_model",
+                           check_choice("mass_model", self.mass_model, MASS_MODELS))
+        if isinstance(self.stiffness_factor, str) and self.stiffness_factor.lower() == "auto":
+            object.__setattr__(self, "stiffness_factor", None)
+        if self.stiffness_factor is not None:
+            object.__setattr__(self, "stiffness_factor",
+                               check_positive("stiffness_factor", self.stiffness_factor))
+        if not isinstance(self.damping, (RayleighDamping, ModalDamping)):
+            raise ValueError("damping must be a RayleighDamping or ModalDamping, got "
+                             f"{type(self.damping).__name__}")
+
+    # ------------------------------------------------------------------ sizes
+    @property
+    def n_dof(self) -> int:
+        """Number of degrees of freedom (= N)."""
+        return self.n_elements
+
+    @property
+    def n_nodes(self) -> int:
+        """Number of nodes that carry sensors and actuators (= N)."""
+        return self.n_elements
+
+    @property
+    def tip_dof(self) -> int:
+        """0-based index of the free-end displacement y_N."""
+        return self.n_elements - 1
+
+    def dof(self, node: int) -> int:
+        """0-based index of the displacement of node ``node`` (1..N)."""
+        return check_node("node", node, self.n_nodes) - 1
+
+    @property
+    def node_positions(self) -> np.ndarray:
+        """Distance of nodes 1..N from the clamp, n dL [m]."""
+        return self.element_length * np.arange(1, self.n_elements + 1)
+
+    # ------------------------------------------------------------- parameters
+    @property
+    def element_length(self) -> float:
+        """dL = L / N [m]."""
+        return self.beam.length / self.n_elements
+
+    @property
+    def eta(self) -> float:
+        """The stiffness factor in use (closed form unless overridden) [-]."""
+        if self.stiffness_factor is None:
+            return stiffness_factor(self.n_elements)
+        return float(self.stiffness_factor)
+
+    @property
+    def joint_stiffness(self) -> float:
+        """K_delta = eta E I / dL of each torsion spring [N m/rad] (eq. 13)."""
+        return self.eta * self.beam.flexural_rigidity / self.element_length
+
+    @property
+    def element_mass(self) -> float:
+        """dm = rho S dL [kg]."""
+        return self.beam.mass_per_length * self.element_length
+
+    @property
+    def element_rotary_inertia(self) -> float:
+        """dJ_x [kg m^2]: dm (dL^2 + h^2) / 12 ('uniform') or 0 ('concentrated')."""
+        if self.mass_model == "concentrated":
+            return 0.0
+        dL, h = self.element_length, self.beam.thickness
+        return self.element_mass * (dL * dL + h * h) / 12.0
+
+    @property
+    def mass_coefficients(self) -> tuple[float, float]:
+        """(A, B) of eq. 9: off-diagonal and diagonal entries of M [kg]."""
+        dm, j = self.element_mass, self.element_rotary_inertia / self.element_length ** 2
+        return dm / 4.0 - j, 2.0 * (dm / 4.0 + j)
+
+    @property
+    def _stiffness_scale(self) -> float:
+        """K_delta / dL^2 = eta E I / dL^3 [N/m]."""
+        return self.joint_stiffness / self.element_length ** 2
+
+    # --------------------------------------------------------------- matrices
+    @cached_property
+    def curvature_matrix(self):
+        """D (sparse, N x N): (D y)_n = y_{n+1} - 2 y_n + y_{n-1}, spring rotations x dL."""
+        import scipy.sparse as sp
+
+        N = self.n_elements
+        D = sp.diags([np.ones(N), -2.0 * np.ones(N - 1), np.ones(max(N - 2, 0))],
+                     [0, -1, -2], shape=(N, N), format="csr")
+        return _readonly_sparse(D)
+
+    @cached_property
+    def stiffness_matrix(self):
+        """K = (eta E I / dL^3) D^T D (sparse CSR, pentadiagonal) [N/m]."""
+        D = self.curvature_matrix
+        K = (self._stiffness_scale * (D.T @ D)).tocsr()
+        K.sort_indices()
+        return _readonly_sparse(K)
+
+    @cached_property
+    def mass_matrix(self):
+        """M (sparse CSR, tridiagonal; eq. 8-11) [kg]."""
+        import scipy.sparse as sp
+
+        N = self.n_elements
+        A, B = self.mass_coefficients
+        diag = np.full(N, B)
+        diag[-1] = B / 2.0
+        M = sp.diags([np.full(N - 1, A), diag, np.full(N - 1, A)], [-1, 0, 1],
+                     shape=(N, N), format="csr")
+        return _readonly_sparse(M)
+
+    @cached_property
+    def damping_matrix(self):
+        """C (eq. 16) [N s/m]: sparse for Rayleigh damping, dense for modal damping."""
+        if isinstance(self.damping, ModalDamping):
+            C = self.damping.matrix(self.mass_matrix, self.stiffness_matrix, self.modes())
+            C.flags.writeable = False
+            return C
+        C = self.damping.matrix(self.mass_matrix, self.stiffness_matrix).tocsr()
+        return _readonly_sparse(C)
+
+    def damping_ratios(self, modes: Modes | None = None) -> np.ndarray:
+        """Damping ratio zeta_n of each mode [-] (all modes unless ``modes`` given)."""
+        modes = self.modes() if modes is None else modes
+        return self.damping.ratios(modes.omega)
+
+    # ------------------------------------------------------------------ loads
+    def flexibility(self, load: np.ndarray) -> np.ndarray:
+        """Apply K^-1 exactly: the static displacement under ``load`` [m].
+
+        Uses ``K^-1 = (dL^2/K_delta) S^-1 S^-1 S^-T S^-T`` (cumulative sums),
+        which is free of the round-off that factoring the ill-conditioned K
+        would bring.
+
+        Parameters
+        ----------
+        load : ndarray, shape (N,) or (N, m)
+            Generalised forces on y_1..y_N [N].
+        """
+        f = np.asarray(load, dtype=float)
+        z = np.cumsum(np.cumsum(f[::-1], axis=0), axis=0)[::-1]   # S^-T S^-T f
+        return np.cumsum(np.cumsum(z, axis=0), axis=0) / self._stiffness_scale
+
+    def static_deflection(self, load: np.ndarray) -> np.ndarray:
+        """Static displacement y = K^-1 F under the generalised forces ``load`` [m]."""
+        f = np.asarray(load, dtype=float)
+        if f.shape[0] != self.n_dof:
+            raise ValueError(f"load must have {self.n_dof} rows (one per node), got {f.shape[0]}")
+        return self.flexibility(f)
+
+    def point_load(self, node: int, force: float) -> np.ndarray:
+        """Load vector with ``force`` [N] on node ``node`` (1..N), zero elsewhere."""
+        f = np.zeros(self.n_dof)
+        f[self.dof(node)] = force
+        return f
+
+    def gravity_load(self, gravity: float = STANDARD_GRAVITY) -> np.ndarray:
+        """Generalised forces of the beam's weight, horizontal beam, -y down [N].
+
+        Each element's weight dm g acts at its centre (y_{n-1} + y_n)/2, so by
+        virtual work node n < N receives -dm g and node N receives -dm g / 2.
+        """
+        g = check_positive("gravity", gravity, "m/s^2")
+        f = np.full(self.n_dof, -self.element_mass * g)
+        f[-1] *= 0.5
+        return f
+
+    # ------------------------------------------------------------------ modes
+    def modes(self, count: int | None = None, method: str = "auto") -> Modes:
+        """Natural frequencies and mass-normalised mode shapes (section 2.2, eq. 18).
+
+        Parameters
+        ----------
+        count : int, optional
+            Number of lowest modes; default all N.
+        method : {'auto', 'dense', 'sparse'}
+            'dense' computes all modes from the SVD of D L^-T (M = L L^T):
+            every eigenvalue to relative accuracy ~ eps N^2. 'sparse' computes
+            the lowest ``count`` by Lanczos (ARPACK) in shift-invert mode about
+            0 with the exact flexibility operator: O(N) per iteration and the
+            lowest modes to ~ eps. 'auto' picks 'sparse' when a few modes of a
+            large model (N > 400) are asked for, 'dense' otherwise.
+
+        Returns
+        -------
+        Modes
+            Sorted ascending; the tip displacement is positive in every mode.
+        """
+        N = self.n_dof
+        count = N if count is None else check_int("count", count, 1, N)
+        method = check_choice("method", method, EIGEN_METHODS)
+        if method == "auto":
+            method = "sparse" if (N > _DENSE_LIMIT and count < N // 2) else "dense"
+        if method == "sparse" and count >= N - 1:
+            raise ValueError(f"count must be < {N - 1} for method 'sparse' "
+                             f"(N = {N}), got {count}; use method 'dense'")
+        cache = self.__dict__.setdefault("_modes_cache", {})
+        key = (method, count)
+        if key not in cache:
+            if method == "dense":
+                full = cache.get(("dense", N))
+                if full is None:
+                    full = cache[("dense", N)] = self._dense_modes()
+                cache[key] = full if count == N else full[:count]
+            else:
+                cache[key] = self._sparse_modes(count)
+        return cache[key]
+
+    def _dense_modes(self) -> Modes:
+        import scipy.linalg as sla
+
+        M = self.mass_matrix.toarray()
+        L = np.linalg.cholesky(M)
+        D = self.curvature_matrix.toarray()
+        Bt = sla.solve_triangular(L, D.T, lower=True)          # (D L^-T)^T
+        _, s, Wt = sla.svd(Bt.T, full_matrices=False, lapack_driver="gesdd",
+                           check_finite=False)
+        lam = self._stiffness_scale * s ** 2
+        V = sla.solve_triangular(L.T, Wt.T, lower=False)       # v = L^-T w
+        return finalise_modes(lam, V, self.mass_matrix, self.tip_dof)
+
+    def _sparse_modes(self, count: int) -> Modes:
+        from scipy.sparse.linalg import LinearOperator, eigsh
+
+        N = self.n_dof
+        op = LinearOperator((N, N), matvec=self.flexibility, matmat=self.flexibility,
+                            dtype=float)
+        v0 = self.flexibility(np.ones(N))                      # smooth start: static shape
+        lam, V = eigsh(self.stiffness_matrix, k=count, M=self.mass_matrix, sigma=0.0,
+                       which="LM", OPinv=op, tol=0.0, v0=v0,
+                       ncv=min(N, max(2 * count + 1, count + 20)))
+        return finalise_modes(lam, V, self.mass_matrix, self.tip_dof)
+
+    # ------------------------------------------------------------------ misc
+    def replace(self, **changes) -> LumpedBeam:
+        """A copy with some parameters changed (``dataclasses.replace``)."""
+        return replace(self, **changes)
+
+    def describe(self) -> dict:
+        """The model's parameters as plain data (for JSON metadata)."""
+        d = self.damping
+        return {
+            "model": "lumped",
+            "beam": self.beam.as_dict(),
+            "n_elements": self.n_elements,
+            "mass_model": self.mass_model,
+            "stiffness_factor": self.eta,
+            "stiffness_factor_mode": "auto" if self.stiffness_factor is None else "user",
+            "damping": ({"kind": "rayleigh", "alpha": d.alpha, "beta": d.beta}
+                        if isinstance(d, RayleighDamping)
+                        else {"kind": "modal", "ratios": list(d.values)}),
+        }

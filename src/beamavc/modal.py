@@ -1,0 +1,130 @@
+"""Modal data: natural frequencies and mass-normalised mode shapes (eq. 18).
+
+:class:`Modes` is the result object every model returns from ``modes()``;
+the eigen-solvers themselves live with the models (they exploit each model's
+structure). This module holds what is common: sorting, normalisation, the
+sign convention and the modal participation of eq. 27.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["Modes", "finalise_modes", "participation_factors"]
+
+
+def _readonly(a: np.ndarray) -> np.ndarray:
+    a = np.ascontiguousarray(a)
+    a.flags.writeable = False
+    return a
+
+
+@dataclass(frozen=True, eq=False)
+class Modes:
+    """Natural frequencies and mass-normalised mode shapes of a model.
+
+    Attributes
+    ----------
+    omega : ndarray, shape (k,)
+        Undamped natural frequencies, ascending [rad/s].
+    shapes : ndarray, shape (n_dof, k)
+        Mode shapes as columns, normalised so that V^T M V = I (eq. 18)
+        [1/sqrt(kg)]. Sign convention: the displacement of the free end
+        (node N) is positive in every mode.
+    tip_dof : int
+        Index of the free-end translational degree of freedom in ``shapes``.
+
+    Notes
+    -----
+    ``omega_n^2`` are the eigenvalues of M^-1 K (section 2.2), and
+    ``f_n = omega_n / (2 pi)``.
+    """
+
+    omega: np.ndarray
+    shapes: np.ndarray
+    tip_dof: int
+
+    @property
+    def frequencies_hz(self) -> np.ndarray:
+        """Natural frequencies f_n [Hz]."""
+        return self.omega / (2.0 * math.pi)
+
+    @property
+    def count(self) -> int:
+        """Number of modes held."""
+        return int(self.omega.size)
+
+    def __len__(self) -> int:
+        return self.count
+
+    def __getitem__(self, index) -> Modes:
+        """A subset of modes, e.g. ``modes[:3]``."""
+        idx = np.arange(self.count)[index]
+        idx = np.atleast_1d(idx)
+        return Modes(_readonly(self.omega[idx]), _readonly(self.shapes[:, idx]), self.tip_dof)
+
+    def __repr__(self) -> str:
+        f = ", ".join(f"{x:.4g}" for x in self.frequencies_hz[:6])
+        more = ", ..." if self.count > 6 else ""
+        return f"Modes(count={self.count}, frequencies_hz=[{f}{more}])"
+
+    def _repr_html_(self) -> str:
+        rows = "".join(f"<tr><td>{i + 1}</td><td>{f:.6g}</td></tr>"
+                       for i, f in enumerate(self.frequencies_hz[:50]))
+        more = f"<tr><td colspan=2>... {self.count - 50} more</td></tr>" if self.count > 50 else ""
+        return ("<table><thead><tr><th>mode</th><th>frequency [Hz]</th></tr></thead>"
+                f"<tbody>{rows}{more}</tbody></table>")
+
+
+def finalise_modes(eigenvalues: np.ndarray, vectors: np.ndarray, mass, tip_dof: int) -> Modes:
+    """Sort, mass-normalise and sign eigenpairs, returning :class:`Modes`.
+
+    Parameters
+    ----------
+    eigenvalues : ndarray, shape (k,)
+        omega^2 [rad^2/s^2].
+    vectors : ndarray, shape (n_dof, k)
+        Eigenvectors (any scaling).
+    mass : sparse matrix or ndarray
+        Mass matrix M used for the normalisation v^T M v = 1 (eq. 18).
+    tip_dof : int
+        Degree of freedom made positive in every mode.
+    """
+    eigenvalues = np.asarray(eigenvalues, dtype=float)
+    order = np.argsort(eigenvalues)
+    lam = eigenvalues[order]
+    V = np.array(vectors[:, order], dtype=float)
+    norms = np.sqrt(np.einsum("ij,ij->j", V, mass @ V))
+    V /= norms
+    tip = V[tip_dof, :]
+    # a clamped-free mode always moves its free end; guard anyway
+    ref = np.where(np.abs(tip) > 1e-12 * np.abs(V).max(axis=0), tip,
+                   V[np.argmax(np.abs(V), axis=0), np.arange(V.shape[1])])
+    V *= np.where(ref < 0, -1.0, 1.0)
+    lam = np.maximum(lam, 0.0)
+    return Modes(_readonly(np.sqrt(lam)), _readonly(V), int(tip_dof))
+
+
+def participation_factors(modes: Modes, mass, displacement: np.ndarray) -> np.ndarray:
+    """Modal coordinates alpha_n of a displacement field (eq. 27).
+
+    ``y = sum_n alpha_n v_n`` with ``alpha_n = v_n^T M y`` (exact for the full
+    modal set because V^T M V = I).
+
+    Parameters
+    ----------
+    modes : Modes
+    mass : sparse matrix or ndarray
+        Mass matrix M.
+    displacement : ndarray, shape (n_dof,)
+        Displacement field y [m].
+
+    Returns
+    -------
+    ndarray, shape (k,)
+        alpha_n [m sqrt(kg)].
+    """
+    return modes.shapes.T @ (mass @ np.asarray(displacement, dtype=float))
