@@ -25,7 +25,7 @@ import numpy as np
 
 from ._validation import check_choice, check_int, check_nodes
 
-__all__ = ["StateSpace", "plant", "QUANTITIES", "quantity_order"]
+__all__ = ["StateSpace", "plant", "transmission_zeros", "QUANTITIES", "quantity_order"]
 
 QUANTITIES = ("displacement", "velocity", "acceleration")
 FORMS = ("modal", "physical")
@@ -221,6 +221,35 @@ def plant(model, actuator=1, sensor=None, quantity: str | int = "displacement",
     else:
         C, D = S @ A[n:, :], S @ Minv_F
     return StateSpace(A, B, C, D, **meta)
+
+
+def transmission_zeros(system: StateSpace, tol: float = 1e-9) -> np.ndarray:
+    """Finite transmission zeros of a square system [rad/s].
+
+    Finite generalised eigenvalues of the Rosenbrock pencil
+    ``[[A, B], [C, D]] - s [[I, 0], [0, 0]]``; no transfer-function
+    polynomials are formed, so this stays accurate for hundreds of states.
+
+    Parameters
+    ----------
+    system : StateSpace
+        Square (as many inputs as outputs), continuous.
+    tol : float
+        Generalised eigenvalues alpha/beta with ``|beta| <= tol |alpha|``
+        (i.e. ``|s| >= 1/tol``) count as infinite.
+    """
+    import scipy.linalg as sla
+
+    n, m, p = system.n_states, system.n_inputs, system.n_outputs
+    if m != p:
+        raise ValueError(f"transmission zeros need a square system, got {p} outputs "
+                         f"x {m} inputs")
+    P = np.block([[system.A, system.B], [system.C, system.D]])
+    Q = np.zeros_like(P)
+    Q[:n, :n] = np.eye(n)
+    alpha, beta = sla.eigvals(P, Q, homogeneous_eigvals=True)
+    finite = np.abs(beta) > tol * np.abs(alpha)
+    return alpha[finite] / beta[finite]
 
 
 def _dense(a) -> np.ndarray:
