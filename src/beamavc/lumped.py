@@ -214,8 +214,9 @@ class LumpedBeam:
         import scipy.sparse as sp
 
         N = self.n_elements
-        D = sp.diags([np.ones(N), -2.0 * np.ones(N - 1), np.ones(max(N - 2, 0))],
-                     [0, -1, -2], shape=(N, N), format="csr")
+        bands = [(np.ones(N), 0), (-2.0 * np.ones(N - 1), -1), (np.ones(max(N - 2, 0)), -2)]
+        bands = [(v, k) for v, k in bands if v.size]
+        D = sp.diags([v for v, _ in bands], [k for _, k in bands], shape=(N, N), format="csr")
         return _readonly_sparse(D)
 
     @cached_property
@@ -235,6 +236,8 @@ class LumpedBeam:
         A, B = self.mass_coefficients
         diag = np.full(N, B)
         diag[-1] = B / 2.0
+        if N == 1:
+            return _readonly_sparse(sp.csr_matrix(diag.reshape(1, 1)))
         M = sp.diags([np.full(N - 1, A), diag, np.full(N - 1, A)], [-1, 0, 1],
                      shape=(N, N), format="csr")
         return _readonly_sparse(M)
