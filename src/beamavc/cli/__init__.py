@@ -12,15 +12,18 @@ User mistakes (a bad value, an existing output) print one line
 from __future__ import annotations
 
 import argparse
+import functools
 import importlib
 import signal
 import sys
+import warnings
 
 from .. import __version__
 
 #: command name -> module (in the order shown by --help)
 COMMANDS = {
     "modes": "modes",
+    "config": "config",
 }
 
 
@@ -40,7 +43,74 @@ def build_parser() -> argparse.ArgumentParser:
     sub.required = True
     for name, module in COMMANDS.items():
         importlib.import_module(f".{module}", __name__).register(sub)
+    for name, p in sub.choices.items():  # every command reads a study file
+        if not any("--config" in a.option_strings for a in p._actions):
+            p.add_argument("--config", metavar="FILE", default=None,
+                           help="read the study from a TOML file (see 'beamavc config "
+                                "--template'); options given here override it")
     return parser
+
+
+def _subparsers(parser: argparse.ArgumentParser) -> dict[str, argparse.ArgumentParser]:
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            return action.choices
+    return {}  # pragma: no cover
+
+
+def _command_of(argv: list[str], commands) -> str | None:
+    for a in argv:
+        if a in commands:
+            return a
+    return None
+
+
+def _apply_config(parser: argparse.ArgumentParser, argv: list[str]) -> str | None:
+    """Pre-parse ``--config FILE``; make the file's values the sub-parser's defaults.
+
+    Each study key maps to the first argparse destination of the command that
+    :data:`beamavc.config.SCHEMA` lists for it (a command may add or rename
+    mappings with ``p.set_defaults(config_keys={"section.key": "dest"})``).
+    Options given on the command line are parsed afterwards and so win. Keys a
+    command has no option for are ignored by that command.
+    """
+    pre = argparse.ArgumentParser(add_help=False, allow_abbrev=False)
+    pre.add_argument("--config", default=None)
+    known, _ = pre.parse_known_args(argv)
+    if not known.config:
+        return None
+    subs = _subparsers(parser)
+    command = _command_of(argv, subs)
+    if command is None:
+        return None
+    from ..config import _BY_PATH, read_study_values
+
+    values = read_study_values(known.config)
+    p = subs[command]
+    actions = {a.dest: a for a in p._actions}
+    mapping = dict(p._defaults.get("config_keys") or {})
+    defaults: dict[str, object] = {}
+    for path, value in values.items():
+        if path == "damping.kind":
+            if value == "none" and "undamped" in actions:
+                defaults["undamped"] = True
+            continue
+        if path == "model.stiffness_factor" and value == "auto":
+            value = None
+        dests = (mapping[path],) if path in mapping else _BY_PATH[path].dests
+        for dest in dests:
+            action = actions.get(dest)
+            if action is None:
+                continue
+            if action.nargs in ("+", "*") and not isinstance(value, list):
+                value = [value]
+            elif isinstance(action.nargs, int) and action.nargs > 1 and \
+                    not isinstance(value, list):
+                value = [value] * action.nargs
+            defaults[dest] = value
+            break
+    p.set_defaults(**defaults)
+    return known.config
 
 
 def _raise_keyboard_interrupt(signum, frame):  # SIGTERM -> same clean-up as Ctrl-C
@@ -49,14 +119,35 @@ def _raise_keyboard_interrupt(signum, frame):  # SIGTERM -> same clean-up as Ctr
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``beamavc`` console script; returns the exit code."""
+    argv = sys.argv[1:] if argv is None else [str(a) for a in argv]
     parser = build_parser()
+    try:  # the study file first: its values become the command's defaults
+        _apply_config(parser, argv)
+    except ValueError as exc:
+        command = _command_of(argv, _subparsers(parser)) or "config"
+        print(f"beamavc {command}: error: {exc}", file=sys.stderr)
+        return 2
     args = parser.parse_args(argv)
     try:
         signal.signal(signal.SIGTERM, _raise_keyboard_interrupt)
     except ValueError:  # not in the main thread (e.g. called from a test thread)
         pass
+    from . import _options
+
+    _options._CURRENT["args"] = args
     try:
-        return int(args.run(args) or 0)
+        with warnings.catch_warnings():
+            # model-validity warnings (SlendernessWarning, guards) are one line on stderr,
+            # never an exception, whatever the caller's filters
+            warnings.simplefilter("ignore")
+            warnings.simplefilter("default", UserWarning)
+            warnings.simplefilter("default", RuntimeWarning)
+            warnings.showwarning = functools.partial(_show_warning, args.command)
+            # every declared output file is checked before any computation
+            _options.check_outputs(args, *(a.dest for a in
+                                           _options.output_actions(_subparsers(parser)
+                                                                   [args.command])))
+            return int(args.run(args) or 0)
     except ValueError as exc:  # user mistakes: validation errors carry a one-line message
         print(f"beamavc {args.command}: error: {exc}", file=sys.stderr)
         return 2
@@ -65,3 +156,9 @@ def main(argv: list[str] | None = None) -> int:
         return 130
     except BrokenPipeError:  # e.g. `beamavc modes | head`
         return 0
+    finally:
+        _options._CURRENT.clear()
+
+
+def _show_warning(command, message, category, filename, lineno, file=None, line=None):
+    print(f"beamavc {command}: warning: {message} ({category.__name__})", file=sys.stderr)

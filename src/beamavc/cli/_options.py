@@ -75,16 +75,38 @@ def model_from_args(args):
                       damping=damping_from_args(args))
 
 
+def output_option(group, *flags: str, **kwargs) -> argparse.Action:
+    """Add an option naming an output FILE; ``main()`` checks it before ``run``.
+
+    Use this (or :func:`add_output_options`) for every option whose value is a
+    file the command writes: ``main()`` then refuses an existing file without
+    ``--force`` (and a missing folder) before any computation, whatever the
+    command. Write the file with ``beamavc._io`` (atomic).
+    """
+    kwargs.setdefault("metavar", "FILE")
+    kwargs.setdefault("default", None)
+    action = group.add_argument(*flags, **kwargs)
+    action.beamavc_output = True
+    return action
+
+
 def add_output_options(parser: argparse.ArgumentParser, csv: bool = True,
                        plot: bool = False) -> None:
     g = parser.add_argument_group("output")
     g.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     if csv:
-        g.add_argument("--csv", metavar="FILE", default=None, help="write the table as CSV")
+        output_option(g, "--csv", help="write the table as CSV")
     if plot:
-        g.add_argument("--plot", metavar="FILE", default=None,
-                       help="write a figure (.png, .svg or .pdf)")
+        output_option(g, "--plot", help="write a figure (.png, .svg or .pdf)")
     g.add_argument("--force", action="store_true", help="overwrite existing output files")
+    g.add_argument("--no-metadata", dest="metadata", action="store_false",
+                   help="leave out the 'metadata' object (version, study, creation time) "
+                        "of the JSON output")
+
+
+def output_actions(parser: argparse.ArgumentParser) -> list[argparse.Action]:
+    """The options of ``parser`` that name output files (see :func:`output_option`)."""
+    return [a for a in parser._actions if getattr(a, "beamavc_output", False)]
 
 
 def check_outputs(args, *names: str) -> None:
@@ -94,10 +116,102 @@ def check_outputs(args, *names: str) -> None:
     for name in names:
         path = getattr(args, name, None)
         if path:
-            check_writable(path, force=args.force, name=f"--{name}")
+            check_writable(path, force=getattr(args, "force", False),
+                           name=f"--{name.replace('_', '-')}")
+
+
+# ------------------------------------------------------------------ study and metadata
+#: set by ``main()``: the parsed arguments of the running command (for metadata)
+_CURRENT: dict = {}
+
+
+def effective_study(args) -> dict:
+    """The study the parsed ``args`` describe, as nested plain data (TOML tables).
+
+    Only the keys of :data:`beamavc.config.SCHEMA` that this command has
+    options for are included.
+    """
+    from ..config import SCHEMA
+
+    ns = vars(args)
+    keys = dict(ns.get("config_keys") or {})
+    out: dict[str, dict] = {}
+    for key in SCHEMA:
+        if key.section == "damping" or key.section == "output":
+            continue
+        dests = (keys[key.path],) if key.path in keys else key.dests
+        for dest in dests:
+            if dest in ns and ns[dest] is not None:
+                v = ns[dest]
+                if key.kind == "auto|number" and v is None:
+                    v = "auto"
+                out.setdefault(key.section, {})[key.name] = _plain(v)
+                break
+    if "stiffness_factor" in ns and ns["stiffness_factor"] is None:
+        out.setdefault("model", {})["stiffness_factor"] = "auto"
+    if ns.get("undamped"):
+        out["damping"] = {"kind": "none"}
+    elif ns.get("damping_ratio") is not None:
+        out["damping"] = {"kind": "modal", "ratios": [float(r) for r in ns["damping_ratio"]]}
+    elif "alpha" in ns and "beta" in ns:
+        out["damping"] = {"kind": "rayleigh", "alpha": ns["alpha"], "beta": ns["beta"]}
+    order = {s: i for i, s in enumerate(dict.fromkeys(k.section for k in SCHEMA))}
+    return dict(sorted(out.items(), key=lambda kv: order[kv[0]]))
+
+
+def _plain(v):
+    if isinstance(v, (list, tuple)):
+        return [_plain(x) for x in v]
+    if isinstance(v, (bool, int, float, str)):
+        return v
+    return str(v)
+
+
+def creation_time() -> str:
+    """UTC creation time, ISO 8601; ``SOURCE_DATE_EPOCH`` (seconds) fixes it."""
+    import datetime as dt
+    import os
+
+    epoch = os.environ.get("SOURCE_DATE_EPOCH")
+    if epoch is not None:
+        try:
+            when = dt.datetime.fromtimestamp(int(epoch), dt.timezone.utc)
+        except (ValueError, OverflowError, OSError):
+            raise ValueError(f"SOURCE_DATE_EPOCH must be an integer number of seconds, "
+                             f"got {epoch!r}") from None
+    else:
+        when = dt.datetime.now(dt.timezone.utc).replace(microsecond=0)
+    return when.isoformat().replace("+00:00", "Z")
+
+
+def metadata(args=None) -> dict:
+    """Metadata of a result: beamavc version, command, effective study, creation time."""
+    from .. import __version__
+
+    args = _CURRENT.get("args") if args is None else args
+    meta = {"beamavc_version": __version__}
+    if args is not None:
+        meta["command"] = getattr(args, "command", None)
+        meta["study"] = effective_study(args)
+        if getattr(args, "config", None):
+            meta["config_file"] = str(args.config)
+    meta["created"] = creation_time()
+    return meta
+
+
+def with_metadata(data: dict, args=None) -> dict:
+    """``data`` with a ``"metadata"`` entry (unless ``--no-metadata`` or already there)."""
+    args = _CURRENT.get("args") if args is None else args
+    if not isinstance(data, dict) or "metadata" in data \
+            or (args is not None and not getattr(args, "metadata", True)):
+        return data
+    return {**data, "metadata": metadata(args)}
 
 
 def print_json(data: object) -> None:
+    """Print ``data`` as strict JSON; a dict gets the run's ``metadata`` (see docs)."""
+    if _CURRENT.get("args") is not None:
+        data = with_metadata(data)  # type: ignore[arg-type]
     json.dump(_jsonable(data), sys.stdout, indent=2, allow_nan=False)
     sys.stdout.write("\n")
 
