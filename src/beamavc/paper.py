@@ -40,6 +40,7 @@ __all__ = [
     "PAPER_N", "TIP_FORCE", "FIG7_GAINS",
 ]
 
+PAPER_TITLE = "Simulation study of the non-collocated control of a cantilever beam"
 PAPER_N = 5
 TIP_FORCE = -10.0        #: eq. 26: 10 N at the free end, bending the beam downward [N]
 FIG7_GAINS = (0.0, 1.0, 3.0, 5.0, 7.0)   #: T_D values of Fig. 7 [N s/m]
@@ -118,6 +119,14 @@ def published_values() -> tuple[PublishedValue, ...]:
     return tuple(out)
 
 
+def _published(item: str) -> float | None:
+    """The printed value of ``item``, or None if the paper prints none."""
+    for p in published_values():
+        if p.item == item:
+            return p.value
+    return None
+
+
 def paper_model(n_elements: int = PAPER_N, mass_model: str = "uniform", **kw) -> LumpedBeam:
     """The paper's lumped model (specimen, eta auto, Rayleigh damping)."""
     return LumpedBeam(Beam(), n_elements=n_elements, mass_model=mass_model, **kw)
@@ -131,9 +140,10 @@ def table_1(n_values=(1, 2, 5, 10, 20, 50, 100, 200)) -> Table:
     for N in n_values:
         m = LumpedBeam(beam, n_elements=N)
         tip = m.static_deflection(m.point_load(N, 1.0))[-1]
-        rows.append((N, stiffness_factor(N), tip / beam.tip_deflection(1.0)))
+        rows.append((N, stiffness_factor(N), _published(f"table1.eta.N{N}"),
+                     tip / beam.tip_deflection(1.0)))
     return Table("table_1", "Table 1: stiffness factor eta(N) = (N+1)(2N+1)/(2N^2)",
-                 ("n_elements", "stiffness_factor", "tip_deflection_ratio"), rows)
+                 ("n_elements", "stiffness_factor", "published", "tip_deflection_ratio"), rows)
 
 
 def table_2() -> Table:
@@ -143,11 +153,12 @@ def table_2() -> Table:
         for mm in ("uniform", "concentrated"):
             f = paper_model(N, mm).modes().frequencies_hz
             for n, fn in enumerate(f, 1):
-                rows.append((N, mm, n, float(fn)))
+                rows.append((N, mm, n, float(fn), _published(f"table2.N{N}.{mm}.mode{n}")))
     for n, fn in enumerate(natural_frequencies_hz(Beam(), 10), 1):
-        rows.append(("inf", "continuum", n, float(fn)))
+        rows.append(("inf", "continuum", n, float(fn),
+                     _published(f"table2.Ninf.continuum.mode{n}")))
     return Table("table_2", "Table 2: resonance frequencies [Hz]",
-                 ("n_elements", "mass_model", "mode", "frequency_hz"), rows)
+                 ("n_elements", "mass_model", "mode", "frequency_hz", "published_hz"), rows)
 
 
 def eigenvalues_eq14(count: int = 4) -> np.ndarray:
@@ -168,10 +179,11 @@ def participation(model: LumpedBeam | None = None, tip_force: float = TIP_FORCE)
     a = participation_factors(modes, model.mass_matrix, y0)
     share = 100 * np.abs(a) / np.abs(a).sum()
     energy = 100 * a ** 2 * modes.omega ** 2 / np.sum(a ** 2 * modes.omega ** 2)
-    rows = [(n, float(a[n - 1]), float(share[n - 1]), float(energy[n - 1]))
+    rows = [(n, float(a[n - 1]), float(share[n - 1]),
+             _published(f"eq27.participation.v{n}"), float(energy[n - 1]))
             for n in range(1, modes.count + 1)]
     return Table("participation", "Eq. 27: modal participation of the static deflection",
-                 ("mode", "alpha_m_sqrt_kg", "participation_percent",
+                 ("mode", "alpha_m_sqrt_kg", "participation_percent", "published_percent",
                   "potential_energy_percent"), rows)
 
 
@@ -202,7 +214,7 @@ def _computed_values(extra: dict | None = None) -> tuple[dict, dict]:
     notes["table1.eta.N100"] = ("eta(100) = 20301/20000 = 1.01505 exactly, a rounding tie; "
                                 "printed 1.0150 (round half to even)")
     t2 = table_2()
-    for N, mm, n, f in t2.rows:
+    for N, mm, n, f, _ in t2.rows:
         key = f"table2.N{'inf' if N == 'inf' else N}.{mm}.mode{n}"
         values[key] = f
     lam = eigenvalues_eq14(4)
@@ -215,7 +227,7 @@ def _computed_values(extra: dict | None = None) -> tuple[dict, dict]:
     values["section2.mass_coefficient_change"] = min(abs(dA), abs(dB))
 
     # notes backed by numbers computed here
-    f = {(N, mm, n): fr for N, mm, n, fr in t2.rows}
+    f = {(N, mm, n): fr for N, mm, n, fr, _ in t2.rows}
     notes["table2.N5.uniform.mode3"] = (
         f"computed {f[(5, 'uniform', 3)]:.2f} Hz; the paper truncates it to 291 (elsewhere it "
         f"rounds, e.g. {f[(5, 'uniform', 4)]:.2f} -> 564): a rounding slip, 0.3 %")
