@@ -1,0 +1,132 @@
+"""`beamavc reproduce` (issue 6): report, results.json, figures, output safety."""
+
+from __future__ import annotations
+
+import json
+import os
+from html.parser import HTMLParser
+from importlib import resources
+from pathlib import Path
+
+import pytest
+
+from beamavc import paper
+from beamavc.cli import main
+
+
+@pytest.fixture(scope="module")
+def results_dir(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("repro") / "results"
+    assert main(["reproduce", "--out", str(out), "--quiet"]) == 0
+    return out
+
+
+def test_writes_every_artefact(results_dir):
+    names = {p.name for p in results_dir.iterdir()}
+    for required in ("report.md", "report.html", "results.json", "table_1.csv", "table_2.csv",
+                     "participation.csv"):
+        assert required in names
+    for png in results_dir.glob("*.png"):
+        assert (results_dir / f"{png.stem}.svg").exists()
+    assert not [p for p in results_dir.parent.iterdir() if p.name.startswith(".results")]
+
+
+def test_results_json_validates_and_covers_every_published_number(results_dir):
+    jsonschema = pytest.importorskip("jsonschema")
+    schema = json.loads(resources.files("beamavc").joinpath("data/results.schema.json")
+                        .read_text())
+    data = json.loads((results_dir / "results.json").read_text())
+    jsonschema.validate(data, schema)
+    items = [r["item"] for r in data["results"]]
+    assert sorted(items) == sorted(p.item for p in paper.published_values())
+    for r in data["results"]:
+        if r["status"] == "deviates":
+            assert r["note"] and r["note"] != "no explanation recorded", r["item"]
+
+
+def test_status_follows_the_printed_rounding():
+    # Paper, Table 1: eta(5) printed 1.3200; Table 2: 16.1 Hz for N = 5 uniform
+    by_item = {c.item: c for c in paper.compare()}
+    assert by_item["table1.eta.N5"].status == "reproduced"
+    assert by_item["table2.N5.uniform.mode1"].status == "reproduced"
+    assert by_item["table2.N5.uniform.mode3"].status == "deviates"     # 291.90 vs 291
+    c = by_item["table2.N10.concentrated.mode4"]
+    assert c.status == "deviates" and "eta(5)" in c.note
+
+
+class _Collect(HTMLParser):
+    def __init__(self):
+        super().__init__()
+        self.images, self.tags = [], []
+
+    def handle_starttag(self, tag, attrs):
+        self.tags.append(tag)
+        if tag == "img":
+            self.images.append(dict(attrs)["src"])
+
+
+def test_html_parses_and_embeds_its_figures(results_dir):
+    text = (results_dir / "report.html").read_text()
+    p = _Collect()
+    p.feed(text)
+    assert "table" in p.tags
+    pngs = list(results_dir.glob("*.png"))
+    assert len(p.images) == len(pngs)
+    assert all(src.startswith("data:image/png;base64,") for src in p.images)
+    assert "http://" not in text and "https://" not in text.replace("https://json", "")
+
+
+def test_figures_are_not_blank(results_dir):
+    import matplotlib.image as mpimg
+    import numpy as np
+    for png in results_dir.glob("*.png"):
+        img = mpimg.imread(png)
+        rgb = img[..., :3]
+        dark = (rgb.mean(axis=-1) < 0.6).mean()
+        assert dark > 0.005, png.name          # lines and text drawn
+        assert np.std(rgb) > 0.05, png.name
+
+
+def test_refuses_non_empty_folder_without_force(tmp_path, capsys):
+    out = tmp_path / "res"
+    out.mkdir()
+    (out / "keep.txt").write_text("x")
+    assert main(["reproduce", "--out", str(out), "-q"]) == 2
+    err = capsys.readouterr().err
+    assert "exists and is not empty; use --force" in err and len(err.strip().splitlines()) == 1
+    assert (out / "keep.txt").exists()
+
+
+@pytest.mark.skipif(os.geteuid() == 0, reason="root can write anywhere")
+def test_refuses_unwritable_folder(tmp_path, capsys):
+    ro = tmp_path / "ro"
+    ro.mkdir()
+    ro.chmod(0o500)
+    assert main(["reproduce", "--out", str(ro / "res"), "-q"]) == 2
+    assert "not writable" in capsys.readouterr().err
+
+
+def test_refuses_missing_parent(tmp_path, capsys):
+    assert main(["reproduce", "--out", str(tmp_path / "a" / "b"), "-q"]) == 2
+    assert "does not exist" in capsys.readouterr().err
+
+
+def test_interrupted_run_leaves_nothing(tmp_path, monkeypatch):
+    from beamavc import reproduce as rep
+
+    def boom(*a, **k):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr("beamavc.report.render_html", boom)
+    with pytest.raises(KeyboardInterrupt):
+        rep.reproduce(tmp_path / "res")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_force_replaces_old_results(tmp_path):
+    out = tmp_path / "res"
+    out.mkdir()
+    (out / "stale.txt").write_text("old")
+    assert main(["reproduce", "--out", str(out), "-q", "--force"]) == 0
+    assert not (out / "stale.txt").exists() and (out / "results.json").exists()
+    assert [p.name for p in tmp_path.iterdir()] == ["res"]
