@@ -16,7 +16,7 @@ the paper's configuration)::
 :func:`load_study` reads a file, :func:`study_from_dict` a mapping. Both
 check every key once against :data:`SCHEMA` and raise :class:`ValueError`
 with one line naming the key path, the value and the valid range, e.g.
-``beam.length must be a finite number > 0 [m], got -1``; an unknown key gets
+``beam.length must be a finite number > 0 m, got -1``; an unknown key gets
 a "did you mean" suggestion. The beam, model and damping are the library's
 own :class:`~beamavc.beam.Beam`, :class:`~beamavc.lumped.LumpedBeam` and
 damping classes; the other tables become small frozen dataclasses.
@@ -117,7 +117,7 @@ class Key:
 
     def describe_range(self) -> str:
         """The valid values in words, e.g. 'a finite number > 0 [m]'."""
-        u = f" [{self.unit}]" if self.unit else ""
+        u = f" {self.unit}" if self.unit else ""
         if self.kind == _NUMBER:
             return "a finite number" + _bounds(self) + u
         if self.kind == _INT:
@@ -434,17 +434,19 @@ def check_value(key: Key, value: object) -> object:
 
 
 def _unknown(path: str, name: str, choices, prefix: str = "") -> ValueError:
+    """'unknown ...' with the best hint: same key in another table, synonym, close name."""
     hint = ""
-    alias = _SYNONYMS.get(name.lower())
-    if alias is not None and prefix + alias in choices:
-        hint = f" (did you mean {prefix + alias!r}?)"
-    if not hint:
-        hint = suggest(prefix + name, choices)
-    if not hint:
-        # a key of another table?
+    if prefix:
         hits = [p for p in _BY_PATH if p.split(".")[1] == name]
         if hits:
             hint = f" (did you mean {hits[0]!r}?)"
+    alias = _SYNONYMS.get(name.lower())
+    if not hint and alias is not None and prefix + alias in choices:
+        hint = f" (did you mean {prefix + alias!r}?)"
+    if not hint:
+        bare = suggest(name, [c[len(prefix):] for c in choices])
+        if bare:
+            hint = bare.replace(" (did you mean '", f" (did you mean '{prefix}")
     return ValueError(f"unknown {path}{hint}")
 
 
@@ -507,7 +509,7 @@ def _cross_check(values: dict[str, object]) -> None:
     fmin, fmax = _get(values, "frequency.fmin"), _get(values, "frequency.fmax")
     if fmax <= fmin:
         raise ValueError(f"frequency.fmax must be a finite number > frequency.fmin = {fmin:g} "
-                         f"[Hz], got {fmax:g}")
+                         f"Hz, got {fmax:g}")
     if values.get("sampling.delay_samples") and "sampling.sample_time" not in values:
         raise ValueError("sampling.delay_samples needs sampling.sample_time (a digital loop), "
                          f"got delay_samples = {values['sampling.delay_samples']} "
@@ -553,7 +555,7 @@ def study_from_dict(data: Mapping) -> Study:
     >>> study_from_dict({"beam": {"length": -1}})
     Traceback (most recent call last):
     ...
-    ValueError: beam.length must be a finite number > 0 [m], got -1
+    ValueError: beam.length must be a finite number > 0 m, got -1
     """
     return study_from_values(validate_values(data))
 
@@ -599,7 +601,7 @@ def load_study(path: str | os.PathLike) -> Study:
     Raises
     ------
     ValueError
-        One line: ``"FILE: beam.length must be a finite number > 0 [m], got -1"``.
+        One line: ``"FILE: beam.length must be a finite number > 0 m, got -1"``.
     """
     values = read_study_values(path)
     try:

@@ -1,0 +1,163 @@
+"""Generate docs/bad-inputs.md: every bad input tried, and the error it gives.
+
+Run ``python docs/gen_bad_inputs.py`` after changing a message; the test
+``tests/test_config.py::test_bad_inputs_page_is_current`` fails while the
+page is out of date, and ``test_every_bad_input_is_refused`` checks that each
+case is refused (ValueError in Python, exit code 2 on the command line).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import sys
+from pathlib import Path
+
+PAGE = Path(__file__).with_name("bad-inputs.md")
+
+
+def _api_cases():
+    from beamavc import Beam, LumpedBeam, ModalDamping, RayleighDamping, continuum
+    from beamavc.statespace import plant
+
+    m = LumpedBeam()
+    return [
+        ("Beam(length=-1)", lambda: Beam(length=-1)),
+        ("Beam(thickness=0)", lambda: Beam(thickness=0)),
+        ("Beam(youngs_modulus=float('nan'))", lambda: Beam(youngs_modulus=float("nan"))),
+        ("Beam(density='steel')", lambda: Beam(density="steel")),
+        ("LumpedBeam(n_elements=0)", lambda: LumpedBeam(n_elements=0)),
+        ("LumpedBeam(n_elements=2.5)", lambda: LumpedBeam(n_elements=2.5)),
+        ("LumpedBeam(mass_model='uniferm')", lambda: LumpedBeam(mass_model="uniferm")),
+        ("LumpedBeam(stiffness_factor=-1)", lambda: LumpedBeam(stiffness_factor=-1)),
+        ("LumpedBeam(beam='steel')", lambda: LumpedBeam(beam="steel")),
+        ("RayleighDamping(alpha=-0.1)", lambda: RayleighDamping(alpha=-0.1)),
+        ("ModalDamping([0.01, -0.02])", lambda: ModalDamping((0.01, -0.02))),
+        ("ModalDamping([])", lambda: ModalDamping(())),
+        ("model.modes(count=6)  # N = 5", lambda: m.modes(6)),
+        ("model.modes(method='qr')", lambda: m.modes(method="qr")),
+        ("model.point_load(node=0, force=1)", lambda: m.point_load(0, 1.0)),
+        ("plant(model, sensor=6)", lambda: plant(m, sensor=6)),
+        ("plant(model, quantity='jerk')", lambda: plant(m, quantity="jerk")),
+        ("plant(model, n_modes=0)", lambda: plant(m, n_modes=0)),
+        ("continuum.natural_frequencies(Beam(), 0)",
+         lambda: continuum.natural_frequencies(Beam(), 0)),
+    ]
+
+
+#: study files (TOML text) that must be refused
+STUDY_CASES = [
+    "[beam]\nlength = -1",
+    "[beam]\nlength = \"0.5\"",
+    "[beam]\nlenght = 0.5",
+    "[bem]\nlength = 0.5",
+    "beam = 3",
+    "[model]\nn_elements = 0",
+    "[model]\nn_elements = 2.5",
+    "[model]\nmass_model = \"uniferm\"",
+    "[model]\nstiffness_factor = \"big\"",
+    "[model]\nN = 10",
+    "[damping]\nkind = \"viscous\"",
+    "[damping]\nkind = \"modal\"",
+    "[damping]\nratios = [0.01, -0.02]",
+    "[damping]\nkind = \"none\"\nalpha = 0.1",
+    "[loop]\nsensor = 7",
+    "[loop]\nsensor_type = \"velocity\"",
+    "[loop]\nquantity = \"jerk\"",
+    "[controller]\ngain = -1",
+    "[controller]\ntd = 7",
+    "[sampling]\nsample_time = 0",
+    "[sampling]\ndelay_samples = 2",
+    "[simulation]\nduration = inf",
+    "[frequency]\nfmin = 100.0\nfmax = 10.0",
+    "[frequency]\npoints = 1",
+    "[output]\njson = \"yes\"",
+    "[beam\nlength = 0.5",
+]
+
+#: command lines that must exit with code 2 (one line on stderr, no traceback)
+CLI_CASES = [
+    ["modes", "-N", "0"],
+    ["modes", "--length", "-1"],
+    ["modes", "--mass-model", "uniferm"],
+    ["modes", "--stiffness-factor", "big"],
+    ["modes", "--count", "9"],
+    ["modes", "--config", "missing.toml"],
+    ["modes", "--csv", "no/such/folder/out.csv"],
+    ["config", "--template", "--show"],
+]
+
+
+def api_rows():
+    rows = []
+    for text, call in _api_cases():
+        try:
+            call()
+        except ValueError as exc:
+            rows.append((text, str(exc)))
+        else:  # pragma: no cover - a regression; the test reports it
+            rows.append((text, "NO ERROR"))
+    return rows
+
+
+def study_rows():
+    import tomllib
+
+    from beamavc.config import study_from_dict
+
+    rows = []
+    for text in STUDY_CASES:
+        try:
+            study_from_dict(tomllib.loads(text))
+        except tomllib.TOMLDecodeError as exc:
+            rows.append((text, f"FILE: invalid TOML: {str(exc).splitlines()[0]}"))
+        except ValueError as exc:
+            rows.append((text, str(exc)))
+        else:  # pragma: no cover
+            rows.append((text, "NO ERROR"))
+    return rows
+
+
+def cli_rows():
+    from beamavc.cli import main
+
+    rows = []
+    for argv in CLI_CASES:
+        err = io.StringIO()
+        with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
+            try:
+                code = main(list(argv))
+            except SystemExit as exc:
+                code = exc.code
+        rows.append(("beamavc " + " ".join(argv), code, err.getvalue().strip()))
+    return rows
+
+
+def _cell(text: str) -> str:
+    return text.replace("|", "\\|").replace("\n", "<br>")
+
+
+def render() -> str:
+    out = ["# Bad inputs and their errors", "",
+           "Every entry below is tried by the test suite (`tests/test_config.py`); this page is",
+           "generated by `python docs/gen_bad_inputs.py` and a test fails when it is out of",
+           "date. In Python each raises `ValueError` with the message shown; the command line",
+           "prints `beamavc COMMAND: error: MESSAGE` on stderr and exits with code 2 (no",
+           "traceback). A study file given with `--config` gives the same message, prefixed",
+           "with the file name.", "",
+           "## Python API", "", "| call | ValueError message |", "| --- | --- |"]
+    out += [f"| `{_cell(a)}` | {_cell(b)} |" for a, b in api_rows()]
+    out += ["", "## Study files (`--config FILE`, `beamavc.config.load_study`)", "",
+            "| TOML | message |", "| --- | --- |"]
+    out += [f"| <code>{_cell(a)}</code> | {_cell(b)} |" for a, b in study_rows()]
+    out += ["", "## Command line", "", "| command | exit code | stderr |", "| --- | --- | --- |"]
+    out += [f"| `{_cell(a)}` | {c} | {_cell(e)} |" for a, c, e in cli_rows()]
+    return "\n".join(out) + "\n"
+
+
+if __name__ == "__main__":
+    import os
+
+    os.chdir(PAGE.parent)  # CLI cases refer to relative paths that must not exist
+    PAGE.write_text(render(), encoding="utf-8")
+    print(f"wrote {PAGE}", file=sys.stderr)
