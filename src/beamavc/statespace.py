@@ -25,7 +25,8 @@ import numpy as np
 
 from ._validation import check_choice, check_int, check_nodes
 
-__all__ = ["StateSpace", "plant", "transmission_zeros", "QUANTITIES", "quantity_order"]
+__all__ = ["StateSpace", "plant", "transmission_zeros", "QUANTITIES", "quantity_order",
+           "SecondOrderSystem", "second_order", "PoleZeroMap", "pole_zero_map"]
 
 QUANTITIES = ("displacement", "velocity", "acceleration")
 FORMS = ("modal", "physical")
@@ -199,28 +200,7 @@ def plant(model, actuator=1, sensor=None, quantity: str | int = "displacement",
         return StateSpace(A, B, C, D, modes=modes, damping_ratios=z, **meta)
     if n_modes is not None:
         raise ValueError("n_modes applies to form 'modal' only")
-    import scipy.linalg as sla
-
-    n = model.n_dof
-    M = _dense(model.mass_matrix)
-    K = _dense(model.stiffness_matrix)
-    Cd = _dense(model.damping_matrix)
-    Minv_K = sla.solve(M, K, assume_a="pos")
-    Minv_C = sla.solve(M, Cd, assume_a="pos")
-    F = np.zeros((n, len(qi)))
-    F[qi, np.arange(len(qi))] = 1.0
-    Minv_F = sla.solve(M, F, assume_a="pos")
-    A = np.block([[np.zeros((n, n)), np.eye(n)], [-Minv_K, -Minv_C]])
-    B = np.vstack([np.zeros((n, len(qi))), Minv_F])
-    S = np.zeros((len(ri), n))
-    S[np.arange(len(ri)), ri] = 1.0
-    if k == 0:
-        C, D = np.hstack([S, np.zeros_like(S)]), np.zeros((len(ri), len(qi)))
-    elif k == 1:
-        C, D = np.hstack([np.zeros_like(S), S]), np.zeros((len(ri), len(qi)))
-    else:
-        C, D = S @ A[n:, :], S @ Minv_F
-    return StateSpace(A, B, C, D, **meta)
+    return second_order(model, q_nodes, r_nodes, k).to_state_space()
 
 
 def transmission_zeros(system: StateSpace, tol: float = 1e-9) -> np.ndarray:
@@ -254,3 +234,326 @@ def transmission_zeros(system: StateSpace, tol: float = 1e-9) -> np.ndarray:
 
 def _dense(a) -> np.ndarray:
     return a.toarray() if hasattr(a, "toarray") else np.asarray(a)
+
+
+# ----------------------------------------------------------- second-order form
+def _band_width(a) -> int:
+    """Largest |i - j| over the non-zero entries of a (sparse or dense) matrix."""
+    if hasattr(a, "tocoo"):
+        c = a.tocoo()
+        return int(np.abs(c.row - c.col).max()) if c.nnz else 0
+    i, j = np.nonzero(np.asarray(a))
+    return int(np.abs(i - j).max()) if i.size else 0
+
+
+def _to_band(a, b: int, dtype=float) -> np.ndarray:
+    """LAPACK band storage ``ab[b + i - j, j] = a[i, j]`` (scipy's solve_banded)."""
+    n = a.shape[0]
+    ab = np.zeros((2 * b + 1, n), dtype=dtype)
+    if hasattr(a, "tocoo"):
+        c = a.tocoo()
+        c.sum_duplicates()
+        ab[b + c.row - c.col, c.col] = np.asarray(c.data, dtype=dtype)
+    else:
+        a = np.asarray(a)
+        for d in range(-b, b + 1):        # d = j - i
+            ab[b - d, max(d, 0):n + min(d, 0)] = np.diagonal(a, d)
+    return ab
+
+
+def _band_matvec(ab: np.ndarray, b: int, y: np.ndarray) -> np.ndarray:
+    """``A @ y`` for band storage ab and y of shape (F, n, m) (any dtype)."""
+    n = ab.shape[1]
+    out = np.zeros(np.broadcast_shapes(y.shape), dtype=np.result_type(ab, y))
+    for d in range(-b, b + 1):
+        c = ab[b - d]
+        if d >= 0:
+            out[:, :n - d] += c[d:][None, :, None] * y[:, d:]
+        else:
+            out[:, -d:] += c[:n + d][None, :, None] * y[:, :n + d]
+    return out
+
+
+@dataclass(frozen=True, eq=False)
+class SecondOrderSystem:
+    """The mechanical (second-order) form M y'' + C y' + K y = B_f u, z = s^k S y.
+
+    Attributes
+    ----------
+    mass, damping, stiffness : sparse matrix or ndarray
+        M [kg], C [N s/m], K [N/m] of eq. 16 (as the model stores them).
+    input_matrix : ndarray, shape (n_dof, m)
+        Force distribution B_f (unit entries at the actuator dofs) [-].
+    output_matrix : ndarray, shape (p, n_dof)
+        Sensor selection S (unit entries at the sensor dofs) [-].
+    quantity : str
+        Output quantity s^k S y: 'displacement', 'velocity' or 'acceleration'.
+    input_nodes, output_nodes : tuple of int
+        1-based actuator and sensor nodes.
+    stiffness_exact : tuple (scale, pattern) or None
+        When known, K = scale * pattern with an exactly representable
+        (integer) pattern; used for the extended-precision residual of
+        :meth:`frequency_response`.
+    rayleigh : tuple (alpha, beta) or None
+        When C = alpha M + beta K (Rayleigh damping).
+    """
+
+    mass: object
+    damping: object
+    stiffness: object
+    input_matrix: np.ndarray
+    output_matrix: np.ndarray
+    quantity: str = "displacement"
+    input_nodes: tuple[int, ...] = ()
+    output_nodes: tuple[int, ...] = ()
+    stiffness_exact: tuple | None = field(default=None, repr=False)
+    rayleigh: tuple | None = field(default=None, repr=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "input_matrix", _ro(np.atleast_2d(self.input_matrix)))
+        object.__setattr__(self, "output_matrix", _ro(np.atleast_2d(self.output_matrix)))
+        object.__setattr__(self, "quantity", QUANTITIES[quantity_order(self.quantity)])
+        n = self.mass.shape[0]
+        if self.input_matrix.shape[0] != n or self.output_matrix.shape[1] != n:
+            raise ValueError(f"inconsistent shapes: M {self.mass.shape}, B_f "
+                             f"{self.input_matrix.shape}, S {self.output_matrix.shape}")
+
+    @property
+    def n_dof(self) -> int:
+        return self.mass.shape[0]
+
+    @property
+    def n_inputs(self) -> int:
+        return self.input_matrix.shape[1]
+
+    @property
+    def n_outputs(self) -> int:
+        return self.output_matrix.shape[0]
+
+    def dynamic_stiffness(self, omega: float):
+        """Z(j omega) = K + j omega C - omega^2 M (same storage as the model's) [N/m]."""
+        w = float(omega)
+        return self.stiffness + (1j * w) * self.damping - (w * w) * self.mass
+
+    def frequency_response(self, omega, refine: int = 1) -> np.ndarray:
+        """``(j omega)^k S Z(j omega)^-1 B_f`` by a direct solve per frequency.
+
+        Banded LU (LAPACK gbsv through ``scipy.linalg.solve_banded``) when the
+        matrices are banded, dense LU otherwise; then ``refine`` steps of
+        iterative refinement with the residual ``B_f - Z Y`` computed in
+        extended precision (numpy longdouble, with K = scale * pattern when
+        known). K has cond ~ N^4 (1e9 at N = 200); one step brings the
+        low-frequency error from ~ eps cond(K) down to ~ eps.
+
+        Parameters
+        ----------
+        omega : array_like
+            Angular frequencies [rad/s], >= 0.
+        refine : int
+            Refinement steps (0 = plain LU).
+
+        Returns
+        -------
+        ndarray, shape (F, p, m), complex
+            SI units of the quantity per newton.
+
+        Notes
+        -----
+        Eq. 16-17: Y = (K + j omega C - omega^2 M)^-1 F, exp(+j omega t).
+        """
+        import scipy.linalg as sla
+
+        w = np.atleast_1d(np.asarray(omega, dtype=float)).ravel()
+        n = self.n_dof
+        Bf = np.asarray(self.input_matrix, dtype=float)
+        bw = max(_band_width(a) for a in (self.mass, self.damping, self.stiffness))
+        banded = bw < max(4, n // 4)
+        b = bw if banded else n - 1
+        Kb, Cb, Mb = (_to_band(a, b) for a in (self.stiffness, self.damping, self.mass)) \
+            if banded else (_dense(a) for a in (self.stiffness, self.damping, self.mass))
+
+        def solve(rhs):                       # rhs (F, n, m) complex -> Z^-1 rhs
+            out = np.empty(rhs.shape, dtype=complex)
+            for i, wi in enumerate(w):
+                Z = Kb + (1j * wi) * Cb - (wi * wi) * Mb
+                if banded:
+                    out[i] = sla.solve_banded((b, b), Z, rhs[i], check_finite=False)
+                else:
+                    out[i] = np.linalg.solve(Z, rhs[i])
+            return out
+
+        rhs = np.broadcast_to(Bf.astype(complex), (w.size,) + Bf.shape)
+        Y = solve(rhs)
+        if refine:
+            ld = np.longdouble
+            if self.stiffness_exact is not None:
+                scale, pattern = self.stiffness_exact
+                Kl = ld(scale) * (_to_band(pattern, b, ld) if banded
+                                  else _dense(pattern).astype(ld))
+            else:
+                Kl = Kb.astype(ld)
+            Ml = Mb.astype(ld)
+            Cl = ld(self.rayleigh[0]) * Ml + ld(self.rayleigh[1]) * Kl \
+                if self.rayleigh is not None else Cb.astype(ld)
+            wl = w.astype(ld)[:, None, None]
+            for _ in range(int(refine)):
+                Yl = Y.astype(np.clongdouble)
+                if banded:
+                    KY, CY, MY = (_band_matvec(a, b, Yl) for a in (Kl, Cl, Ml))
+                else:
+                    KY, CY, MY = (np.matmul(a, Yl) for a in (Kl, Cl, Ml))
+                r = Bf.astype(ld)[None] - (KY + 1j * wl * CY - wl * wl * MY)
+                Y = Y + solve(r.astype(complex))
+        G = np.einsum("pn,fnm->fpm", self.output_matrix, Y)
+        k = quantity_order(self.quantity)
+        return G * ((1j * w) ** k)[:, None, None] if k else G
+
+    def to_state_space(self) -> StateSpace:
+        """First-order form of eq. 25 (states [y, y'], dense)."""
+        import scipy.linalg as sla
+
+        n = self.n_dof
+        M, K, Cd = _dense(self.mass), _dense(self.stiffness), _dense(self.damping)
+        Minv_K = sla.solve(M, K, assume_a="pos")
+        Minv_C = sla.solve(M, Cd, assume_a="pos")
+        Minv_F = sla.solve(M, self.input_matrix, assume_a="pos")
+        S = np.asarray(self.output_matrix)
+        m, p = self.n_inputs, self.n_outputs
+        A = np.block([[np.zeros((n, n)), np.eye(n)], [-Minv_K, -Minv_C]])
+        B = np.vstack([np.zeros((n, m)), Minv_F])
+        k = quantity_order(self.quantity)
+        if k == 0:
+            C, D = np.hstack([S, np.zeros_like(S)]), np.zeros((p, m))
+        elif k == 1:
+            C, D = np.hstack([np.zeros_like(S), S]), np.zeros((p, m))
+        else:
+            C, D = S @ A[n:, :], S @ Minv_F
+        return StateSpace(A, B, C, D, input_nodes=self.input_nodes,
+                          output_nodes=self.output_nodes, quantity=self.quantity)
+
+    def poles(self) -> np.ndarray:
+        """Roots of det(M s^2 + C s + K) [rad/s] (eigenvalues of the first-order form)."""
+        return self.to_state_space().poles()
+
+
+def second_order(model, actuator=1, sensor=None,
+                 quantity: str | int = "displacement") -> SecondOrderSystem:
+    """The mechanical form of the beam with actuator and sensor selection.
+
+    Parameters
+    ----------
+    model : LumpedBeam or FE model
+    actuator, sensor : int or sequence of int
+        1-based nodes (default actuator 1, sensor N).
+    quantity : {'displacement', 'velocity', 'acceleration'} or {0, 1, 2}
+
+    Returns
+    -------
+    SecondOrderSystem
+    """
+    from .damping import RayleighDamping
+
+    n_nodes = model.n_nodes
+    q_nodes = check_nodes("actuator", actuator, n_nodes)
+    r_nodes = check_nodes("sensor", n_nodes if sensor is None else sensor, n_nodes)
+    k = quantity_order(quantity)
+    n = model.n_dof
+    F = np.zeros((n, len(q_nodes)))
+    F[[model.dof(q) for q in q_nodes], np.arange(len(q_nodes))] = 1.0
+    S = np.zeros((len(r_nodes), n))
+    S[np.arange(len(r_nodes)), [model.dof(r) for r in r_nodes]] = 1.0
+    exact = None
+    if hasattr(model, "curvature_matrix") and hasattr(model, "joint_stiffness") \
+            and hasattr(model, "element_length"):
+        D = model.curvature_matrix                 # lumped model: K = K_delta/dL^2 D^T D
+        if D.shape == (n, n):
+            exact = (model.joint_stiffness / model.element_length ** 2, (D.T @ D).tocsr())
+    ray = (model.damping.alpha, model.damping.beta) \
+        if isinstance(model.damping, RayleighDamping) else None
+    return SecondOrderSystem(model.mass_matrix, model.damping_matrix, model.stiffness_matrix,
+                             F, S, QUANTITIES[k], q_nodes, r_nodes, exact, ray)
+
+
+# ------------------------------------------------------------- poles and zeros
+@dataclass(frozen=True, eq=False)
+class PoleZeroMap:
+    """Poles and transmission zeros of a SISO plant and what they say.
+
+    Attributes
+    ----------
+    poles, zeros : ndarray, complex
+        Sorted by modulus [rad/s].
+    rhp_zeros : ndarray
+        Zeros with Re z > tol |z| (right half plane).
+    minimum_phase : bool
+        No zero in the right half plane.
+    interlaced : bool
+        Poles and the zeros off the origin alternate along the imaginary axis,
+        starting with a pole: |p_1| < |z_1| < |p_2| < ... with every such zero
+        complex in the closed left half plane (the collocated signature).
+    zeros_at_origin : int
+        Zeros at s = 0 (one per time derivative of the output).
+    """
+
+    poles: np.ndarray
+    zeros: np.ndarray
+    rhp_zeros: np.ndarray
+    minimum_phase: bool
+    interlaced: bool
+    zeros_at_origin: int
+
+    @property
+    def relative_degree(self) -> int:
+        """Number of poles minus number of finite zeros."""
+        return self.poles.size - self.zeros.size
+
+
+def pole_zero_map(system: StateSpace, tol: float = 1e-7) -> PoleZeroMap:
+    """Poles, transmission zeros, minimum phase and interlacing of a SISO plant.
+
+    Parameters
+    ----------
+    system : StateSpace
+        Continuous, one input and one output (e.g. ``plant(model, q, r, k)``).
+    tol : float
+        Relative tolerance: a zero counts as in the right half plane when
+        ``Re z > tol |z|``, as at the origin when ``|z| < tol |p|_max``.
+
+    Notes
+    -----
+    For the undamped beam the collocated transfer function H_qq has
+    imaginary poles and zeros that alternate (Preumont's interlacing
+    property); non-collocated pairs such as H_{N,1} lose it, and may acquire
+    zeros in the right half plane.
+    """
+    if system.n_inputs != 1 or system.n_outputs != 1:
+        raise ValueError(f"pole_zero_map needs a SISO system, got {system.n_outputs} outputs "
+                         f"x {system.n_inputs} inputs")
+    if system.is_discrete:
+        raise ValueError("pole_zero_map needs a continuous system, got dt = "
+                         f"{system.dt!r}")
+    p = system.poles()
+    z = transmission_zeros(system)
+    p = p[np.argsort(np.abs(p), kind="stable")]
+    z = z[np.argsort(np.abs(z), kind="stable")]
+    scale = float(np.abs(p).max()) if p.size else 1.0
+    origin = np.abs(z) < tol * scale
+    rhp = z[(~origin) & (z.real > tol * np.abs(z))]
+    zo = z[~origin]
+    pu = p[p.imag > 0]
+    zu = zo[zo.imag > 0]
+    interlaced = False
+    if pu.size and zo.size == 2 * zu.size and np.all(zu.real <= tol * np.abs(zu)) \
+            and zu.size in (pu.size - 1, pu.size):
+        merged = np.concatenate([np.abs(pu), np.abs(zu)])
+        kind = np.concatenate([np.zeros(pu.size), np.ones(zu.size)])[np.argsort(merged,
+                                                                              kind="stable")]
+        interlaced = bool(np.all(kind[0::2] == 0) and np.all(kind[1::2] == 1))
+    return PoleZeroMap(_ro_c(p), _ro_c(z), _ro_c(rhp), rhp.size == 0, interlaced,
+                       int(origin.sum()))
+
+
+def _ro_c(a) -> np.ndarray:
+    a = np.array(a, dtype=complex)
+    a.flags.writeable = False
+    return a

@@ -1,0 +1,406 @@
+"""Receptance and transfer functions of the beam (eq. 17, 19 and 24).
+
+The receptance H_rq(j omega) relates a harmonic force F_q exp(j omega t) on
+node q to the displacement Y_r of node r (convention exp(+j omega t), as in
+the paper). Two independent evaluations:
+
+* ``method='modal'`` (default), modal superposition with the damped modal
+  form of eq. 24::
+
+      H_rq(j omega) = sum_n k_n / (omega_n^2 + 2 j zeta_n omega_n omega - omega^2),
+      k_n = v_{r,n} v_{q,n}
+
+  (mass-normalised shapes, eq. 18). Optionally truncated to the lowest m
+  modes, with the static residual ``K^-1 - sum_{n<=m} v_n v_n^T / omega_n^2``
+  added back (exact K^-1 from ``model.flexibility``).
+* ``method='direct'``: one banded solve of the dynamic stiffness
+  ``(K + j omega C - omega^2 M) Y = F`` per frequency (eq. 16-17), followed by
+  one step of iterative refinement with the residual in extended precision,
+  so the result is accurate although cond(K) ~ N^4.
+
+Velocity and acceleration responses are ``(j omega)^k`` times the receptance
+(k = 1, 2; section 3.1): mobility and accelerance.
+
+Notes
+-----
+Eq. 24 as printed, ``omega_n^2 + 2 zeta_n omega_n - omega^2``, lacks the
+factor ``j omega`` of the damping term (it is not even dimensionally
+consistent); the modal equation ``q'' + 2 zeta omega_n q' + omega_n^2 q = f``
+gives the form used here.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ._validation import check_choice, check_int, check_nodes, check_positive
+from .statespace import QUANTITIES, quantity_order
+
+__all__ = ["FrequencyResponse", "frequency_response", "receptance_matrix", "frequency_grid",
+           "METHODS", "UNITS"]
+
+METHODS = ("modal", "direct")
+#: SI unit of each response quantity per newton of force
+UNITS = {"displacement": "m/N", "velocity": "(m/s)/N", "acceleration": "(m/s^2)/N"}
+
+
+def _ro(a: np.ndarray) -> np.ndarray:
+    a = np.array(a, order="C")
+    a.flags.writeable = False
+    return a
+
+
+@dataclass(frozen=True, eq=False)
+class FrequencyResponse:
+    """A SISO frequency response from a force on one node to one sensor.
+
+    Attributes
+    ----------
+    omega : ndarray, shape (F,)
+        Angular frequencies [rad/s].
+    response : ndarray, shape (F,), complex
+        ``(j omega)^k H_{sensor, actuator}(j omega)`` in SI units per newton:
+        [m/N], [(m/s)/N] or [(m/s^2)/N] for k = 0, 1, 2.
+    quantity : str
+        'displacement', 'velocity' or 'acceleration'.
+    actuator, sensor : int
+        1-based nodes q (force) and r (measurement).
+    method : str
+        'modal' or 'direct'.
+    n_modes : int or None
+        Number of modes kept by the modal sum (None for 'direct').
+    residual : bool
+        Whether the static residual of the omitted modes was added.
+    natural_frequencies : ndarray
+        omega_n of the model's modes [rad/s] (for marking resonances).
+    damping_ratios : ndarray
+        zeta_n of those modes [-].
+    label : str
+        Legend text.
+    model : dict
+        ``model.describe()`` of the model (metadata).
+    """
+
+    omega: np.ndarray
+    response: np.ndarray
+    quantity: str
+    actuator: int
+    sensor: int
+    method: str = "modal"
+    n_modes: int | None = None
+    residual: bool = False
+    natural_frequencies: np.ndarray = field(default_factory=lambda: np.zeros(0), repr=False)
+    damping_ratios: np.ndarray = field(default_factory=lambda: np.zeros(0), repr=False)
+    label: str = ""
+    model: dict = field(default_factory=dict, repr=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "omega", _ro(np.asarray(self.omega, dtype=float)))
+        object.__setattr__(self, "response", _ro(np.asarray(self.response, dtype=complex)))
+        object.__setattr__(self, "natural_frequencies",
+                           _ro(np.asarray(self.natural_frequencies, dtype=float)))
+        object.__setattr__(self, "damping_ratios",
+                           _ro(np.asarray(self.damping_ratios, dtype=float)))
+
+    @property
+    def frequency_hz(self) -> np.ndarray:
+        """Frequencies f = omega / (2 pi) [Hz]."""
+        return self.omega / (2.0 * math.pi)
+
+    @property
+    def magnitude(self) -> np.ndarray:
+        """|response| in SI units of the quantity per newton (see :attr:`unit`)."""
+        return np.abs(self.response)
+
+    @property
+    def magnitude_db(self) -> np.ndarray:
+        """20 log10 |response| [dB re 1 SI unit per newton]."""
+        with np.errstate(divide="ignore"):
+            return 20.0 * np.log10(self.magnitude)
+
+    @property
+    def phase_deg(self) -> np.ndarray:
+        """Phase [deg], unwrapped along increasing frequency.
+
+        The point of lowest frequency lies in (-180, 180]; the others follow
+        continuously (standard for Bode plots).
+        """
+        order = np.argsort(self.omega, kind="stable")
+        ph = np.empty(self.omega.size)
+        ph[order] = np.unwrap(np.angle(self.response[order]))
+        return np.degrees(ph)
+
+    @property
+    def unit(self) -> str:
+        """SI unit of :attr:`magnitude`, e.g. '(m/s)/N'."""
+        return UNITS[self.quantity]
+
+    @property
+    def natural_frequencies_hz(self) -> np.ndarray:
+        """f_n [Hz] of the model's modes."""
+        return self.natural_frequencies / (2.0 * math.pi)
+
+    def peaks(self) -> list[tuple[float, float]]:
+        """Local maxima of the magnitude: ``[(frequency [Hz], magnitude [SI/N]), ...]``.
+
+        Interior points of the (sorted) grid larger than both neighbours.
+        """
+        order = np.argsort(self.omega, kind="stable")
+        f, m = self.frequency_hz[order], self.magnitude[order]
+        idx = np.flatnonzero((m[1:-1] > m[:-2]) & (m[1:-1] >= m[2:])) + 1
+        return [(float(f[i]), float(m[i])) for i in idx]
+
+    def to_dict(self) -> dict:
+        """Plain data for JSON output (lists of floats)."""
+        return {
+            "frequency_hz": self.frequency_hz.tolist(),
+            "magnitude": self.magnitude.tolist(),
+            "phase_deg": self.phase_deg.tolist(),
+            "real": self.response.real.tolist(),
+            "imag": self.response.imag.tolist(),
+            "unit": self.unit,
+            "actuator": self.actuator,
+            "sensor": self.sensor,
+            "quantity": self.quantity,
+            "method": self.method,
+            "n_modes": self.n_modes,
+            "residual": self.residual,
+            "natural_frequencies_hz": self.natural_frequencies_hz.tolist(),
+            "damping_ratios": self.damping_ratios.tolist(),
+        }
+
+    def plot(self, ax=None, **kwargs):
+        """Bode plot (magnitude in dB and phase); see :func:`beamavc.plots.frf.plot_bode`."""
+        from .plots.frf import plot_bode
+
+        return plot_bode(self, ax=ax, **kwargs)
+
+
+# ---------------------------------------------------------------- frequency grid
+def frequency_grid(omega_min: float, omega_max: float, points: int = 1000, *,
+                   model=None, natural_frequencies=None, damping_ratios=None,
+                   resonance_share: float = 0.5, min_width: float = 1e-3) -> np.ndarray:
+    """Frequencies that resolve every lightly damped resonance [rad/s].
+
+    A log-uniform grid is blended with one Cauchy (Lorentzian) density in
+    log-frequency per resonance, centred on ln omega_n with scale zeta_n, the
+    relative half-power half-width of the peak. The grid is the inverse of the
+    blended cumulative distribution at ``points`` equally spaced levels, so it
+    is strictly increasing, includes both ends and puts about a quarter of each
+    resonance's share inside its half-power band: peaks are not missed and
+    their level is sampled to a fraction of a percent.
+
+    Parameters
+    ----------
+    omega_min, omega_max : float
+        Range [rad/s], 0 < omega_min < omega_max.
+    points : int
+        Number of frequencies (>= 2).
+    model : LumpedBeam or FE model, optional
+        Take the resonances (omega_n, zeta_n) from its modes.
+    natural_frequencies : array_like, optional
+        omega_n [rad/s] (instead of ``model``).
+    damping_ratios : float or array_like, optional
+        zeta_n [-] of those resonances; default 0.01.
+    resonance_share : float
+        Fraction of the points given to the resonances (0..1), default 0.5.
+    min_width : float
+        Lower bound on the relative width used for a resonance (undamped
+        modes) [-].
+
+    Returns
+    -------
+    ndarray, shape (points,)
+        Strictly increasing angular frequencies [rad/s].
+    """
+    w0 = check_positive("omega_min", omega_min, "rad/s")
+    w1 = check_positive("omega_max", omega_max, "rad/s")
+    if not w1 > w0:
+        raise ValueError(f"omega_max must be > omega_min = {w0:g} rad/s, got {w1:g}")
+    points = check_int("points", points, 2)
+    if not 0.0 <= resonance_share < 1.0:
+        raise ValueError(f"resonance_share must be in [0, 1), got {resonance_share!r}")
+    if model is not None:
+        modes = model.modes()
+        wn, zn = modes.omega, model.damping.ratios(modes.omega)
+    elif natural_frequencies is not None:
+        wn = np.atleast_1d(np.asarray(natural_frequencies, dtype=float))
+        zn = np.broadcast_to(np.asarray(0.01 if damping_ratios is None else damping_ratios,
+                                        dtype=float), wn.shape)
+    else:
+        wn = zn = np.zeros(0)
+    x0, x1 = math.log(w0), math.log(w1)
+    gam = np.clip(np.asarray(zn, dtype=float), min_width, 0.3)
+    keep = (wn > 0) & (np.log(np.where(wn > 0, wn, 1.0)) > x0 - 3 * gam) \
+        & (np.log(np.where(wn > 0, wn, 1.0)) < x1 + 3 * gam)
+    xn, gam = np.log(wn[keep]), gam[keep]
+    share = resonance_share if xn.size else 0.0
+    lo = np.arctan((x0 - xn) / gam)
+    span = np.arctan((x1 - xn) / gam) - lo
+
+    def cdf(x):
+        base = (1.0 - share) * (x - x0) / (x1 - x0)
+        if not xn.size:
+            return base
+        res = (np.arctan((x[:, None] - xn) / gam) - lo) / span
+        return base + share * res.mean(axis=1)
+
+    u = np.linspace(0.0, 1.0, points)
+    a, b = np.full(points, x0), np.full(points, x1)
+    for _ in range(64):   # bisection: the CDF is strictly increasing
+        mid = 0.5 * (a + b)
+        below = cdf(mid) < u
+        a, b = np.where(below, mid, a), np.where(below, b, mid)
+    x = 0.5 * (a + b)
+    x[0], x[-1] = x0, x1
+    w = np.exp(x)
+    w[0], w[-1] = w0, w1
+    return np.maximum.accumulate(w)
+
+
+# ---------------------------------------------------------------- receptance
+def _omega(omega) -> np.ndarray:
+    w = np.atleast_1d(np.asarray(omega, dtype=float)).ravel()
+    if w.size == 0:
+        raise ValueError("omega must hold at least one frequency, got none")
+    bad = ~np.isfinite(w) | (w < 0)
+    if bad.any():
+        raise ValueError(f"omega must be finite and >= 0 rad/s, got {w[bad][0]!r}")
+    return w
+
+
+def receptance_matrix(model, omega, actuators=None, sensors=None,
+                      quantity: str | int = "displacement", method: str = "modal",
+                      n_modes: int | None = None, residual: bool = False) -> np.ndarray:
+    """Transfer matrix ``(j omega)^k H_rq(j omega)`` for sensor nodes r, actuator nodes q.
+
+    Parameters
+    ----------
+    model : LumpedBeam or FE model
+        The structure with its (proportional) damping.
+    omega : array_like
+        Angular frequencies [rad/s], >= 0.
+    actuators, sensors : int or sequence of int, optional
+        1-based nodes q and r; default all nodes 1..N.
+    quantity : {'displacement', 'velocity', 'acceleration'} or {0, 1, 2}
+        Output quantity (s^k, section 3.1).
+    method : {'modal', 'direct'}
+        Modal superposition (eq. 24) or direct solve of eq. 16-17.
+    n_modes : int, optional
+        ``method='modal'``: keep the lowest ``n_modes`` modes (default all).
+    residual : bool
+        ``method='modal'``: add the static residual of the omitted modes.
+
+    Returns
+    -------
+    ndarray, shape (F, p, m), complex
+        [m/N], [(m/s)/N] or [(m/s^2)/N].
+
+    Notes
+    -----
+    Eq. 17, 19 and 24 (with the damping term ``2 j zeta_n omega_n omega``).
+    The damping must be proportional (Rayleigh or modal) for the modal sum to
+    be exact; the direct solve takes the damping matrix as it is.
+    """
+    w = _omega(omega)
+    n = model.n_nodes
+    q_nodes = check_nodes("actuator", range(1, n + 1) if actuators is None else actuators, n)
+    r_nodes = check_nodes("sensor", range(1, n + 1) if sensors is None else sensors, n)
+    k = quantity_order(quantity)
+    method = check_choice("method", method, METHODS)
+    qi = np.array([model.dof(q) for q in q_nodes])
+    ri = np.array([model.dof(r) for r in r_nodes])
+    if method == "direct":
+        if n_modes is not None or residual:
+            raise ValueError("n_modes and residual apply to method 'modal' only")
+        from .statespace import second_order
+
+        H = second_order(model, q_nodes, r_nodes, "displacement").frequency_response(w)
+    else:
+        H = _modal_receptance(model, w, qi, ri, n_modes, residual)
+    if k:
+        H = H * ((1j * w) ** k)[:, None, None]
+    return H
+
+
+def _modal_receptance(model, w, qi, ri, n_modes, residual) -> np.ndarray:
+    N = model.n_dof
+    m = N if n_modes is None else check_int("n_modes", n_modes, 1, N)
+    modes = model.modes(m)
+    wn = modes.omega
+    zn = np.asarray(model.damping.ratios(wn), dtype=float)
+    Vq, Vr = modes.shapes[qi, :], modes.shapes[ri, :]
+    consts = Vr[:, None, :] * Vq[None, :, :]                      # (p, m_in, modes)
+    denom = (wn ** 2)[None, :] - (w ** 2)[:, None] + 2j * (zn * wn)[None, :] * w[:, None]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        G = 1.0 / denom                                           # (F, modes)
+    H = (G @ consts.reshape(-1, wn.size).T).reshape(w.size, len(ri), len(qi))
+    if residual and m < N:
+        loads = np.zeros((N, len(qi)))
+        loads[qi, np.arange(len(qi))] = 1.0
+        flex = model.flexibility(loads)[ri, :]                    # exact K^-1 (p, m_in)
+        R = flex - (consts / wn ** 2).sum(axis=-1)
+        H = H + R[None, :, :]
+    return H
+
+
+def frequency_response(model, omega=None, actuator: int = 1, sensor: int | None = None,
+                       quantity: str | int = "displacement", method: str = "modal",
+                       n_modes: int | None = None, residual: bool = False,
+                       label: str | None = None) -> FrequencyResponse:
+    """SISO frequency response ``(j omega)^k H_{r,q}(j omega)`` of the beam.
+
+    Parameters
+    ----------
+    model : LumpedBeam or FE model
+    omega : array_like, optional
+        Angular frequencies [rad/s]; default: :func:`frequency_grid` with 2000
+        points from omega_1 / 10 to 1.5 omega_max of the modes kept.
+    actuator : int
+        Node q of the force (1 = next to the clamp), default 1.
+    sensor : int, optional
+        Node r of the sensor, default N (the free end).
+    quantity : {'displacement', 'velocity', 'acceleration'} or {0, 1, 2}
+        Output quantity; 'velocity' gives the j omega H_{N,1} of Fig. 5.
+    method, n_modes, residual
+        See :func:`receptance_matrix`.
+    label : str, optional
+        Legend text (default describes N, mass model, nodes).
+
+    Returns
+    -------
+    FrequencyResponse
+
+    Examples
+    --------
+    >>> from beamavc import LumpedBeam
+    >>> r = frequency_response(LumpedBeam(), [0.0], quantity="displacement")
+    >>> float(r.response.real[0]) > 0          # static tip deflection per newton
+    True
+    """
+    n = model.n_nodes
+    sensor = n if sensor is None else sensor
+    (q,) = check_nodes("actuator", actuator, n)
+    (r,) = check_nodes("sensor", sensor, n)
+    k = quantity_order(quantity)
+    modes = model.modes(None if n_modes is None else check_int("n_modes", n_modes, 1,
+                                                               model.n_dof))
+    if omega is None:
+        omega = frequency_grid(modes.omega[0] / 10.0, 1.5 * modes.omega[-1], 2000,
+                               natural_frequencies=modes.omega,
+                               damping_ratios=model.damping.ratios(modes.omega))
+    w = _omega(omega)
+    H = receptance_matrix(model, w, q, r, k, method, n_modes, residual)[:, 0, 0]
+    if label is None:
+        desc = getattr(model, "mass_model", "")
+        label = f"N = {n}{', ' + desc if desc else ''}, H$_{{{r},{q}}}$"
+    describe = model.describe() if hasattr(model, "describe") else {}
+    return FrequencyResponse(
+        omega=w, response=H, quantity=QUANTITIES[k], actuator=q, sensor=r,
+        method=check_choice("method", method, METHODS),
+        n_modes=(modes.count if method == "modal" else None), residual=bool(residual),
+        natural_frequencies=modes.omega, damping_ratios=model.damping.ratios(modes.omega),
+        label=label, model=describe)
