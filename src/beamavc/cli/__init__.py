@@ -24,6 +24,7 @@ from .. import __version__
 COMMANDS = {
     "modes": "modes",
     "config": "config",
+    "convergence": "convergence",
 }
 
 

@@ -1,0 +1,148 @@
+"""Figures of the studies: convergence (log-log), placement heat maps, sweeps."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ._style import new_axes
+
+__all__ = ["plot_convergence", "plot_placement", "plot_spillover", "plot_sweep"]
+
+
+def plot_convergence(result, modes=(1,), reference: str = "euler-bernoulli", ax=None):
+    """|relative frequency error| vs N, log-log, one line per variant and mode.
+
+    Parameters
+    ----------
+    result : ConvergenceResult
+    modes : sequence of int
+        Mode numbers to draw (solid for the first, dashed, dotted, ... after).
+    reference : {'euler-bernoulli', 'rayleigh'}
+        Exact beam the errors are taken against.
+    ax : matplotlib Axes, optional
+
+    Returns
+    -------
+    Axes
+    """
+    ax = new_axes(ax)
+    styles = ["-", "--", ":", "-."]
+    n = result.n_elements
+    for j, mode in enumerate(modes):
+        for i, v in enumerate(result.variants):
+            e = np.abs(result.errors(v, reference)[:, mode - 1])
+            ok = np.isfinite(e) & (e > 0)
+            order = result.order(v, mode, reference)["order"]
+            label = f"{v} (p = {order:.2f})" if j == 0 else None
+            ax.loglog(n[ok], e[ok], styles[j % 4], color=f"C{i}", marker="o", ms=3,
+                      label=label)
+    if reference == "euler-bernoulli":
+        shift = abs(result.reference["rayleigh"][modes[0] - 1]
+                    / result.reference["euler-bernoulli"][modes[0] - 1] - 1)
+        ax.axhline(shift, color="0.5", lw=0.8, ls="--")
+        ax.annotate("rotary-inertia (Rayleigh) shift", (n[0], shift), fontsize=7,
+                    color="0.4", va="bottom")
+    ax.set_xlabel("number of elements N")
+    ax.set_ylabel(f"|f_N / f_ref - 1|, mode{'s' if len(modes) > 1 else ''} "
+                  + ", ".join(str(m) for m in modes))
+    ax.set_title("Convergence to the "
+                 + {"euler-bernoulli": "Euler-Bernoulli", "rayleigh": "Rayleigh"}[reference]
+                 + " beam")
+    ax.legend(loc="lower left")
+    return ax
+
+
+def plot_placement(result, quantity: str = "critical_gain", ax=None):
+    """Heat map over (actuator, sensor) positions of a placement study.
+
+    Parameters
+    ----------
+    result : PlacementResult
+    quantity : {'critical_gain', 'best_damping', 'best_gain'}
+    ax : matplotlib Axes, optional
+    """
+    import matplotlib.colors as mcolors
+
+    ax = new_axes(ax)
+    data = np.array(getattr(result, quantity), dtype=float)
+    xa, xs = result.actuator_positions, result.sensor_positions
+    shown = np.where(np.isfinite(data), data, np.nan)
+    positive = shown[np.isfinite(shown) & (shown > 0)]
+    norm = (mcolors.LogNorm(positive.min(), positive.max())
+            if quantity != "best_damping" and positive.size
+            and positive.max() > 10 * positive.min() else None)
+    mesh = ax.pcolormesh(_edges(xs), _edges(xa), shown, norm=norm, cmap="viridis",
+                         shading="flat")
+    if quantity == "critical_gain":
+        inf = ~np.isfinite(data)
+        for i, j in zip(*np.nonzero(inf)):
+            ax.text(xs[j], xa[i], "inf", ha="center", va="center", fontsize=6, color="w")
+    cb = ax.figure.colorbar(mesh, ax=ax)
+    cb.set_label({"critical_gain": "critical gain T_D,crit [N s/m]",
+                  "best_damping": "best minimum damping ratio [-]",
+                  "best_gain": "gain of best damping [N s/m]"}.get(quantity, quantity))
+    ax.set_xlabel("sensor position x [m]")
+    ax.set_ylabel("actuator position x [m]")
+    ax.set_title(f"{quantity.replace('_', ' ')} ({result.sensor_type} feedback)")
+    ax.grid(False)
+    return ax
+
+
+def _edges(x: np.ndarray) -> np.ndarray:
+    x = np.asarray(x, dtype=float)
+    if x.size == 1:
+        return np.array([x[0] - 0.5, x[0] + 0.5])
+    mid = (x[1:] + x[:-1]) / 2
+    return np.concatenate([[x[0] - (mid[0] - x[0])], mid, [x[-1] + (x[-1] - mid[-1])]])
+
+
+def plot_sweep(rows, x: str, y: str, color: str | None = None, ax=None):
+    """Scatter/line of one output of a sweep against a parameter.
+
+    Parameters
+    ----------
+    rows : list of dict
+        Tidy sweep records (``SweepResult.rows``).
+    x, y : str
+        Column names (parameter and output).
+    color : str, optional
+        Column that groups the points into coloured lines.
+    """
+    ax = new_axes(ax)
+    recs = [r for r in rows if r.get(y) is not None and r.get(x) is not None]
+    if color is None:
+        xs = np.array([float(r[x]) for r in recs])
+        ys = np.array([float(r[y]) for r in recs])
+        order = np.argsort(xs)
+        ax.plot(xs[order], ys[order], "o", ms=3)
+    else:
+        groups = sorted({r[color] for r in recs})
+        for i, g in enumerate(groups):
+            sel = [r for r in recs if r[color] == g]
+            xs = np.array([float(r[x]) for r in sel])
+            ys = np.array([float(r[y]) for r in sel])
+            order = np.argsort(xs)
+            ax.plot(xs[order], ys[order], "o-", ms=3, color=f"C{i % 10}",
+                    label=f"{color} = {g:g}" if isinstance(g, float) else f"{color} = {g}")
+        if len(groups) <= 12:
+            ax.legend()
+    ax.set_xlabel(x)
+    ax.set_ylabel(y)
+    return ax
+
+
+def plot_spillover(result, ax=None):
+    """Closed-loop poles of the design model and of each high-fidelity plant."""
+    ax = new_axes(ax)
+    markers = ["x", "o", "s", "^", "d"]
+    for i, (name, case) in enumerate(result.cases.items()):
+        p = np.asarray(case["poles"])
+        ax.plot(p.real, p.imag / (2 * np.pi), markers[i % 5], ms=5 if i == 0 else 4,
+                mfc="none", label=name)
+    ax.axvline(0, color="k", lw=0.8)
+    ax.set_xlabel("Re s [1/s]")
+    ax.set_ylabel("Im s / 2 pi [Hz]")
+    ax.set_ylim(bottom=0)
+    ax.set_title(f"Closed-loop poles, T_D = {result.gain:g} N s/m")
+    ax.legend()
+    return ax

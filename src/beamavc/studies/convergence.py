@@ -1,0 +1,271 @@
+"""Convergence of the lumped and FE models to the continuum as N grows.
+
+For every model variant and N on a grid, the relative error of the lowest
+natural frequencies against two exact references:
+
+* the Euler-Bernoulli continuum (eq. 14, :mod:`beamavc.continuum`), and
+* the Rayleigh beam (Euler-Bernoulli plus rotary inertia rho I), solved
+  exactly here by :func:`rayleigh_beam_frequencies`.
+
+Why two references: the 'uniform' lumped model (Fig. 1A) keeps the element
+rotary inertia dJ = dm (dL^2 + h^2) / 12. Its dL^2 part vanishes as N grows,
+but its h^2 part is the rotary inertia rho I dx of the cross-section, which
+does not: the model converges to a Rayleigh beam, not to Euler-Bernoulli.
+Its error against eq. 14 therefore levels off at the Rayleigh shift
+``omega_R / omega_EB - 1 ~ -(r^2 / 2 L^2) int phi'^2 dxi`` (r^2 = h^2/12,
+phi the unit-norm mode; -1.94e-5 for mode 1 of the specimen) while its error
+against the Rayleigh beam keeps falling. The 'concentrated' model (dJ = 0)
+converges to Euler-Bernoulli.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .._validation import check_choice, check_int
+from ..beam import Beam
+from ..continuum import natural_frequencies
+
+__all__ = [
+    "REFERENCES",
+    "VARIANTS",
+    "ConvergenceResult",
+    "build_variant",
+    "convergence_study",
+    "default_grid",
+    "rayleigh_beam_frequencies",
+]
+
+#: name -> (model, options); 'eta1' fixes the stiffness factor to 1.0
+VARIANTS = {
+    "lumped-uniform": ("lumped", {"mass_model": "uniform", "stiffness_factor": None}),
+    "lumped-uniform-eta1": ("lumped", {"mass_model": "uniform", "stiffness_factor": 1.0}),
+    "lumped-concentrated": ("lumped", {"mass_model": "concentrated", "stiffness_factor": None}),
+    "lumped-concentrated-eta1": ("lumped", {"mass_model": "concentrated",
+                                            "stiffness_factor": 1.0}),
+    "fe-consistent": ("fe", {"mass_model": "consistent"}),
+    "fe-lumped": ("fe", {"mass_model": "lumped"}),
+}
+REFERENCES = ("euler-bernoulli", "rayleigh")
+#: relative errors below this are round-off, not discretisation error
+ROUND_OFF = 1e-12
+
+
+def build_variant(variant: str, beam: Beam, n_elements: int):
+    """The model of ``variant`` (a key of :data:`VARIANTS`) with N elements, undamped."""
+    from ..damping import NO_DAMPING
+    from ..fem import FEBeam
+    from ..lumped import LumpedBeam
+
+    kind, opts = VARIANTS[check_choice("variant", variant, tuple(VARIANTS))]
+    cls = LumpedBeam if kind == "lumped" else FEBeam
+    return cls(beam, n_elements, damping=NO_DAMPING, **opts)
+
+
+def default_grid(elements_max: int = 1000, points: int = 16) -> np.ndarray:
+    """Logarithmic grid of element counts 1 .. ``elements_max`` (unique integers)."""
+    elements_max = check_int("elements_max", elements_max, 1)
+    points = check_int("points", points, 2)
+    return np.unique(np.round(np.logspace(0, math.log10(elements_max), points)).astype(int))
+
+
+def rayleigh_beam_frequencies(beam: Beam, count: int) -> np.ndarray:
+    """Exact natural frequencies of the clamped-free Rayleigh beam [rad/s].
+
+    Euler-Bernoulli plus the rotary inertia rho I of the cross-section:
+    ``EI W'''' + rho I omega^2 W'' - rho S omega^2 W = 0`` with
+    W(0) = W'(0) = 0, W''(L) = 0 and ``EI W'''(L) + rho I omega^2 W'(L) = 0``.
+    With W = A (cosh a x - cos b x) + B (sinh a x - (a/b) sin b x) the free-end
+    conditions give a 2 x 2 determinant in omega, solved by Brent's method
+    just below each Euler-Bernoulli root.
+
+    Parameters
+    ----------
+    beam : Beam
+    count : int
+        Number of lowest modes.
+    """
+    from scipy.optimize import brentq
+
+    count = check_int("count", count, 1)
+    EI, rA, L = beam.flexural_rigidity, beam.mass_per_length, beam.length
+    rI = beam.density * beam.second_moment_of_area
+
+    def det(w: float) -> float:
+        D = math.sqrt((rI * w * w) ** 2 + 4 * EI * rA * w * w)
+        a = math.sqrt((D - rI * w * w) / (2 * EI))
+        b = math.sqrt((D + rI * w * w) / (2 * EI))
+        aL, bL = a * L, b * L
+        # every entry divided by cosh(aL) (> 0) to avoid overflow
+        sh = math.tanh(aL)
+        ch = 1.0
+        c, s = math.cos(bL) / math.cosh(aL), math.sin(bL) / math.cosh(aL)
+        r1 = (a * a * ch + b * b * c, a * a * sh + a * b * s)                   # W''(L)
+        r2 = (EI * (a ** 3 * sh - b ** 3 * s) + rI * w * w * (a * sh + b * s),    # shear
+              EI * (a ** 3 * ch + a * b * b * c) + rI * w * w * (a * ch - a * c))
+        return r1[0] * r2[1] - r1[1] * r2[0]
+
+    out = []
+    for w in natural_frequencies(beam, count):
+        out.append(brentq(det, 0.7 * w, w * (1 + 1e-12), xtol=1e-15 * w, rtol=1e-15))
+    return np.array(out)
+
+
+def _fit_order(n: np.ndarray, err: np.ndarray, n_min: int) -> tuple[float, int, int]:
+    """Slope p of |err| ~ C N^-p on the asymptotic, above-round-off points."""
+    e = np.abs(err)
+    ok = np.isfinite(e) & (n >= n_min) & (e > ROUND_OFF)
+    if ok.sum() < 2:
+        return math.nan, 0, 0
+    slope = np.polyfit(np.log(n[ok]), np.log(e[ok]), 1)[0]
+    return float(-slope), int(n[ok].min()), int(n[ok].max())
+
+
+@dataclass(frozen=True, eq=False)
+class ConvergenceResult:
+    """Frequencies of each model variant on a grid of N, and their errors.
+
+    Attributes
+    ----------
+    beam : Beam
+    n_elements : ndarray of int, shape (g,)
+        The grid of element counts.
+    variants : tuple of str
+    omega : dict variant -> ndarray, shape (g, k)
+        Natural frequencies [rad/s]; NaN where a model has fewer than k modes.
+    reference : dict reference -> ndarray, shape (k,)
+        Exact frequencies [rad/s] of the Euler-Bernoulli and Rayleigh beams.
+    fit_min_elements : int
+        Smallest N used in the order fits (at least 10 x the mode number).
+    """
+
+    beam: Beam
+    n_elements: np.ndarray
+    variants: tuple[str, ...]
+    omega: dict
+    reference: dict
+    fit_min_elements: int = 10
+
+    @property
+    def n_modes(self) -> int:
+        return int(self.reference["euler-bernoulli"].size)
+
+    def errors(self, variant: str, reference: str = "euler-bernoulli") -> np.ndarray:
+        """Relative frequency errors omega / omega_ref - 1, shape (g, k) [-]."""
+        ref = self.reference[check_choice("reference", reference, REFERENCES)]
+        return self.omega[variant] / ref - 1.0
+
+    def order(self, variant: str, mode: int = 1, reference: str | None = None) -> dict:
+        """Observed order p of |error| ~ C N^-p, fitted on N >= fit_min_elements.
+
+        ``reference`` None means the variant's own limit: Rayleigh for the
+        'uniform' lumped models, Euler-Bernoulli for the rest.
+        """
+        mode = check_int("mode", mode, 1, self.n_modes)
+        if reference is None:
+            reference = "rayleigh" if "uniform" in variant else "euler-bernoulli"
+        err = self.errors(variant, reference)[:, mode - 1]
+        p, lo, hi = _fit_order(self.n_elements, err, max(self.fit_min_elements, 10 * mode))
+        return {"variant": variant, "mode": mode, "reference": reference, "order": p,
+                "fit_from": lo, "fit_to": hi}
+
+    def orders(self, mode: int = 1) -> list[dict]:
+        """:meth:`order` of every variant against its limit and against eq. 14."""
+        out = []
+        for v in self.variants:
+            own = self.order(v, mode)
+            eb = self.order(v, mode, "euler-bernoulli")
+            own["order_vs_euler_bernoulli"] = eb["order"]
+            own["plateau_vs_euler_bernoulli"] = (
+                float(self.reference["rayleigh"][mode - 1]
+                      / self.reference["euler-bernoulli"][mode - 1] - 1)
+                if "uniform" in v else 0.0)
+            out.append(own)
+        return out
+
+    def rows(self) -> list[list]:
+        """Tidy rows [variant, n_elements, mode, frequency_hz, error_eb, error_rayleigh]."""
+        out = []
+        for v in self.variants:
+            eb, ra = self.errors(v), self.errors(v, "rayleigh")
+            for i, n in enumerate(self.n_elements):
+                for k in range(self.n_modes):
+                    w = self.omega[v][i, k]
+                    if np.isfinite(w):
+                        out.append([v, int(n), k + 1, float(w / (2 * math.pi)),
+                                    float(eb[i, k]), float(ra[i, k])])
+        return out
+
+    def as_dict(self) -> dict:
+        """Plain data for JSON."""
+        return {
+            "beam": self.beam.as_dict(),
+            "n_elements": self.n_elements.tolist(),
+            "n_modes": self.n_modes,
+            "reference_hz": {k: (v / (2 * math.pi)).tolist() for k, v in self.reference.items()},
+            "frequencies_hz": {v: np.where(np.isfinite(w), w / (2 * math.pi), np.nan).tolist()
+                               for v, w in self.omega.items()},
+            "orders": {f"mode_{m}": self.orders(m) for m in range(1, self.n_modes + 1)},
+        }
+
+    def plot(self, ax=None, **kw):
+        """Log-log error plot; see :func:`beamavc.plots.studies.plot_convergence`."""
+        from ..plots.studies import plot_convergence
+
+        return plot_convergence(self, ax=ax, **kw)
+
+
+def _lowest_modes(model, count: int) -> np.ndarray:
+    k = min(count, model.n_dof)
+    # the shift-invert solver reaches ~eps for the lowest modes; dense SVD for small models
+    method = "sparse" if (k < model.n_dof - 1 and model.n_dof > 30) else "dense"
+    w = np.full(count, np.nan)
+    w[:k] = model.modes(k, method=method).omega
+    return w
+
+
+def convergence_study(beam: Beam | None = None, n_modes: int = 5, n_elements=None,
+                      variants=None, fit_min_elements: int = 10) -> ConvergenceResult:
+    """Frequencies of the lumped and FE variants vs the exact beams on a grid of N.
+
+    Parameters
+    ----------
+    beam : Beam, optional
+        Default: the paper's specimen.
+    n_modes : int
+        Number k of lowest modes compared (>= 1).
+    n_elements : sequence of int, optional
+        Grid of N; default :func:`default_grid` (16 log-spaced values 1..1000).
+    variants : sequence of str, optional
+        Keys of :data:`VARIANTS`; default all.
+    fit_min_elements : int
+        Smallest N used when fitting the observed orders.
+
+    Returns
+    -------
+    ConvergenceResult
+
+    Notes
+    -----
+    Observed orders on the specimen (mode 1): FE consistent mass 4, FE
+    HRZ-lumped mass 2, every lumped variant 1 (error ~ -1/(4N) with the
+    closed-form eta of Table 1, ~ -1/N with eta = 1).
+    """
+    beam = Beam() if beam is None else beam
+    n_modes = check_int("n_modes", n_modes, 1, 200)
+    grid = default_grid() if n_elements is None else np.unique(
+        [check_int("n_elements", n, 1, 200_000) for n in np.atleast_1d(n_elements)])
+    names = tuple(VARIANTS) if variants is None else tuple(
+        check_choice("variant", v, tuple(VARIANTS)) for v in variants)
+    omega = {}
+    for v in names:
+        omega[v] = np.array([_lowest_modes(build_variant(v, beam, int(n)), n_modes)
+                             for n in grid])
+        omega[v].flags.writeable = False
+    ref = {"euler-bernoulli": natural_frequencies(beam, n_modes),
+           "rayleigh": rayleigh_beam_frequencies(beam, n_modes)}
+    return ConvergenceResult(beam, np.asarray(grid), names, omega, ref,
+                             check_int("fit_min_elements", fit_min_elements, 1))
