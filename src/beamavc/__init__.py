@@ -27,6 +27,10 @@ _EXPORTS = {
     "ModalDamping": "damping",
     "NO_DAMPING": "damping",
     "PAPER_DAMPING": "damping",
+    "FrequencyResponse": "frf",
+    "frequency_response": "frf",
+    "receptance_matrix": "frf",
+    "frequency_grid": "frf",
     "continuum": None,
 }
 
@@ -52,5 +56,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from . import continuum  # noqa: F401
     from .beam import PAPER_SPECIMEN, Beam, SlendernessWarning  # noqa: F401
     from .damping import NO_DAMPING, PAPER_DAMPING, ModalDamping, RayleighDamping  # noqa: F401
+    from .frf import (FrequencyResponse, frequency_grid, frequency_response,  # noqa: F401
+                      receptance_matrix)
     from .lumped import LumpedBeam, stiffness_factor  # noqa: F401
     from .modal import Modes, participation_factors  # noqa: F401

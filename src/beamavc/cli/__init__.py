@@ -23,6 +23,7 @@ from .. import __version__
 #: command name -> module (in the order shown by --help)
 COMMANDS = {
     "modes": "modes",
+    "frf": "frf",
     "config": "config",
     "convergence": "convergence",
 }

@@ -1,0 +1,163 @@
+"""``beamavc frf``: frequency response of the beam between two nodes (eq. 19, 24; Fig. 5)."""
+
+from __future__ import annotations
+
+from ._options import (add_model_options, add_output_options, check_outputs, csv_text,
+                       format_table, model_from_args, print_json)
+
+
+def register(sub) -> None:
+    p = sub.add_parser(
+        "frf", help="frequency response (Bode data) from a force to a sensor",
+        description="Frequency response (j omega)^k H_{r,q}(j omega) of the damped beam from a "
+                    "force on node q to the displacement, velocity or acceleration of node r "
+                    "(eq. 19 and 24). Defaults reproduce Fig. 5: force on node 1 (next to the "
+                    "clamp), velocity of node N (the free end). Magnitudes are in SI units of "
+                    "the quantity per newton: m/N, (m/s)/N, (m/s^2)/N. Without --frequencies, "
+                    "the grid is log-spaced and dense around each resonance, so no peak is "
+                    "missed.")
+    add_model_options(p)
+    g = p.add_argument_group("transfer function")
+    g.add_argument("--actuator", "-q", type=int, default=1, metavar="Q",
+                   help="node of the force, 1..N (1 = next to the clamp); default 1")
+    g.add_argument("--sensor", "-r", type=int, default=None, metavar="R",
+                   help="node of the sensor, 1..N; default N (the free end)")
+    g.add_argument("--quantity", default="velocity",
+                   metavar="{displacement,velocity,acceleration}",
+                   help="sensed quantity (s^k, k = 0, 1, 2); default velocity (Fig. 5)")
+    g.add_argument("--method", default="modal", metavar="{modal,direct}",
+                   help="modal superposition (eq. 24, default) or direct solve of "
+                        "(K + j w C - w^2 M) Y = F")
+    g.add_argument("--modes", type=int, default=None, metavar="M",
+                   help="modal sum over the lowest M modes only (default all N)")
+    g.add_argument("--residual", action="store_true",
+                   help="add the static residual of the omitted modes (with --modes)")
+    f = p.add_argument_group("frequencies (Hz)")
+    f.add_argument("--fmin", type=float, default=None, metavar="F",
+                   help="lowest frequency [Hz]; default 1")
+    f.add_argument("--fmax", type=float, default=None, metavar="F",
+                   help="highest frequency [Hz]; default 2000")
+    f.add_argument("--points", type=int, default=None, metavar="N",
+                   help="number of frequencies (log-spaced, dense at resonances); default 1000")
+    f.add_argument("--frequencies", default=None, metavar="F1,F2,...",
+                   help="explicit comma-separated frequencies [Hz] instead of a grid")
+    add_output_options(p, csv=True, plot=True)
+    p.set_defaults(run=run)
+
+
+def parse_frequencies(text: str) -> list[float]:
+    """``"10,20.5,1e3"`` -> [10.0, 20.5, 1000.0]; each finite and > 0 [Hz]."""
+    import math
+
+    items = [t.strip() for t in str(text).split(",")]
+    if not any(items):
+        raise ValueError(f"--frequencies must list numbers > 0 Hz, got {text!r}")
+    out = []
+    for t in items:
+        try:
+            x = float(t)
+        except ValueError:
+            raise ValueError(f"--frequencies must list numbers > 0 Hz, got {t!r}") from None
+        if not (math.isfinite(x) and x > 0):
+            raise ValueError(f"--frequencies must list finite numbers > 0 Hz, got {t!r}")
+        out.append(x)
+    return out
+
+
+def frequencies_hz(args, model):
+    """The frequency grid [Hz] asked for by the options (validated)."""
+    import math
+
+    import numpy as np
+
+    from .._validation import check_int, check_positive
+    from ..frf import frequency_grid
+
+    if args.frequencies is not None:
+        given = [o for o in ("fmin", "fmax", "points") if getattr(args, o) is not None]
+        if given:
+            raise ValueError(f"--frequencies excludes --{given[0]}; give one or the other")
+        return np.array(parse_frequencies(args.frequencies))
+    fmin = check_positive("--fmin", 1.0 if args.fmin is None else args.fmin, "Hz")
+    fmax = check_positive("--fmax", 2000.0 if args.fmax is None else args.fmax, "Hz")
+    if not fmax > fmin:
+        raise ValueError(f"--fmax must be > --fmin = {fmin:g} Hz, got {fmax:g}")
+    points = check_int("--points", 1000 if args.points is None else args.points, 2)
+    w = frequency_grid(2 * math.pi * fmin, 2 * math.pi * fmax, points, model=model)
+    return w / (2 * math.pi)
+
+
+def compute(args) -> tuple[object, dict]:
+    """The response object and the JSON data."""
+    import math
+
+    import numpy as np
+
+    from .. import __version__
+    from ..frf import frequency_response
+
+    model = model_from_args(args)
+    # validate the node and quantity options before building a grid
+    from .._validation import check_choice, check_node
+    from ..frf import METHODS
+    from ..statespace import QUANTITIES
+
+    check_node("--actuator", args.actuator, model.n_nodes)
+    if args.sensor is not None:
+        check_node("--sensor", args.sensor, model.n_nodes)
+    args.quantity = check_choice("--quantity", args.quantity, QUANTITIES)
+    args.method = check_choice("--method", args.method, METHODS)
+    f = frequencies_hz(args, model)
+    resp = frequency_response(model, 2 * math.pi * np.asarray(f), actuator=args.actuator,
+                              sensor=args.sensor, quantity=args.quantity, method=args.method,
+                              n_modes=args.modes, residual=args.residual)
+    data = resp.to_dict()
+    data["peaks"] = [{"frequency_hz": fp, "magnitude": m, "magnitude_db": 20 * math.log10(m)}
+                     for fp, m in resp.peaks() if m > 0]
+    data["model"] = model.describe()
+    data["beamavc_version"] = __version__
+    return resp, data
+
+
+def run(args) -> int:
+    check_outputs(args, "csv", "plot")
+    resp, data = compute(args)
+    if args.csv:
+        from .._io import write_text
+
+        rows = zip(data["frequency_hz"], data["magnitude"], data["phase_deg"], data["real"],
+                   data["imag"])
+        write_text(args.csv, csv_text(["frequency_hz", "magnitude", "phase_deg", "real",
+                                       "imag"], rows))
+    if args.plot:
+        import matplotlib.pyplot as plt
+
+        from ..plots import save_figure
+
+        ax_mag, _ = resp.plot()
+        try:
+            save_figure(ax_mag.figure, args.plot)
+        finally:
+            plt.close(ax_mag.figure)
+    if args.json:
+        print_json(data)
+        return 0
+    m = data["model"]
+    print(f"{resp.quantity} of node {resp.sensor} per force on node {resp.actuator} "
+          f"[{resp.unit}]; N = {m['n_elements']}, {m['mass_model']} mass, "
+          f"{args.method} ({'all' if args.modes is None else args.modes} modes"
+          f"{', residual' if args.residual else ''})")
+    f = data["frequency_hz"]
+    if args.frequencies is not None:
+        print(format_table(["f [Hz]", f"|H| [{resp.unit}]", "|H| [dB]", "phase [deg]"],
+                           [[f"{a:.6g}", f"{b:.6g}", f"{d:.2f}", f"{c:.2f}"]
+                            for a, b, c, d in zip(f, data["magnitude"], data["phase_deg"],
+                                                  resp.magnitude_db)]))
+    else:
+        print(f"{len(f)} frequencies from {f[0]:g} to {f[-1]:g} Hz "
+              "(use --json or --csv for the data, --plot for the Bode plot)")
+        print(format_table(["peak", "f [Hz]", f"|H| [{resp.unit}]", "|H| [dB]"],
+                           [[str(i), f"{p['frequency_hz']:.5g}", f"{p['magnitude']:.4g}",
+                             f"{p['magnitude_db']:.2f}"]
+                            for i, p in enumerate(data["peaks"], 1)]))
+    return 0
