@@ -1,0 +1,191 @@
+"""The result object of a time simulation."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from functools import cached_property
+
+import numpy as np
+
+__all__ = ["SimulationResult"]
+
+
+def _ro(a) -> np.ndarray:
+    a = np.ascontiguousarray(a, dtype=float)
+    a.flags.writeable = False
+    return a
+
+
+@dataclass(frozen=True, eq=False)
+class SimulationResult:
+    """Time response of the beam (open or closed loop).
+
+    Arrays are read-only and evaluated on first access (the simulator keeps
+    the exact solution in a compact modal form).
+
+    Attributes
+    ----------
+    time_s : ndarray, shape (K,)
+        Sample times ``t_k = k / fs`` [s] (exact multiples of the sample period).
+    method : str
+        How the response was computed, e.g. ``'modal'`` (eigen-decomposition
+        of the closed loop), ``'stepping'`` (matrix-exponential recurrence,
+        used when the eigenvectors are ill conditioned: the reason is
+        appended), ``'rk4'`` (nonlinear actuator path).
+    stable : bool
+        False when the loop has a growing mode.
+    growth_rate_per_s : float
+        Largest real part of the loop's poles [1/s] (``ln|z| / Ts`` for a
+        sampled loop); > 0 means unstable.
+    diverged : bool
+        True when the simulation was stopped early because the response of
+        an unstable loop exceeded ``displacement_limit``; ``time_s`` then
+        ends at ``stop_time_s``.
+    actuator_node, sensor_node : int or None
+        1-based nodes of the loop (None in open loop).
+    sensor_type : str or None
+    initial : InitialCondition
+    metadata : dict
+        Parameters of the run (plain data).
+
+    Notes
+    -----
+    Energies (section 4, eq. 16 and 25): kinetic ``T = 1/2 y'^T M y'``,
+    potential ``V = 1/2 y^T K y``, dissipated ``int y'^T C y' dt``, supplied
+    by the actuator ``int F_q y_q' dt``, and the work of the disturbances;
+    ``T + V + dissipated = T(0) + V(0) + supplied + disturbance work``.
+    The integrals are exact for the held inputs (Van Loan), not quadrature.
+    """
+
+    time_s: np.ndarray
+    method: str
+    stable: bool
+    growth_rate_per_s: float
+    diverged: bool
+    stop_time_s: float | None
+    actuator_node: int | None
+    sensor_node: int | None
+    sensor_type: str | None
+    initial: object
+    metadata: dict = field(default_factory=dict, repr=False)
+    _source: object = field(default=None, repr=False)
+
+    def __post_init__(self):
+        object.__setattr__(self, "time_s", _ro(self.time_s))
+
+    # ------------------------------------------------------------- responses
+    def _get(self, name):
+        return _ro(self._source.get(name))
+
+    @property
+    def n_samples(self) -> int:
+        return int(self.time_s.size)
+
+    @cached_property
+    def displacements(self) -> np.ndarray:
+        """y_1..y_N [m], shape (K, N)."""
+        return self._get("displacement")
+
+    @cached_property
+    def velocities(self) -> np.ndarray:
+        """y_1'..y_N' [m/s], shape (K, N)."""
+        return self._get("velocity")
+
+    @cached_property
+    def accelerations(self) -> np.ndarray:
+        """y_1''..y_N'' [m/s^2], shape (K, N) (impulses excluded)."""
+        return self._get("acceleration")
+
+    @cached_property
+    def force(self) -> np.ndarray:
+        """Force the actuator applies to the beam [N], shape (K,) (zero in open loop)."""
+        return self._get("force")
+
+    @cached_property
+    def command(self) -> np.ndarray:
+        """Controller output (actuator command) [N], shape (K,)."""
+        return self._get("command")
+
+    @cached_property
+    def sensor_signal(self) -> np.ndarray:
+        """Signal the controller reads (with sensor noise, if any), shape (K,)."""
+        return self._get("sensor")
+
+    @cached_property
+    def tip_displacement(self) -> np.ndarray:
+        """y_N [m], shape (K,)."""
+        return self._get("tip_displacement")
+
+    @property
+    def tip_velocity(self) -> np.ndarray:
+        """y_N' [m/s]."""
+        return self.velocities[:, -1]
+
+    @cached_property
+    def kinetic_energy(self) -> np.ndarray:
+        """1/2 y'^T M y' [J]."""
+        return self._get("kinetic")
+
+    @cached_property
+    def potential_energy(self) -> np.ndarray:
+        """1/2 y^T K y [J]."""
+        return self._get("potential")
+
+    @cached_property
+    def dissipated_energy(self) -> np.ndarray:
+        """int_0^t y'^T C y' dt [J] (passive damping)."""
+        return self._get("dissipated")
+
+    @cached_property
+    def supplied_energy(self) -> np.ndarray:
+        """int_0^t F_q y_q' dt [J]: work of the actuator on the beam (negative = it damps)."""
+        return self._get("supplied")
+
+    @cached_property
+    def disturbance_work(self) -> np.ndarray:
+        """Work of the disturbance forces (incl. gravity and impulses) [J]."""
+        return self._get("disturbance_work")
+
+    @property
+    def energy(self) -> np.ndarray:
+        """Mechanical energy T + V [J]."""
+        return self.kinetic_energy + self.potential_energy
+
+    @property
+    def energy_balance_error(self) -> np.ndarray:
+        """``T + V + dissipated - (E(0) + supplied + disturbance work)`` [J] (should be ~0).
+
+        E(0) is the energy before any impulse at t = 0 (that impulse's work
+        is part of ``disturbance_work[0]``).
+        """
+        e, work = self.energy, self.disturbance_work
+        return e + self.dissipated_energy - (e[0] - work[0] + self.supplied_energy + work)
+
+    # ----------------------------------------------------------------- export
+    def csv_header(self) -> list[str]:
+        """``time_s, y1_m..yN_m, force_N, v1_mps..vN_mps, ..., energies``."""
+        N = self.displacements.shape[1]
+        return (["time_s"] + [f"y{i}_m" for i in range(1, N + 1)] + ["force_N"]
+                + [f"v{i}_m_per_s" for i in range(1, N + 1)]
+                + [f"a{i}_m_per_s2" for i in range(1, N + 1)]
+                + ["kinetic_J", "potential_J", "dissipated_J", "supplied_J"])
+
+    def to_csv_rows(self):
+        """Rows matching :meth:`csv_header` (floats)."""
+        cols = np.column_stack([self.time_s, self.displacements, self.force,
+                                self.velocities, self.accelerations, self.kinetic_energy,
+                                self.potential_energy, self.dissipated_energy,
+                                self.supplied_energy])
+        return cols.tolist()
+
+    def summary(self, threshold: float = 0.05) -> dict:
+        """Metrics of the tip response and the force (see :mod:`beamavc.metrics`)."""
+        from ..metrics import response_summary
+
+        return response_summary(self, threshold=threshold)
+
+    def plot(self, ax=None, **kwargs):
+        """Tip displacement vs time (:func:`beamavc.plots.simulation.plot_response`)."""
+        from ..plots.simulation import plot_response
+
+        return plot_response(self, ax=ax, **kwargs)
