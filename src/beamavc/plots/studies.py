@@ -131,18 +131,26 @@ def plot_sweep(rows, x: str, y: str, color: str | None = None, ax=None):
     return ax
 
 
-def plot_spillover(result, ax=None):
-    """Closed-loop poles of the design model and of each high-fidelity plant."""
+def plot_spillover(result, ax=None, fmax_hz: float | None = None):
+    """Closed-loop damping ratio vs natural frequency of every oscillatory pole.
+
+    One marker set per model (design model first): a pole below zero damping
+    is unstable. Frequencies |s| / 2 pi [Hz] on a log axis.
+    """
     ax = new_axes(ax)
     markers = ["x", "o", "s", "^", "d"]
     for i, (name, case) in enumerate(result.cases.items()):
         p = np.asarray(case["poles"])
-        ax.plot(p.real, p.imag / (2 * np.pi), markers[i % 5], ms=5 if i == 0 else 4,
-                mfc="none", label=name)
-    ax.axvline(0, color="k", lw=0.8)
-    ax.set_xlabel("Re s [1/s]")
-    ax.set_ylabel("Im s / 2 pi [Hz]")
-    ax.set_ylim(bottom=0)
-    ax.set_title(f"Closed-loop poles, T_D = {result.gain:g} N s/m")
+        p = p[p.imag > 0]
+        f = np.abs(p) / (2 * np.pi)
+        zeta = -p.real / np.abs(p)
+        keep = f <= fmax_hz if fmax_hz else np.ones(f.size, bool)
+        ax.semilogx(f[keep], zeta[keep], markers[i % 5], ms=6 if i == 0 else 4, mfc="none",
+                    label=f"{name} (critical T_D = {case['critical_gain']:.3g})")
+    ax.axhline(0, color="k", lw=0.8)
+    ax.set_yscale("symlog", linthresh=1e-3)  # negative = unstable, still visible
+    ax.set_xlabel("closed-loop natural frequency [Hz]")
+    ax.set_ylabel("closed-loop damping ratio [-]")
+    ax.set_title(f"Spillover: design gain T_D = {result.gain:g} N s/m on each plant")
     ax.legend()
     return ax

@@ -1,0 +1,212 @@
+"""Spillover: the paper's N = 5 design applied to high-fidelity plants.
+
+The controller is tuned on the design model (the paper: lumped N = 5,
+velocity feedback, actuator node 1, sensor at the tip, T_D = 7 N s/m) and
+then closed around "true" plants that resolve many more modes (lumped
+N >= 50, Euler-Bernoulli FE). Actuator and sensor stay at the same physical
+positions (x = L/5 and the tip for the paper's design): each plant uses its
+node nearest to those positions, which must coincide with them.
+
+For every plant the study reports the closed-loop poles at the design gain,
+stability, the smallest closed-loop damping ratio and the critical gain;
+the margin ratio ``critical gain / design gain`` compares the margin the
+designer believes in (design model) with the one the structure has.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .._validation import check_choice, check_nonnegative
+from ..beam import Beam
+
+__all__ = ["SpilloverResult", "default_plants", "spillover_study"]
+
+PAPER_GAIN = 7.0  # T_D of Fig. 7 [N s/m]
+
+
+def default_plants(beam: Beam | None = None, n_elements: int = 50) -> dict:
+    """High-fidelity plants: lumped (uniform mass, eta auto) and FE with N elements."""
+    from ..fem import FEBeam
+    from ..lumped import LumpedBeam
+
+    beam = Beam() if beam is None else beam
+    return {f"lumped N={n_elements}": LumpedBeam(beam, n_elements),
+            f"fe N={n_elements}": FEBeam(beam, n_elements)}
+
+
+@dataclass(frozen=True, eq=False)
+class SpilloverResult:
+    """Design model vs true plants under the same controller.
+
+    Attributes
+    ----------
+    gain : float
+        Design gain T_D [N s/m].
+    sensor_type : str
+    actuator_x, sensor_x : float
+        Physical positions of actuator and sensor [m].
+    cases : dict name -> dict
+        For the design model (first, name 'design ...') and each plant:
+        ``model`` (describe()), ``actuator``/``sensor`` nodes, ``n_modes``,
+        ``stable``, ``growth_rate`` [1/s], ``min_damping`` [-],
+        ``min_damping_mode``, ``critical_gain`` (inf if stable for every gain)
+        [N s/m], ``crossover_hz``, ``unstable_mode``, ``margin_ratio``
+        (critical / design gain) and ``poles`` (closed loop at the design
+        gain, upper half plane, rad/s).
+    """
+
+    gain: float
+    sensor_type: str
+    actuator_x: float
+    sensor_x: float
+    cases: dict
+    sample_time: float | None = None
+    delay_samples: int = 0
+
+    @property
+    def design(self) -> dict:
+        return next(iter(self.cases.values()))
+
+    @property
+    def plants(self) -> dict:
+        return dict(list(self.cases.items())[1:])
+
+    @property
+    def stable_on_every_plant(self) -> bool:
+        return all(c["stable"] for c in self.plants.values())
+
+    def verdict(self) -> str:
+        """One paragraph: is the design safe on the true plants, and how large is the margin."""
+        d = self.design
+        parts = [f"Design ({next(iter(self.cases))}): T_D = {self.gain:g} N s/m, critical "
+                 f"T_D = {_fmt(d['critical_gain'])} (margin ratio {_fmt(d['margin_ratio'])})."]
+        for name, c in self.plants.items():
+            state = "stable" if c["stable"] else "UNSTABLE"
+            parts.append(f"{name}: {state}, critical T_D = {_fmt(c['critical_gain'])} "
+                         f"(margin ratio {_fmt(c['margin_ratio'])}, "
+                         f"{_fmt(c['margin_ratio'] / d['margin_ratio'])} x the design's; "
+                         f"mode {c['unstable_mode']} at {_fmt(c['crossover_hz'])} Hz limits), "
+                         f"min damping {c['min_damping']:.3g}.")
+        if self.stable_on_every_plant:
+            worst = min(c["margin_ratio"] for c in self.plants.values())
+            parts.append("Verdict: no destabilising spillover; the design stays stable on every "
+                         "high-fidelity plant" + (" and the N = 5 model is conservative "
+                                                   "(it underestimates the margin)."
+                                                   if worst > d["margin_ratio"] else
+                                                   f", but with a smaller margin ({worst:.3g})."))
+        else:
+            bad = [n for n, c in self.plants.items() if not c["stable"]]
+            parts.append("Verdict: SPILLOVER - the design destabilises " + ", ".join(bad) + ".")
+        return " ".join(parts)
+
+    def table(self) -> list[dict]:
+        """One row per model (no poles)."""
+        return [{"model": name, **{k: v for k, v in c.items() if k not in ("poles", "model")}}
+                for name, c in self.cases.items()]
+
+    def as_dict(self) -> dict:
+        cases = {}
+        for name, c in self.cases.items():
+            p = np.asarray(c["poles"])
+            cases[name] = {**{k: v for k, v in c.items() if k != "poles"},
+                           "poles_real": p.real.tolist(), "poles_imag": p.imag.tolist()}
+        return {"gain": self.gain, "sensor_type": self.sensor_type,
+                "actuator_x": self.actuator_x, "sensor_x": self.sensor_x,
+                "sample_time": self.sample_time, "delay_samples": self.delay_samples,
+                "stable_on_every_plant": self.stable_on_every_plant,
+                "verdict": self.verdict(), "cases": cases}
+
+    def plot(self, ax=None, **kw):
+        """Damping vs frequency of the closed-loop poles (:func:`~beamavc.plots.studies.plot_spillover`)."""
+        from ..plots.studies import plot_spillover
+
+        return plot_spillover(self, ax=ax, **kw)
+
+
+def _fmt(x) -> str:
+    if x is None:
+        return "-"
+    return "inf" if not math.isfinite(x) else f"{x:.4g}"
+
+
+def _case(model, gain, actuator_x, sensor_x, sensor_type, sample_time, delay_samples,
+          n_modes) -> dict:
+    from ..control import FeedbackLoop, VelocityFeedback, critical_gain
+    from ..positions import node_at
+
+    L = model.beam.length
+    q = node_at(model, actuator_x, tolerance=1e-9 * L)
+    r = node_at(model, sensor_x, tolerance=1e-9 * L)
+    nm = None if n_modes is None else min(n_modes, model.n_dof)
+    loop = FeedbackLoop(model, VelocityFeedback(gain), q, r, sensor_type, sample_time,
+                        delay_samples, n_modes=nm)
+    a = loop.analysis()
+    crit = critical_gain(loop)
+    worst = min(a.modes, key=lambda m: m.closed_damping)
+    poles = np.asarray(loop.poles())
+    if loop.is_sampled:
+        poles = np.log(poles.astype(complex)) / sample_time
+    poles = np.sort_complex(poles[poles.imag >= 0])
+    cg = math.inf if crit.gain is None else float(crit.gain)
+    return {"model": model.describe(), "actuator": q, "sensor": r,
+            "n_modes": nm if nm is not None else model.n_dof,
+            "stable": bool(a.stable), "growth_rate": float(a.growth_rate),
+            "min_damping": float(worst.closed_damping), "min_damping_mode": worst.mode,
+            "critical_gain": cg, "crossover_hz": crit.crossover_hz,
+            "unstable_mode": crit.unstable_mode,
+            "margin_ratio": cg / gain if gain > 0 else math.inf, "poles": poles}
+
+
+def spillover_study(design=None, gain: float = PAPER_GAIN, plants: dict | None = None,
+                    actuator: int = 1, sensor: int | None = None,
+                    sensor_type: str = "velocity", sample_time: float | None = None,
+                    delay_samples: int = 0, n_modes: int | None = 30) -> SpilloverResult:
+    """Close the design model's controller around high-fidelity plants.
+
+    Parameters
+    ----------
+    design : LumpedBeam, optional
+        Design model; default the paper's (N = 5, uniform mass, eta auto,
+        Rayleigh damping).
+    gain : float
+        Velocity-feedback gain T_D tuned on the design model [N s/m]; default 7.
+    plants : dict name -> model, optional
+        True plants; default :func:`default_plants` (lumped N = 50, FE N = 50).
+    actuator, sensor : int
+        Nodes of the *design* model (default 1 and its tip); their positions
+        x = node L / N are used on every plant.
+    sensor_type : {'displacement', 'velocity', 'acceleration'}
+    sample_time : float, optional
+        Ts [s] of a digital controller; default continuous (as the paper).
+    delay_samples : int
+    n_modes : int or None
+        Modes kept in the true plants' state space (default 30: far above
+        every crossover; None keeps all). The design model keeps all its modes.
+
+    Returns
+    -------
+    SpilloverResult
+    """
+    from ..lumped import LumpedBeam
+    from ..positions import position_of
+    from ..statespace import QUANTITIES, quantity_order
+
+    design = LumpedBeam() if design is None else design
+    gain = check_nonnegative("gain", gain, "N s/m")
+    sensor_type = QUANTITIES[quantity_order(check_choice("sensor_type", sensor_type,
+                                                         QUANTITIES))]
+    xa = position_of(design, actuator)
+    xs = position_of(design, design.n_nodes if sensor is None else sensor)
+    plants = default_plants(design.beam) if plants is None else dict(plants)
+    if not plants:
+        raise ValueError("plants must name at least one high-fidelity model, got none")
+    name = f"design {design.describe()['model']} N={design.n_elements}"
+    cases = {name: _case(design, gain, xa, xs, sensor_type, sample_time, delay_samples, None)}
+    for pname, model in plants.items():
+        cases[str(pname)] = _case(model, gain, xa, xs, sensor_type, sample_time,
+                                  delay_samples, n_modes)
+    return SpilloverResult(gain, sensor_type, xa, xs, cases, sample_time, delay_samples)
