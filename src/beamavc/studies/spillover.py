@@ -82,8 +82,8 @@ class SpilloverResult:
     def verdict(self) -> str:
         """One paragraph: is the design safe on the true plants, and how large is the margin."""
         d = self.design
-        parts = [f"Design ({next(iter(self.cases))}): T_D = {self.gain:g} N s/m, critical "
-                 f"T_D = {_fmt(d['critical_gain'])} (margin ratio {_fmt(d['margin_ratio'])})."]
+        parts = [(f"Design ({next(iter(self.cases))}): T_D = {self.gain:g} N s/m, critical "
+                  f"T_D = {_fmt(d['critical_gain'])} (margin ratio {_fmt(d['margin_ratio'])}).")]
         for name, c in self.plants.items():
             state = "stable" if c["stable"] else "UNSTABLE"
             parts.append(f"{name}: {state}, critical T_D = {_fmt(c['critical_gain'])} "
