@@ -18,9 +18,15 @@ def stiffness_factor_arg(text: str):
         raise argparse.ArgumentTypeError(f"expected 'auto' or a number, got {text!r}") from None
 
 
-def add_model_options(parser: argparse.ArgumentParser) -> None:
-    """Beam, discretisation and damping options (SI units)."""
+def add_model_options(parser: argparse.ArgumentParser, fe: bool = False) -> None:
+    """Beam, discretisation and damping options (SI units); ``fe``: add --model/--fe-mass."""
     g = parser.add_argument_group("model (SI units; defaults: the paper's specimen)")
+    if fe:
+        g.add_argument("--model", default="lumped", choices=("lumped", "fe"),
+                       help="'lumped' (the paper's model, default) or 'fe' (Euler-Bernoulli "
+                            "Hermite finite elements, N elements, 2N dofs)")
+        g.add_argument("--fe-mass", default="consistent", choices=("consistent", "lumped"),
+                       help="FE mass matrix: 'consistent' (default) or HRZ-'lumped'")
     g.add_argument("--elements", "-N", type=int, default=5, metavar="N",
                    help="number of elements N (nodes 1..N, 1 next to the clamp); default 5")
     g.add_argument("--mass-model", default="uniform", metavar="{uniform,concentrated}",
@@ -69,6 +75,12 @@ def damping_from_args(args):
 def model_from_args(args):
     """The structural model described by the model options."""
     from ..lumped import LumpedBeam
+
+    if getattr(args, "model", "lumped") == "fe":
+        from ..fem import FEBeam
+
+        return FEBeam(beam_from_args(args), n_elements=args.elements,
+                      mass_model=args.fe_mass, damping=damping_from_args(args))
 
     return LumpedBeam(beam_from_args(args), n_elements=args.elements,
                       mass_model=args.mass_model, stiffness_factor=args.stiffness_factor,
