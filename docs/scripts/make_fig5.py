@@ -16,7 +16,7 @@ import math
 import sys
 from pathlib import Path
 
-from beamavc import Beam, LumpedBeam, PAPER_DAMPING
+from beamavc import PAPER_DAMPING, Beam, LumpedBeam
 from beamavc.frf import frequency_grid, frequency_response
 from beamavc.plots import save_figure
 
@@ -27,7 +27,7 @@ def main(outdir: str | Path | None = None) -> list[tuple[float, float]]:
     omega = frequency_grid(2 * math.pi * 1.0, 2 * math.pi * 2000.0, 3000, model=model)
     resp = frequency_response(model, omega, actuator=1, sensor=5, quantity="velocity",
                               label=r"$j\omega H_{5,1}(j\omega)$")
-    ax_mag, ax_ph = resp.plot(title="Fig. 5: free-end velocity per force on node 1, "
+    ax_mag, _ = resp.plot(title="Fig. 5: free-end velocity per force on node 1, "
                                     r"$j\omega H_{5,1}(j\omega)$" "\n"
                                     "N = 5, uniform mass, Rayleigh damping "
                                     r"($\alpha$ = 0.159 s$^{-1}$, $\beta$ = 4.11e-5 s)")

@@ -39,8 +39,14 @@ import numpy as np
 from ._validation import check_choice, check_int, check_nodes, check_positive
 from .statespace import QUANTITIES, quantity_order
 
-__all__ = ["FrequencyResponse", "frequency_response", "receptance_matrix", "frequency_grid",
-           "METHODS", "UNITS"]
+__all__ = [
+    "METHODS",
+    "UNITS",
+    "FrequencyResponse",
+    "frequency_grid",
+    "frequency_response",
+    "receptance_matrix",
+]
 
 METHODS = ("modal", "direct")
 #: SI unit of each response quantity per newton of force

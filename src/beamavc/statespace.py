@@ -25,8 +25,17 @@ import numpy as np
 
 from ._validation import check_choice, check_int, check_nodes
 
-__all__ = ["StateSpace", "plant", "transmission_zeros", "QUANTITIES", "quantity_order",
-           "SecondOrderSystem", "second_order", "PoleZeroMap", "pole_zero_map"]
+__all__ = [
+    "QUANTITIES",
+    "PoleZeroMap",
+    "SecondOrderSystem",
+    "StateSpace",
+    "plant",
+    "pole_zero_map",
+    "quantity_order",
+    "second_order",
+    "transmission_zeros",
+]
 
 QUANTITIES = ("displacement", "velocity", "acceleration")
 FORMS = ("modal", "physical")
@@ -180,7 +189,7 @@ def plant(model, actuator=1, sensor=None, quantity: str | int = "displacement",
     form = check_choice("form", form, FORMS)
     qi = [model.dof(q) for q in q_nodes]
     ri = [model.dof(r) for r in r_nodes]
-    meta = dict(input_nodes=q_nodes, output_nodes=r_nodes, quantity=QUANTITIES[k])
+    meta = {"input_nodes": q_nodes, "output_nodes": r_nodes, "quantity": QUANTITIES[k]}
     if form == "modal":
         m = model.n_dof if n_modes is None else check_int("n_modes", n_modes, 1, model.n_dof)
         modes = model.modes(m)
@@ -432,8 +441,74 @@ class SecondOrderSystem:
                           output_nodes=self.output_nodes, quantity=self.quantity)
 
     def poles(self) -> np.ndarray:
-        """Roots of det(M s^2 + C s + K) [rad/s] (eigenvalues of the first-order form)."""
+        """Roots of det(M s^2 + C s + K) [rad/s].
+
+        With Rayleigh (or no) damping from the symmetric problem K v = w^2 M v
+        and ``s^2 + (alpha + beta w^2) s + w^2 = 0`` per mode (exactly on the
+        imaginary axis when undamped); otherwise the eigenvalues of eq. 25.
+        """
+        if self.rayleigh is not None:
+            import scipy.linalg as sla
+
+            lam = sla.eigh(_dense(self.stiffness), _dense(self.mass), eigvals_only=True)
+            return _proportional_roots(lam, *self.rayleigh)
         return self.to_state_space().poles()
+
+    def zeros(self) -> np.ndarray:
+        """Finite transmission zeros of a SISO system [rad/s].
+
+        ``H_rq = (-1)^(q+r) det Z_(q,r) / det Z`` with Z = M s^2 + C s + K and
+        Z_(q,r) its minor without row q and column r, so the zeros are the
+        roots of det(M' s^2 + C' s + K') (the reduced matrices), plus k zeros
+        at the origin for a velocity (k = 1) or acceleration (k = 2) output.
+        For a collocated pair with Rayleigh or no damping the reduced problem
+        is symmetric and solved like :meth:`poles` (undamped zeros exactly
+        imaginary); otherwise by QZ on the companion linearisation. This is
+        better conditioned than the Rosenbrock pencil of the modal state
+        space (:func:`transmission_zeros`) for more than a few modes.
+        """
+        import scipy.linalg as sla
+
+        if self.n_inputs != 1 or self.n_outputs != 1:
+            raise ValueError(f"zeros() needs a SISO system, got {self.n_outputs} outputs "
+                             f"x {self.n_inputs} inputs")
+        q = int(np.flatnonzero(self.input_matrix[:, 0])[0])
+        r = int(np.flatnonzero(self.output_matrix[0])[0])
+        n = self.n_dof
+        rows, cols = np.arange(n) != q, np.arange(n) != r
+        K, C, M = (_dense(a)[np.ix_(rows, cols)] for a in (self.stiffness, self.damping,
+                                                            self.mass))
+        k = quantity_order(self.quantity)
+        origin = np.zeros(k, dtype=complex)
+        if n == 1:
+            return origin
+        if q == r and self.rayleigh is not None:
+            lam = sla.eigh(K, M, eigvals_only=True)
+            return np.concatenate([origin, _proportional_roots(lam, *self.rayleigh)])
+        m = n - 1
+        A = np.block([[np.zeros((m, m)), np.eye(m)], [-K, -C]])
+        B = np.block([[np.eye(m), np.zeros((m, m))], [np.zeros((m, m)), M]])
+        alpha, beta = sla.eigvals(A, B, homogeneous_eigvals=True)
+        finite = np.abs(beta) > 1e-12 * np.abs(alpha)
+        return np.concatenate([origin, alpha[finite] / beta[finite]])
+
+
+def _proportional_roots(lam: np.ndarray, alpha: float, beta: float) -> np.ndarray:
+    """Roots of s^2 + (alpha + beta lam) s + lam = 0 for each lam = w^2 >= 0, both signs."""
+    lam = np.maximum(np.asarray(lam, dtype=float), 0.0)
+    c = alpha + beta * lam
+    disc = c * c - 4.0 * lam
+    out = np.empty(2 * lam.size, dtype=complex)
+    under = disc < 0
+    re, im = -0.5 * c[under], 0.5 * np.sqrt(-disc[under])
+    out[:lam.size][under] = re + 1j * im
+    out[lam.size:][under] = re - 1j * im
+    s1 = -0.5 * (c[~under] + np.sqrt(disc[~under]))       # no cancellation
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s2 = np.where(s1 != 0, lam[~under] / s1, 0.0)
+    out[:lam.size][~under] = s1
+    out[lam.size:][~under] = s2
+    return out
 
 
 def second_order(model, actuator=1, sensor=None,
@@ -488,9 +563,11 @@ class PoleZeroMap:
     minimum_phase : bool
         No zero in the right half plane.
     interlaced : bool
-        Poles and the zeros off the origin alternate along the imaginary axis,
-        starting with a pole: |p_1| < |z_1| < |p_2| < ... with every such zero
-        complex in the closed left half plane (the collocated signature).
+        No zero in the right half plane, and the oscillatory poles and the
+        complex zeros alternate along the imaginary axis, starting with a
+        pole: |p_1| < |z_1| < |p_2| < ... (the collocated signature). Real
+        poles and real left-half-plane zeros (overdamped high modes under
+        Rayleigh damping) are left out of the comparison.
     zeros_at_origin : int
         Zeros at s = 0 (one per time derivative of the output).
     """
@@ -513,8 +590,9 @@ def pole_zero_map(system: StateSpace, tol: float = 1e-7) -> PoleZeroMap:
 
     Parameters
     ----------
-    system : StateSpace
-        Continuous, one input and one output (e.g. ``plant(model, q, r, k)``).
+    system : StateSpace or SecondOrderSystem
+        Continuous, one input and one output (e.g. ``plant(model, q, r, k)``
+        or, better conditioned for many modes, ``second_order(model, q, r, k)``).
     tol : float
         Relative tolerance: a zero counts as in the right half plane when
         ``Re z > tol |z|``, as at the origin when ``|z| < tol |p|_max``.
@@ -529,22 +607,21 @@ def pole_zero_map(system: StateSpace, tol: float = 1e-7) -> PoleZeroMap:
     if system.n_inputs != 1 or system.n_outputs != 1:
         raise ValueError(f"pole_zero_map needs a SISO system, got {system.n_outputs} outputs "
                          f"x {system.n_inputs} inputs")
-    if system.is_discrete:
+    if getattr(system, "is_discrete", False):
         raise ValueError("pole_zero_map needs a continuous system, got dt = "
                          f"{system.dt!r}")
     p = system.poles()
-    z = transmission_zeros(system)
+    z = system.zeros() if isinstance(system, SecondOrderSystem) else transmission_zeros(system)
     p = p[np.argsort(np.abs(p), kind="stable")]
     z = z[np.argsort(np.abs(z), kind="stable")]
     scale = float(np.abs(p).max()) if p.size else 1.0
     origin = np.abs(z) < tol * scale
     rhp = z[(~origin) & (z.real > tol * np.abs(z))]
     zo = z[~origin]
-    pu = p[p.imag > 0]
-    zu = zo[zo.imag > 0]
+    pu = p[p.imag > tol * np.abs(p)]                   # oscillatory poles
+    zu = zo[zo.imag > tol * np.abs(zo)]                # complex zeros, upper half plane
     interlaced = False
-    if pu.size and zo.size == 2 * zu.size and np.all(zu.real <= tol * np.abs(zu)) \
-            and zu.size in (pu.size - 1, pu.size):
+    if pu.size and rhp.size == 0 and zu.size in (pu.size - 1, pu.size):
         merged = np.concatenate([np.abs(pu), np.abs(zu)])
         kind = np.concatenate([np.zeros(pu.size), np.ones(zu.size)])[np.argsort(merged,
                                                                               kind="stable")]

@@ -2,8 +2,15 @@
 
 from __future__ import annotations
 
-from ._options import (add_model_options, add_output_options, check_outputs, csv_text,
-                       format_table, model_from_args, print_json)
+from ._options import (
+    add_model_options,
+    add_output_options,
+    check_outputs,
+    csv_text,
+    format_table,
+    model_from_args,
+    print_json,
+)
 
 
 def register(sub) -> None:
@@ -112,6 +119,7 @@ def compute(args) -> tuple[object, dict]:
                               sensor=args.sensor, quantity=args.quantity, method=args.method,
                               n_modes=args.modes, residual=args.residual)
     data = resp.to_dict()
+    data["frequency_hz"] = [float(x) for x in f]      # exactly as given (no 2 pi round trip)
     data["peaks"] = [{"frequency_hz": fp, "magnitude": m, "magnitude_db": 20 * math.log10(m)}
                      for fp, m in resp.peaks() if m > 0]
     data["model"] = model.describe()

@@ -14,7 +14,7 @@ import numpy as np
 
 from ._style import new_axes, paper_style
 
-__all__ = ["plot_bode", "QUANTITY_LABELS"]
+__all__ = ["QUANTITY_LABELS", "plot_bode"]
 
 QUANTITY_LABELS = {
     "displacement": ("receptance", "dB re 1 m/N"),
@@ -155,4 +155,4 @@ def _draw(responses, ax_mag, ax_ph, mark, annotate, title, legend, styles) -> No
 def _hz_format(x, pos=None) -> str:
     if x <= 0:
         return ""
-    return f"{x:g}" if 1e-2 <= x <= 1e5 else f"$10^{{{int(round(math.log10(x)))}}}$"
+    return f"{x:g}" if 1e-2 <= x <= 1e5 else f"$10^{{{round(math.log10(x))}}}$"
