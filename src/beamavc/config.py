@@ -4,7 +4,7 @@ A study file has up to nine tables; every key is optional (the default is
 the paper's configuration)::
 
     [beam]        length, width, thickness, youngs_modulus, density   (SI)
-    [model]       n_elements, mass_model, stiffness_factor
+    [model]       kind = "lumped" | "fe", n_elements, mass_model, stiffness_factor, fe_mass
     [damping]     kind = "rayleigh" | "modal" | "none", alpha, beta, ratios
     [loop]        actuator, sensor (1-based nodes), quantity
     [controller]  gain (T_D of eq. 23) [N s/m], kp [N/m]
@@ -160,6 +160,9 @@ SCHEMA: tuple[Key, ...] = (
        low_open=True, dests=("youngs_modulus",)),
     _k("beam", "density", _NUMBER, 7850.0, "density rho", unit="kg/m^3", low=0,
        low_open=True, dests=("density",)),
+    _k("model", "kind", _CHOICE, "lumped",
+       "structural model: 'lumped' (the paper's, section 2) or 'fe' (Hermite finite elements)",
+       choices=("lumped", "fe"), dests=("model",)),
     _k("model", "n_elements", _INT, 5, "number N of rigid elements (nodes 1..N, N = tip)",
        low=1, dests=("elements", "n_elements")),
     _k("model", "mass_model", _CHOICE, "uniform",
@@ -168,6 +171,9 @@ SCHEMA: tuple[Key, ...] = (
     _k("model", "stiffness_factor", _AUTO_NUMBER, "auto",
        "eta of eq. 13; 'auto' = (N+1)(2N+1)/(2N^2), exact static tip deflection",
        low=0, low_open=True, dests=("stiffness_factor",)),
+    _k("model", "fe_mass", _CHOICE, "consistent",
+       "mass matrix of kind = 'fe': 'consistent' or HRZ-'lumped'",
+       choices=("consistent", "lumped"), dests=("fe_mass",)),
     _k("damping", "kind", _CHOICE, "rayleigh",
        "passive damping: 'rayleigh' (eq. 16), 'modal' (ratios) or 'none' (section 2.4)",
        choices=("rayleigh", "modal", "none")),
@@ -313,8 +319,9 @@ class Study:
 
     Attributes
     ----------
-    model : LumpedBeam
-        Beam, N, mass model, stiffness factor and damping.
+    model : LumpedBeam or FEBeam
+        Beam, N, mass model, stiffness factor and damping (an
+        :class:`~beamavc.fem.FEBeam` when ``model.kind = 'fe'``).
     loop, controller, sampling, simulation, frequency, output
         The other tables of the study file.
     """
@@ -341,10 +348,16 @@ class Study:
         """The study as nested plain data (tables -> keys; unset keys omitted)."""
         from .damping import ModalDamping
 
+        from .lumped import LumpedBeam
+
         m, d = self.model, self.model.damping
-        out: dict[str, dict[str, object]] = {"beam": m.beam.as_dict(), "model": {
-            "n_elements": m.n_elements, "mass_model": m.mass_model,
-            "stiffness_factor": "auto" if m.stiffness_factor is None else m.stiffness_factor}}
+        if isinstance(m, LumpedBeam):
+            model = {"kind": "lumped", "n_elements": m.n_elements, "mass_model": m.mass_model,
+                     "stiffness_factor": ("auto" if m.stiffness_factor is None
+                                          else m.stiffness_factor)}
+        else:
+            model = {"kind": "fe", "n_elements": m.n_elements, "fe_mass": m.mass_model}
+        out: dict[str, dict[str, object]] = {"beam": m.beam.as_dict(), "model": model}
         if isinstance(d, ModalDamping):
             out["damping"] = {"kind": "modal", "ratios": list(d.values)}
         elif d.is_zero:
@@ -500,6 +513,13 @@ def _cross_check(values: dict[str, object]) -> None:
     if kind != "rayleigh" and has_rayleigh:
         raise ValueError(f"{has_rayleigh[0]} applies only to damping.kind = 'rayleigh', "
                          f"got damping.kind = {kind!r}")
+    model_kind = _get(values, "model.kind")
+    own = {"lumped": ("model.mass_model", "model.stiffness_factor"), "fe": ("model.fe_mass",)}
+    for other, paths in own.items():
+        for path in paths:
+            if model_kind != other and path in values:
+                raise ValueError(f"{path} applies only to model.kind = {other!r}, "
+                                 f"got model.kind = {model_kind!r}")
     n = _get(values, "model.n_elements")
     for node in ("loop.actuator", "loop.sensor"):
         v = values.get(node)
@@ -534,8 +554,15 @@ def study_from_values(values: Mapping[str, object]) -> Study:
     else:
         damping = RayleighDamping(g("damping.alpha"), g("damping.beta"))
     eta = g("model.stiffness_factor")
-    model = LumpedBeam(beam, n_elements=g("model.n_elements"), mass_model=g("model.mass_model"),
-                       stiffness_factor=None if eta == "auto" else eta, damping=damping)
+    if g("model.kind") == "fe":
+        from .fem import FEBeam
+
+        model = FEBeam(beam, n_elements=g("model.n_elements"), mass_model=g("model.fe_mass"),
+                       damping=damping)
+    else:
+        model = LumpedBeam(beam, n_elements=g("model.n_elements"),
+                           mass_model=g("model.mass_model"),
+                           stiffness_factor=None if eta == "auto" else eta, damping=damping)
 
     def part(cls, section):
         return cls(**{k.name: g(k.path) for k in SCHEMA if k.section == section})

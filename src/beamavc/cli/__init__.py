@@ -97,6 +97,9 @@ def _apply_config(parser: argparse.ArgumentParser, argv: list[str]) -> str | Non
             if value == "none" and "undamped" in actions:
                 defaults["undamped"] = True
             continue
+        if path == "model.kind" and value != "lumped" and "model" not in actions:
+            raise ValueError(f"{known.config}: model.kind = {value!r} is not supported by "
+                             f"'beamavc {command}' (lumped model only)")
         if path == "model.stiffness_factor" and value == "auto":
             value = None
         dests = (mapping[path],) if path in mapping else _BY_PATH[path].dests

@@ -155,12 +155,15 @@ def effective_study(args) -> dict:
         for dest in dests:
             if dest in ns and ns[dest] is not None:
                 v = ns[dest]
-                if key.kind == "auto|number" and v is None:
-                    v = "auto"
                 out.setdefault(key.section, {})[key.name] = _plain(v)
                 break
     if "stiffness_factor" in ns and ns["stiffness_factor"] is None:
         out.setdefault("model", {})["stiffness_factor"] = "auto"
+    model = out.get("model", {})
+    drop = ("fe_mass",) if model.get("kind", "lumped") == "lumped" else \
+        ("mass_model", "stiffness_factor")
+    for name in drop:  # keys of the other kind of model do not apply
+        model.pop(name, None)
     if ns.get("undamped"):
         out["damping"] = {"kind": "none"}
     elif ns.get("damping_ratio") is not None:

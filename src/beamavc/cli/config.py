@@ -21,7 +21,7 @@ def register(sub) -> None:
                       help="print the effective study (default)")
     what.add_argument("--template", action="store_true",
                       help="print a commented study file with every key at its default")
-    add_model_options(p)
+    add_model_options(p, fe=True)
     s = p.add_argument_group("loop, controller, sampling, simulation, frequency")
     s.add_argument("--actuator", type=int, default=1, metavar="NODE",
                    help="actuator node (1 = next to the clamp); default 1")
