@@ -1,0 +1,214 @@
+"""Metrics of time responses: decay envelope, logarithmic decrement, settling, peak, RMS.
+
+Definitions
+-----------
+* **Settling time** to a threshold ``eps`` (default 5 %): the first sample
+  time after which ``|y(t)| <= eps |y_ref|`` for the rest of the record,
+  with ``y_ref = y(0)`` (the initial tip displacement of a release test)
+  unless given. None when the record ends above the threshold.
+* **Logarithmic decrement** ``delta``: the slope of ``ln`` of successive
+  positive peaks against the peak number (least squares over the peaks
+  above ``floor`` times the first one), i.e. ``ln(x_i / x_{i+1})`` averaged;
+  peaks are refined by a parabola through the three samples around each
+  maximum. Equivalent damping ratio ``zeta = delta / sqrt(4 pi^2 + delta^2)``
+  (exact for a single damped mode).
+* **Decay envelope**: ``|y + j H[y]|`` (Hilbert transform) or the linear
+  interpolation of the absolute peaks (``method='peaks'``).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ._validation import check_choice, check_positive
+
+__all__ = [
+    "SETTLING_THRESHOLD",
+    "damping_from_decrement",
+    "decay_envelope",
+    "logarithmic_decrement",
+    "peak",
+    "peaks",
+    "response_summary",
+    "rms",
+    "settling_time",
+]
+
+#: default settling threshold: 5 % of the initial tip displacement
+SETTLING_THRESHOLD = 0.05
+
+
+def _arrays(t, y):
+    t = np.asarray(t, dtype=float).ravel()
+    y = np.asarray(y, dtype=float).ravel()
+    if t.shape != y.shape:
+        raise ValueError(f"time and signal must have the same length, got {t.size} and {y.size}")
+    return t, y
+
+
+def settling_time(t, y, threshold: float = SETTLING_THRESHOLD, reference: float | None = None
+                  ) -> float | None:
+    """Time after which ``|y| <= threshold |reference|`` until the end of the record [s].
+
+    Parameters
+    ----------
+    t, y : array_like
+        Times [s] and signal.
+    threshold : float
+        Relative band, default 0.05 (5 %).
+    reference : float, optional
+        Reference amplitude; default ``y[0]`` (release test: the initial tip
+        displacement).
+
+    Returns
+    -------
+    float or None
+        None if the signal is still outside the band at the end of the record.
+    """
+    t, y = _arrays(t, y)
+    threshold = check_positive("threshold", threshold)
+    ref = abs(float(y[0] if reference is None else reference))
+    if ref == 0.0:
+        return None
+    outside = np.flatnonzero(np.abs(y) > threshold * ref)
+    if outside.size == 0:
+        return float(t[0])
+    last = int(outside[-1])
+    if last == t.size - 1:
+        return None
+    return float(t[last + 1])
+
+
+def peaks(t, y, sign: int = 1):
+    """Local maxima of ``sign * y`` refined by parabolic interpolation.
+
+    Returns
+    -------
+    times, values : ndarray
+        Peak times [s] and values of ``sign * y`` (positive for a decaying
+        oscillation about zero).
+    """
+    t, y = _arrays(t, y)
+    s = sign * y
+    if s.size < 3:
+        return np.zeros(0), np.zeros(0)
+    i = np.flatnonzero((s[1:-1] > s[:-2]) & (s[1:-1] >= s[2:]) & (s[1:-1] > 0)) + 1
+    y0, y1, y2 = s[i - 1], s[i], s[i + 1]
+    den = y0 - 2 * y1 + y2
+    with np.errstate(divide="ignore", invalid="ignore"):
+        d = np.where(den != 0, 0.5 * (y0 - y2) / den, 0.0)
+    d = np.clip(d, -0.5, 0.5)
+    dt = t[1] - t[0] if t.size > 1 else 0.0
+    return t[i] + d * dt, y1 - 0.25 * (y0 - y2) * d
+
+
+def logarithmic_decrement(t, y, floor: float = 1e-3, max_peaks: int | None = None):
+    """Logarithmic decrement of a decaying oscillation (see the module notes).
+
+    Parameters
+    ----------
+    t, y : array_like
+    floor : float
+        Ignore peaks below ``floor`` times the first peak (noise, round-off).
+    max_peaks : int, optional
+        Use at most this many peaks (e.g. the first cycles only).
+
+    Returns
+    -------
+    dict
+        ``log_decrement`` [-], ``damping_ratio`` [-], ``period_s``,
+        ``frequency_hz``, ``n_peaks``; NaN entries when fewer than 2 peaks.
+    """
+    tp, yp = peaks(t, y, sign=1 if _first_extremum_sign(y) >= 0 else -1)
+    if yp.size:
+        keep = yp > floor * yp[0]
+        tp, yp = tp[keep], yp[keep]
+    if max_peaks is not None:
+        tp, yp = tp[:max_peaks], yp[:max_peaks]
+    nan = {"log_decrement": math.nan, "damping_ratio": math.nan, "period_s": math.nan,
+           "frequency_hz": math.nan, "n_peaks": int(yp.size)}
+    if yp.size < 2:
+        return nan
+    k = np.arange(yp.size)
+    slope = np.polyfit(k, np.log(yp), 1)[0]
+    delta = -float(slope)
+    period = float(np.polyfit(k, tp, 1)[0])
+    return {"log_decrement": delta, "damping_ratio": damping_from_decrement(delta),
+            "period_s": period, "frequency_hz": 1.0 / period if period > 0 else math.nan,
+            "n_peaks": int(yp.size)}
+
+
+def _first_extremum_sign(y) -> int:
+    y = np.asarray(y, dtype=float)
+    i = int(np.argmax(np.abs(y)))
+    return 1 if y[i] >= 0 else -1
+
+
+def damping_from_decrement(delta: float) -> float:
+    """Equivalent damping ratio ``delta / sqrt(4 pi^2 + delta^2)`` [-]."""
+    return float(delta / math.sqrt(4 * math.pi ** 2 + delta ** 2))
+
+
+def decay_envelope(t, y, method: str = "hilbert") -> np.ndarray:
+    """Envelope of an oscillating signal, same length as ``y``.
+
+    Parameters
+    ----------
+    method : {'hilbert', 'peaks'}
+        Magnitude of the analytic signal (edge effects over about a period at
+        each end), or linear interpolation of the absolute peaks.
+    """
+    t, y = _arrays(t, y)
+    method = check_choice("method", method, ("hilbert", "peaks"))
+    if method == "hilbert":
+        from scipy.signal import hilbert
+
+        return np.abs(hilbert(y))
+    tp, yp = peaks(t, np.abs(y))
+    if tp.size == 0:
+        return np.abs(y)
+    return np.interp(t, np.r_[t[0], tp], np.r_[abs(y[0]), yp])
+
+
+def peak(y) -> float:
+    """max |y|."""
+    y = np.asarray(y, dtype=float)
+    return float(np.max(np.abs(y))) if y.size else math.nan
+
+
+def rms(y) -> float:
+    """Root mean square of the samples."""
+    y = np.asarray(y, dtype=float)
+    return float(np.sqrt(np.mean(y * y))) if y.size else math.nan
+
+
+def response_summary(result, threshold: float = SETTLING_THRESHOLD) -> dict:
+    """Metrics of a :class:`~beamavc.simulation.SimulationResult` (plain data).
+
+    Keys: ``initial_tip_displacement_m``, ``settling_time_s`` (threshold
+    ``settling_threshold`` x |y_N(0)|), ``peak_tip_displacement_m``,
+    ``rms_tip_displacement_m``, ``peak_force_N``, ``rms_force_N``,
+    ``log_decrement``, ``damping_ratio``, ``frequency_hz``, ``stable``,
+    ``growth_rate_per_s``, ``diverged``.
+    """
+    t, y = result.time_s, result.tip_displacement
+    f = result.force
+    ld = logarithmic_decrement(t, y)
+    return {
+        "initial_tip_displacement_m": float(y[0]),
+        "settling_time_s": settling_time(t, y, threshold),
+        "settling_threshold": threshold,
+        "settling_definition": f"|y_N| <= {threshold:g} |y_N(0)| until the end",
+        "peak_tip_displacement_m": peak(y),
+        "rms_tip_displacement_m": rms(y),
+        "peak_force_N": peak(f),
+        "rms_force_N": rms(f),
+        "log_decrement": ld["log_decrement"],
+        "damping_ratio": ld["damping_ratio"],
+        "frequency_hz": ld["frequency_hz"],
+        "stable": bool(result.stable),
+        "growth_rate_per_s": float(result.growth_rate_per_s),
+        "diverged": bool(result.diverged),
+    }
