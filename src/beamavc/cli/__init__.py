@@ -26,6 +26,7 @@ COMMANDS = {
     "frf": "frf",
     "config": "config",
     "convergence": "convergence",
+    "placement": "placement",
 }
 
 

@@ -76,7 +76,8 @@ def plot_placement(result, quantity: str = "critical_gain", ax=None):
     if quantity == "critical_gain":
         inf = ~np.isfinite(data)
         for i, j in zip(*np.nonzero(inf)):
-            ax.text(xs[j], xa[i], "inf", ha="center", va="center", fontsize=6, color="w")
+            ax.text(xs[j], xa[i], "stable\nfor all", ha="center", va="center", fontsize=6,
+                    color="k")
     cb = ax.figure.colorbar(mesh, ax=ax)
     cb.set_label({"critical_gain": "critical gain T_D,crit [N s/m]",
                   "best_damping": "best minimum damping ratio [-]",

@@ -1,0 +1,106 @@
+"""``beamavc placement``: critical gain and best damping for every actuator/sensor pair."""
+
+from __future__ import annotations
+
+from ._options import (
+    add_model_options,
+    add_output_options,
+    check_outputs,
+    csv_text,
+    format_table,
+    model_from_args,
+    print_json,
+)
+
+COLUMNS = ["actuator", "actuator_x", "sensor", "sensor_x", "collocated", "critical_gain",
+           "crossover_hz", "unstable_mode", "best_gain", "best_damping", "best_mode"]
+
+
+def register(sub) -> None:
+    p = sub.add_parser(
+        "placement", help="critical gain and best damping for every actuator/sensor pair",
+        description="For every actuator node q and sensor node r (or the nodes nearest to "
+                    "given positions), the critical gain of the feedback loop of Table 3 and "
+                    "the gain that maximises the smallest closed-loop modal damping ratio. "
+                    "The paper's pair is q = 1, r = N.")
+    add_model_options(p, fe=True)
+    c = p.add_argument_group("loop")
+    c.add_argument("--sensor-type", default="velocity",
+                   choices=("displacement", "velocity", "acceleration"),
+                   help="sensor quantity (the controller follows Table 3); default velocity")
+    c.add_argument("--kp", type=float, default=0.0, metavar="N/M",
+                   help="fixed proportional gain k_P [N/m] (PD controller); default 0")
+    c.add_argument("--sample-time", type=float, default=None, metavar="S",
+                   help="sampling period Ts [s] of a digital controller; default continuous")
+    c.add_argument("--delay-samples", type=int, default=0, metavar="D",
+                   help="computation delay [samples]; default 0")
+    c.add_argument("--positions", type=float, nargs="+", default=None, metavar="X",
+                   help="positions x [m] (0 < x <= L) for actuators and sensors, mapped to "
+                        "the nearest nodes; default every node")
+    c.add_argument("--damping-modes", type=int, default=None, metavar="K",
+                   help="lowest modes whose smallest damping ratio is maximised; default all")
+    c.add_argument("--n-modes", type=int, default=None, metavar="M",
+                   help="modes kept in the plant; default all")
+    add_output_options(p, plot=True)
+    p.set_defaults(run=run)
+
+
+def run(args) -> int:
+    import math
+    import sys
+
+    from ..studies.placement import placement_study
+
+    check_outputs(args, "csv", "plot")
+    model = model_from_args(args)
+    tty = sys.stderr.isatty()
+
+    def progress(done, total):
+        if tty:
+            print(f"\rplacement: {done}/{total} pairs", end="" if done < total else "\n",
+                  file=sys.stderr, flush=True)
+
+    result = placement_study(model, actuator_positions=args.positions,
+                             sensor_positions=args.positions, sensor_type=args.sensor_type,
+                             kp=args.kp, sample_time=args.sample_time,
+                             delay_samples=args.delay_samples, modes=args.damping_modes,
+                             n_modes=args.n_modes, progress=progress)
+    rows = result.rows()
+    if args.csv:
+        from .._io import write_text
+
+        write_text(args.csv, csv_text(COLUMNS, [[r[c] if r[c] is not None else ""
+                                                  for c in COLUMNS] for r in rows]))
+    if args.plot:
+        import matplotlib.pyplot as plt
+
+        from ..plots import new_axes, save_figure
+
+        axes = new_axes(nrows=2, figsize=(6.4, 8.0))
+        result.plot("critical_gain", ax=axes[0])
+        result.plot("best_damping", ax=axes[1])
+        save_figure(axes[0].figure, args.plot)
+        plt.close(axes[0].figure)
+    if args.json:
+        print_json(result.as_dict())
+        return 0
+    d = model.describe()
+    print(f"Placement map: {d['model']} model, N = {model.n_elements}, "
+          f"{args.sensor_type} feedback, {len(result.actuator_nodes)} x "
+          f"{len(result.sensor_nodes)} pairs (critical gain inf = stable for every gain)")
+
+    def g(x):
+        return "inf" if x is not None and not math.isfinite(x) else \
+            "-" if x is None else f"{x:.4g}"
+
+    print(format_table(["q", "x_q [m]", "r", "x_r [m]", "T_D,crit [N s/m]", "at [Hz]",
+                        "crit mode", "best T_D", "best zeta_min", "zeta mode"],
+                       [[str(r["actuator"]), f"{r['actuator_x']:.4g}", str(r["sensor"]),
+                         f"{r['sensor_x']:.4g}", g(r["critical_gain"]), g(r["crossover_hz"]),
+                         str(r["unstable_mode"] or "-"), g(r["best_gain"]),
+                         f"{r['best_damping']:.4g}", str(r["best_mode"])] for r in rows]))
+    b = result.best_pair()
+    print(f"best pair: actuator {b['actuator']} (x = {b['actuator_x']:.4g} m), sensor "
+          f"{b['sensor']} (x = {b['sensor_x']:.4g} m): smallest damping ratio "
+          f"{b['best_damping']:.4g} at T_D = {b['best_gain']:.4g} N s/m")
+    return 0

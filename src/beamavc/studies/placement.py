@@ -1,0 +1,200 @@
+"""Actuator/sensor placement maps: critical gain and best damping for every pair.
+
+For every actuator position q and sensor position r (the nodes of a model,
+or a grid of positions x mapped to the nearest nodes) the SISO loop
+``F_q = -T_D s^k R(s) y_r`` (Table 3) is analysed:
+
+* critical gain T_D,crit (inf when the loop is stable for every gain, as for
+  a collocated pair with velocity feedback, which is passive);
+* the gain that maximises the smallest closed-loop modal damping ratio,
+  and that ratio (the best damping achievable with this pair).
+
+The paper's pair (q = 1, r = N) is one cell of the map.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .._validation import check_choice, check_int
+
+__all__ = ["PlacementResult", "placement_study"]
+
+
+@dataclass(frozen=True, eq=False)
+class PlacementResult:
+    """Maps over (actuator, sensor) positions; arrays are (n_actuators, n_sensors).
+
+    Attributes
+    ----------
+    model : dict
+        ``describe()`` of the model.
+    sensor_type : str
+    actuator_nodes, sensor_nodes : tuple of int
+    actuator_positions, sensor_positions : ndarray
+        Positions of those nodes [m].
+    critical_gain : ndarray
+        T_D,crit [N s/m]; inf where stable for every gain, 0 where unstable
+        for every gain > 0.
+    crossover_hz : ndarray
+        Frequency of the crossing at the critical gain [Hz] (NaN if none).
+    unstable_mode : ndarray
+        Mode that goes unstable (0 if none).
+    best_gain : ndarray
+        Gain of the best smallest damping ratio [N s/m].
+    best_damping : ndarray
+        That smallest closed-loop damping ratio over the considered modes [-].
+    best_mode : ndarray
+        The mode that has it.
+    modes : int or None
+        Number of lowest modes the damping objective considers (None: all).
+    """
+
+    model: dict
+    sensor_type: str
+    actuator_nodes: tuple
+    sensor_nodes: tuple
+    actuator_positions: np.ndarray
+    sensor_positions: np.ndarray
+    critical_gain: np.ndarray
+    crossover_hz: np.ndarray
+    unstable_mode: np.ndarray
+    best_gain: np.ndarray
+    best_damping: np.ndarray
+    best_mode: np.ndarray
+    modes: int | None = None
+    sample_time: float | None = None
+    delay_samples: int = 0
+
+    def rows(self) -> list[dict]:
+        """Tidy table: one record per (actuator, sensor) pair."""
+        out = []
+        for i, q in enumerate(self.actuator_nodes):
+            for j, r in enumerate(self.sensor_nodes):
+                cg = float(self.critical_gain[i, j])
+                out.append({
+                    "actuator": q, "actuator_x": float(self.actuator_positions[i]),
+                    "sensor": r, "sensor_x": float(self.sensor_positions[j]),
+                    "collocated": q == r,
+                    "critical_gain": cg,
+                    "crossover_hz": _none(self.crossover_hz[i, j]),
+                    "unstable_mode": int(self.unstable_mode[i, j]) or None,
+                    "best_gain": float(self.best_gain[i, j]),
+                    "best_damping": float(self.best_damping[i, j]),
+                    "best_mode": int(self.best_mode[i, j])})
+        return out
+
+    def best_pair(self) -> dict:
+        """The pair with the largest achievable smallest damping ratio."""
+        i, j = np.unravel_index(int(np.nanargmax(self.best_damping)), self.best_damping.shape)
+        return self.rows()[i * len(self.sensor_nodes) + j]
+
+    def as_dict(self) -> dict:
+        return {"model": self.model, "sensor_type": self.sensor_type,
+                "modes": self.modes, "sample_time": self.sample_time,
+                "delay_samples": self.delay_samples,
+                "actuator_nodes": list(self.actuator_nodes),
+                "sensor_nodes": list(self.sensor_nodes),
+                "actuator_positions": self.actuator_positions.tolist(),
+                "sensor_positions": self.sensor_positions.tolist(),
+                "best_pair": self.best_pair(), "pairs": self.rows()}
+
+    def plot(self, quantity: str = "critical_gain", ax=None):
+        """Heat map (:func:`beamavc.plots.studies.plot_placement`)."""
+        from ..plots.studies import plot_placement
+
+        return plot_placement(self, quantity, ax=ax)
+
+
+def _none(x):
+    x = float(x)
+    return None if not math.isfinite(x) else x
+
+
+def _nodes(model, nodes, positions, name: str) -> tuple[int, ...]:
+    from .._validation import check_nodes
+    from ..positions import nodes_at
+
+    if nodes is not None and positions is not None:
+        raise ValueError(f"give {name}_nodes or {name}_positions, not both")
+    if positions is not None:
+        out = nodes_at(model, positions)
+    elif nodes is not None:
+        out = check_nodes(f"{name}_nodes", nodes, model.n_nodes)
+    else:
+        out = tuple(range(1, model.n_nodes + 1))
+    return tuple(dict.fromkeys(out))  # unique, in order
+
+
+def placement_study(model=None, actuator_nodes=None, sensor_nodes=None,
+                    actuator_positions=None, sensor_positions=None,
+                    sensor_type: str = "velocity", kp: float = 0.0,
+                    sample_time: float | None = None, delay_samples: int = 0,
+                    modes: int | None = None, n_modes: int | None = None,
+                    progress=None) -> PlacementResult:
+    """Critical gain and best damping for every actuator/sensor pair.
+
+    Parameters
+    ----------
+    model : LumpedBeam or FEBeam, optional
+        Default: the paper's model (N = 5).
+    actuator_nodes, sensor_nodes : sequence of int, optional
+        Nodes (1..N) to try; default every node.
+    actuator_positions, sensor_positions : sequence of float, optional
+        Positions x [m] instead of nodes (mapped to the nearest node;
+        duplicates dropped).
+    sensor_type : {'displacement', 'velocity', 'acceleration'}
+        Sensor quantity; the controller follows Table 3.
+    kp : float
+        Fixed proportional gain [N/m] (PD controller, Fig. 8).
+    sample_time : float, optional
+        Ts [s] of a digital loop.
+    delay_samples : int
+    modes : int, optional
+        Lowest modes whose damping the "best gain" maximises (default all).
+    n_modes : int, optional
+        Modes kept in the plant (default all).
+    progress : callable(done, total), optional
+
+    Returns
+    -------
+    PlacementResult
+    """
+    from ..control import best_damping_gain, critical_gain
+    from ..lumped import LumpedBeam
+    from ..statespace import QUANTITIES
+
+    model = LumpedBeam() if model is None else model
+    sensor_type = check_choice("sensor_type", sensor_type, QUANTITIES)
+    if modes is not None:
+        modes = check_int("modes", modes, 1, model.n_dof)
+    qa = _nodes(model, actuator_nodes, actuator_positions, "actuator")
+    rs = _nodes(model, sensor_nodes, sensor_positions, "sensor")
+    shape = (len(qa), len(rs))
+    crit, cross, umode = np.full(shape, np.nan), np.full(shape, np.nan), np.zeros(shape, int)
+    bgain, bdamp, bmode = np.full(shape, np.nan), np.full(shape, np.nan), np.zeros(shape, int)
+    opts = {"sensor_type": sensor_type, "kp": kp, "sample_time": sample_time,
+                "delay_samples": delay_samples, "n_modes": n_modes}
+    total, done = len(qa) * len(rs), 0
+    for i, q in enumerate(qa):
+        for j, r in enumerate(rs):
+            c = critical_gain(model, q, r, **opts)
+            crit[i, j] = math.inf if c.gain is None else c.gain
+            cross[i, j] = np.nan if c.crossover_hz is None else c.crossover_hz
+            umode[i, j] = c.unstable_mode or 0
+            b = best_damping_gain(model, q, r, modes=modes, critical=c, **opts)
+            bgain[i, j], bdamp[i, j], bmode[i, j] = b.gain, b.min_damping, b.mode
+            done += 1
+            if progress is not None:
+                progress(done, total)
+    pos = np.asarray(model.node_positions)
+    arrays = [crit, cross, umode, bgain, bdamp, bmode]
+    for a in arrays:
+        a.flags.writeable = False
+    xa, xs = pos[np.asarray(qa) - 1], pos[np.asarray(rs) - 1]
+    xa.flags.writeable = xs.flags.writeable = False
+    return PlacementResult(model.describe(), sensor_type, qa, rs, xa, xs, *arrays,
+                           modes=modes, sample_time=sample_time, delay_samples=delay_samples)
