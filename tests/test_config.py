@@ -209,3 +209,18 @@ def test_config_error_exit_code_and_no_traceback(tmp_path):
 
 def test_validate_values_returns_only_given_keys():
     assert validate_values({"beam": {"length": 1}}) == {"beam.length": 1.0}
+
+
+def test_fe_model_kind(tmp_path, capsys):
+    from beamavc.fem import FEBeam
+
+    s = study_from_dict({"model": {"kind": "fe", "n_elements": 4, "fe_mass": "lumped"}})
+    assert s.model == FEBeam(Beam(), n_elements=4, mass_model="lumped")
+    assert study_from_dict(tomllib.loads(s.to_toml())) == s
+    with pytest.raises(ValueError, match="model.stiffness_factor applies only to model.kind "
+                                         "= 'lumped', got model.kind = 'fe'"):
+        study_from_dict({"model": {"kind": "fe", "stiffness_factor": 1.0}})
+    f = tmp_path / "fe.toml"
+    f.write_text("[model]\nkind = 'fe'\n")
+    assert main(["modes", "--config", str(f)]) == 2       # modes has no --model option
+    assert "is not supported by 'beamavc modes'" in capsys.readouterr().err

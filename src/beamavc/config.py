@@ -692,8 +692,9 @@ def template() -> str:
         lines.append(f"[{section}]")
         for key in (k for k in SCHEMA if k.section == section):
             lines.append(f"# {key.help}: {key.describe_range()}")
-            if key.default is None or (key.section == "damping" and key.name == "ratios"):
-                lines.append(f"# {key.name} = {_toml_value(key.example)}")
+            if key.default is None or key.path in ("damping.ratios", "model.fe_mass"):
+                shown = key.example if key.example is not None else key.default
+                lines.append(f"# {key.name} = {_toml_value(shown)}")
             else:
                 lines.append(f"{key.name} = {_toml_value(key.default)}")
         lines.append("")
