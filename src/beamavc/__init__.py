@@ -31,6 +31,13 @@ _EXPORTS = {
     "frequency_response": "frf",
     "receptance_matrix": "frf",
     "frequency_grid": "frf",
+    "FeedbackLoop": "control",
+    "VelocityFeedback": "control",
+    "PDController": "control",
+    "LTIController": "control",
+    "StructurallyStableController": "control",
+    "critical_gain": "control",
+    "best_damping_gain": "control",
     "continuum": None,
 }
 

@@ -1,0 +1,50 @@
+"""Active vibration control (section 3): controllers, closed loop, margins, sampling.
+
+* :mod:`.controllers` -- Table 3 velocity feedback, the PD of Fig. 8, any
+  proper LTI controller, the structurally stable controller of eq. 22.
+* :mod:`.loop` -- :class:`FeedbackLoop` (continuous or sampled), closed-loop
+  poles and per-mode damping.
+* :mod:`.margins` -- critical gain by two independent methods, best gain.
+* :mod:`.rootlocus` -- adaptive root locus with pole tracking.
+* :mod:`.structural` -- the structural-stability test (eq. 21), internal
+  stability of pole-zero cancelling designs (eq. 22), actuator/sensor pairs.
+* :mod:`.sampled` -- sampling period vs modes and critical gain.
+
+Sign convention: F_q = -u (negative feedback); positive T_D damps the
+fundamental (Fig. 7).
+"""
+
+from .controllers import (
+                          SENSOR_TYPES,
+                          LTIController,
+                          PDController,
+                          StructurallyStableController,
+                          VelocityFeedback,
+)
+from .loop import FeedbackLoop, LoopAnalysis, ModeDamping, Realisation
+from .margins import (
+                          BestDamping,
+                          CriticalGain,
+                          best_damping_gain,
+                          critical_gain,
+                          eigenvalue_critical_gain,
+                          frequency_crossings,
+)
+
+__all__ = [
+                          "SENSOR_TYPES",
+                          "BestDamping",
+                          "CriticalGain",
+                          "FeedbackLoop",
+                          "LTIController",
+                          "LoopAnalysis",
+                          "ModeDamping",
+                          "PDController",
+                          "Realisation",
+                          "StructurallyStableController",
+                          "VelocityFeedback",
+                          "best_damping_gain",
+                          "critical_gain",
+                          "eigenvalue_critical_gain",
+                          "frequency_crossings",
+]

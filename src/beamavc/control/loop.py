@@ -1,0 +1,414 @@
+"""The closed loop of Fig. 3-4 and Fig. 8: beam + sensor + controller + actuator.
+
+Sign convention: the actuator force is ``F_q = w - u`` where u is the
+controller output and w an external (disturbance) force at the actuator
+node: negative feedback, so a positive T_D damps the fundamental (Fig. 7).
+:attr:`Realisation.controller` has this sign included (its output *is* the
+feedback force ``-u``).
+
+Sampled loops (``sample_time=Ts``): the plant is discretised exactly with a
+zero-order hold (expm of the augmented matrix, per modal block), the
+controller by Tustin's bilinear rule (``discretisation='tustin'``, default)
+or its ZOH equivalent (``'zoh'``); static gains are unchanged. A
+computation delay of d samples applies ``F[k] = w[k] - u[k-d]`` through d
+extra shift-register states.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cached_property
+from typing import NamedTuple
+
+import numpy as np
+
+from .._validation import check_choice, check_int, check_node, check_positive
+from ..statespace import QUANTITIES, StateSpace, plant, quantity_order
+from ._kernel import Kernel
+from .controllers import VelocityFeedback
+
+__all__ = ["FeedbackLoop", "LoopAnalysis", "ModeDamping", "Realisation"]
+
+DISCRETISATIONS = ("tustin", "zoh")
+
+
+class _Context(NamedTuple):
+    model: object
+    actuator: int
+    sensor: int
+    k: int
+    n_modes: int | None
+
+
+@dataclass(frozen=True, eq=False)
+class Realisation:
+    """State-space realisation of a loop.
+
+    Attributes
+    ----------
+    plant : StateSpace
+        Continuous plant, input the actuator force F_q [N], outputs the
+        signals the controller reads (``plant.quantity``, e.g. 'velocity';
+        'displacement+velocity' for the PD controller).
+    controller : StateSpace
+        From those signals to the actuator force F_q [N], feedback sign
+        included (F_q = controller output); ``dt = Ts`` for a sampled loop
+        (Tustin or ZOH-equivalent discretisation).
+    delay_samples : int
+        Computation delay d [samples] between the controller output and the
+        actuator (sampled loops).
+    sample_time : float or None
+        Ts [s].
+    discrete_plant : StateSpace or None
+        Exact ZOH equivalent of ``plant`` at Ts (sampled loops).
+    """
+
+    plant: StateSpace
+    controller: StateSpace
+    delay_samples: int = 0
+    sample_time: float | None = None
+    discrete_plant: StateSpace | None = None
+
+
+@dataclass(frozen=True)
+class ModeDamping:
+    """Open- vs closed-loop natural frequency and damping ratio of one mode.
+
+    Frequencies are undamped natural frequencies |lambda| / 2 pi [Hz],
+    damping ratios -Re(lambda) / |lambda| [-].
+    """
+
+    mode: int
+    open_hz: float
+    open_damping: float
+    closed_hz: float
+    closed_damping: float
+
+    @property
+    def added_damping(self) -> float:
+        """closed_damping - open_damping [-]."""
+        return self.closed_damping - self.open_damping
+
+
+@dataclass(frozen=True)
+class LoopAnalysis:
+    """Result of :meth:`FeedbackLoop.analysis`.
+
+    Attributes
+    ----------
+    modes : tuple of ModeDamping
+        One row per structural mode (1-based ``mode``).
+    stable : bool
+        True if every closed-loop pole (including controller and delay
+        states) is strictly inside the stability region.
+    growth_rate : float
+        Largest real part of the closed-loop poles [1/s] (for a sampled loop
+        ln|z|_max / Ts); > 0 means the loop is unstable.
+    unstable_modes : tuple of int
+        Modes whose closed-loop pole is unstable (1-based).
+    extra_poles : ndarray
+        Closed-loop poles not matched to a structural mode (controller,
+        delay), as s [rad/s] (for sampled loops s = ln(z) / Ts).
+    """
+
+    modes: tuple[ModeDamping, ...]
+    stable: bool
+    growth_rate: float
+    unstable_modes: tuple[int, ...]
+    extra_poles: np.ndarray
+
+    def table(self) -> list[dict]:
+        return [{"mode": r.mode, "open_hz": r.open_hz, "open_damping": r.open_damping,
+                     "closed_hz": r.closed_hz, "closed_damping": r.closed_damping,
+                     "added_damping": r.added_damping} for r in self.modes]
+
+
+@dataclass(frozen=True, eq=False)
+class FeedbackLoop:
+    """A single-input single-output AVC loop on a beam model.
+
+    Parameters
+    ----------
+    model : LumpedBeam (or a model with the same modal interface)
+        The structure with its passive damping.
+    controller : VelocityFeedback, PDController, LTIController or StructurallyStableController
+        A number is taken as ``VelocityFeedback(number)`` (T_D [N s/m]).
+    actuator : int
+        Node q of the actuator force (1..N), default 1 (next to the clamp).
+    sensor : int, optional
+        Node r of the sensor (1..N), default N (the free end).
+    sensor_type : {'displacement', 'velocity', 'acceleration'}
+        Sensor quantity s^k y_r (section 3.1); it selects R(s) of Table 3.
+    sample_time : float, optional
+        Sampling period Ts [s] of a digital controller (ZOH); None = analogue.
+    delay_samples : int
+        Computation delay d >= 0 [samples]; needs ``sample_time``.
+    discretisation : {'tustin', 'zoh'}
+        How a dynamic controller is discretised (static gains are exact).
+    n_modes : int, optional
+        Keep only the lowest modes of the plant (default all).
+
+    Notes
+    -----
+    F_q = w - u: negative feedback (the inverter of Fig. 8); see
+    :mod:`beamavc.control.controllers`.
+    """
+
+    model: object
+    controller: object
+    actuator: int = 1
+    sensor: int | None = None
+    sensor_type: str = "velocity"
+    sample_time: float | None = None
+    delay_samples: int = 0
+    discretisation: str = "tustin"
+    n_modes: int | None = None
+
+    def __post_init__(self) -> None:
+        n = self.model.n_nodes
+        object.__setattr__(self, "actuator", check_node("actuator", self.actuator, n))
+        object.__setattr__(self, "sensor",
+                           check_node("sensor", n if self.sensor is None else self.sensor, n))
+        object.__setattr__(self, "sensor_type", QUANTITIES[quantity_order(self.sensor_type)])
+        if isinstance(self.controller, (int, float, np.floating, np.integer)) \
+                and not isinstance(self.controller, bool):
+            object.__setattr__(self, "controller", VelocityFeedback(float(self.controller)))
+        if not hasattr(self.controller, "_parts"):
+            raise ValueError("controller must be a VelocityFeedback, PDController, "
+                             "LTIController or StructurallyStableController, got "
+                             f"{type(self.controller).__name__}")
+        if self.sample_time is not None:
+            object.__setattr__(self, "sample_time",
+                               check_positive("sample_time", self.sample_time, "s"))
+        object.__setattr__(self, "delay_samples",
+                           check_int("delay_samples", self.delay_samples, 0))
+        if self.delay_samples and self.sample_time is None:
+            raise ValueError(f"delay_samples = {self.delay_samples} needs a sample_time "
+                             "(a computation delay is counted in samples)")
+        object.__setattr__(self, "discretisation",
+                           check_choice("discretisation", self.discretisation,
+                                        DISCRETISATIONS))
+        if self.n_modes is not None:
+            object.__setattr__(self, "n_modes",
+                               check_int("n_modes", self.n_modes, 1, self.model.n_dof))
+
+    # ------------------------------------------------------------ pieces
+    @property
+    def sensor_order(self) -> int:
+        """k of the sensor transfer function s^k."""
+        return quantity_order(self.sensor_type)
+
+    @property
+    def is_sampled(self) -> bool:
+        return self.sample_time is not None
+
+    @cached_property
+    def plant(self) -> StateSpace:
+        """Beam from the actuator force [N] to the sensor signal s^k y_r (modal form)."""
+        return plant(self.model, self.actuator, self.sensor, self.sensor_type,
+                     n_modes=self.n_modes)
+
+    @cached_property
+    def _context(self) -> _Context:
+        return _Context(self.model, self.actuator, self.sensor, self.sensor_order,
+                        self.n_modes)
+
+    @cached_property
+    def _parts(self):
+        return self.controller._parts(self._context)
+
+    @cached_property
+    def _displacement_plant(self) -> StateSpace:
+        return plant(self.model, self.actuator, self.sensor, "displacement",
+                     n_modes=self.n_modes)
+
+    @cached_property
+    def kernel(self) -> Kernel:
+        """The numerical kernel (internal; gain = the controller's gain)."""
+        parts = self._parts
+        return Kernel(self._displacement_plant, parts.signals, self.sensor_type, parts.fixed,
+                      parts.variable, self.sample_time, self.delay_samples,
+                      self.discretisation)
+
+    @property
+    def gain(self) -> float:
+        """The controller's scalar gain (T_D for velocity feedback and PD)."""
+        return self._parts.gain
+
+    def with_gain(self, gain: float) -> FeedbackLoop:
+        """The same loop with the controller's gain replaced (shares the kernel)."""
+        from dataclasses import replace
+
+        c = self.controller
+        field_name = "td" if hasattr(c, "td") else "gain"
+        new = replace(self, controller=replace(c, **{field_name: gain}))
+        if "kernel" in self.__dict__:
+            new.__dict__["kernel"] = self.__dict__["kernel"]
+        return new
+
+    # ------------------------------------------------------------ realisations
+    def realisation(self) -> Realisation:
+        """Plant (force -> controller signals) and controller (signals -> force)."""
+        from ._kernel import signal_rows
+
+        K = self.kernel
+        Pd = self._displacement_plant
+        signals = self._parts.signals
+        C, D = signal_rows(Pd, signals)
+        meta = {"input_nodes": (self.actuator,), "output_nodes": (self.sensor,) * len(signals),
+                    "quantity": "+".join(signals), "modes": Pd.modes,
+                    "damping_ratios": Pd.damping_ratios}
+        P = StateSpace(Pd.A, Pd.B, C, D, **meta)
+        Ak, Bk, Ck, Dk = K.controller(self.gain)
+        ctrl = StateSpace(Ak, Bk, -Ck, -Dk, dt=self.sample_time)
+        disc = None
+        if self.is_sampled:
+            disc = StateSpace(K.Ad, K.Bd, C, D, dt=self.sample_time, **meta)
+        return Realisation(P, ctrl, self.delay_samples, self.sample_time, disc)
+
+    def closed_loop(self) -> StateSpace:
+        """Continuous closed loop: states [plant, controller], input an external force
+        at the actuator [N], output the sensor signal.
+
+        Raises
+        ------
+        ValueError
+            For a sampled loop (use :meth:`discrete_closed_loop`).
+        """
+        if self.is_sampled:
+            raise ValueError(f"the loop is sampled (sample_time = {self.sample_time:g} s); "
+                             "use discrete_closed_loop()")
+        A, B, C, D = self.kernel.system(self.gain)
+        return StateSpace(A, B, C, D, input_nodes=(self.actuator,),
+                          output_nodes=(self.sensor,), quantity=self.sensor_type)
+
+    def discrete_closed_loop(self) -> StateSpace:
+        """Sampled closed loop at Ts: states [ZOH plant, controller, delay line],
+        input the external force at the actuator held by the ZOH [N], output the
+        sampled sensor signal.
+        """
+        if not self.is_sampled:
+            raise ValueError("the loop is continuous (sample_time = None); use closed_loop()")
+        A, B, C, D = self.kernel.system(self.gain)
+        return StateSpace(A, B, C, D, dt=self.sample_time, input_nodes=(self.actuator,),
+                          output_nodes=(self.sensor,), quantity=self.sensor_type)
+
+    def poles(self) -> np.ndarray:
+        """Closed-loop poles: s [rad/s] (continuous) or z (sampled)."""
+        return self.kernel.poles(self.gain)
+
+    def open_loop_poles(self) -> np.ndarray:
+        """Poles at zero gain (the fixed part of the controller closed, e.g. kp)."""
+        return self.kernel.poles(0.0)
+
+    def loop_response(self, frequency_hz) -> np.ndarray:
+        """Loop transfer g L0 at the given frequencies [Hz] (complex); the loop is
+        unstable where it encircles -1 (Nyquist)."""
+        f = np.atleast_1d(np.asarray(frequency_hz, dtype=float))
+        x = 2 * np.pi * f * (self.sample_time if self.is_sampled else 1.0)
+        return self.gain * self.kernel.loop_response(x)
+
+    def analysis(self) -> LoopAnalysis:
+        """Per-mode natural frequency and damping ratio, open vs closed loop."""
+        return analyse_poles(self, self.poles())
+
+    def describe(self) -> dict:
+        d = {"actuator": self.actuator, "sensor": self.sensor, "sensor_type": self.sensor_type,
+             "collocated": self.actuator == self.sensor,
+             "controller": self.controller.describe(self.sensor_order),
+             "sample_time": self.sample_time, "delay_samples": self.delay_samples}
+        if self.is_sampled:
+            d["discretisation"] = self.discretisation
+        return d
+
+
+def _to_s(loop, poles: np.ndarray) -> np.ndarray:
+    if loop.is_sampled:
+        return np.log(poles.astype(complex)) / loop.sample_time
+    return poles.astype(complex)
+
+
+def analyse_poles(loop: FeedbackLoop, poles: np.ndarray) -> LoopAnalysis:
+    """Match closed-loop poles to the structural modes (assignment on distance)."""
+    from scipy.optimize import linear_sum_assignment
+
+    P = loop._displacement_plant
+    w = np.asarray(P.modes.omega)
+    z = np.asarray(P.damping_ratios)
+    ol = -z * w + 1j * w * np.sqrt(np.maximum(1 - z ** 2, 0)) + 0j
+    ol = np.where(z >= 1, -z * w + w * np.sqrt(np.maximum(z ** 2 - 1, 0)), ol)
+    s = _to_s(loop, poles)
+    upper = np.flatnonzero(s.imag >= -1e-12 * np.abs(s))
+    cand = s[upper]
+    if loop.is_sampled:  # compare on the unit circle (aliasing)
+        Ts = loop.sample_time
+        zc, zo = np.exp(cand * Ts), np.exp(ol * Ts)
+        zc = zc.real + 1j * np.abs(zc.imag)
+        zo = zo.real + 1j * np.abs(zo.imag)
+        cost = np.abs(zo[:, None] - zc[None, :])
+    else:
+        cost = np.abs(ol[:, None] - cand[None, :]) / np.maximum(np.abs(ol[:, None]), 1e-300)
+    rows, cols = linear_sum_assignment(cost)
+    rows_out = []
+    matched = set()
+    growth = _growth_rate(loop, poles)
+    for i, j in zip(rows, cols):
+        lam = cand[j]
+        matched.add(upper[j])
+        rows_out.append(ModeDamping(int(i + 1), float(w[i] / (2 * np.pi)), float(z[i]),
+                                    float(abs(lam) / (2 * np.pi)),
+                                    float(-lam.real / abs(lam)) if abs(lam) else 0.0))
+    rows_out.sort(key=lambda r: r.mode)
+    # the conjugate partners of matched poles are not "extra"
+    extra = []
+    used = np.zeros(s.size, bool)
+    used[list(matched)] = True
+    for idx in np.flatnonzero(~used):
+        lam = s[idx]
+        if lam.imag < -1e-12 * abs(lam):
+            partner = np.flatnonzero(used & (np.abs(s - np.conj(lam)) <= 1e-9 * max(abs(lam), 1)))
+            if partner.size:
+                continue
+        extra.append(lam)
+    stable = _is_stable(loop.kernel, poles)
+    unstable = tuple(r.mode for r in rows_out if r.closed_damping < 0)
+    return LoopAnalysis(tuple(rows_out), bool(stable), float(growth), unstable,
+                        np.array(extra, dtype=complex))
+
+
+def _is_stable(kernel, poles, margin: float = 1e-14) -> bool:
+    """Every pole strictly inside: Re s < -margin |s| (|z| < 1 - margin for sampled loops)."""
+    if poles.size == 0:
+        return True
+    if kernel.is_discrete:
+        return bool(np.max(np.abs(poles)) < 1.0 - max(margin, 1e-14))
+    return bool(np.all(poles.real < -margin * np.abs(poles)))
+
+
+def _growth_rate(loop, poles) -> float:
+    if poles.size == 0:
+        return -np.inf
+    if loop.is_sampled:
+        return float(np.log(np.max(np.abs(poles))) / loop.sample_time)
+    return float(np.max(poles.real))
+
+
+def make_loop(model, actuator=1, sensor=None, sensor_type="velocity", kp=0.0, controller=None,
+              sample_time=None, delay_samples=0, discretisation="tustin", n_modes=None,
+              gain=1.0) -> FeedbackLoop:
+    """A loop for the functions of :mod:`beamavc.control.margins` (internal helper).
+
+    ``model`` may already be a FeedbackLoop (returned unchanged).
+    """
+    from .controllers import PDController
+
+    if isinstance(model, FeedbackLoop):
+        return model
+    if controller is None:
+        from .._validation import check_finite
+
+        kp = check_finite("kp", kp)
+        controller = PDController(kp, gain) if kp != 0.0 else VelocityFeedback(gain)
+    return FeedbackLoop(model, controller, actuator, sensor, sensor_type, sample_time,
+                        delay_samples, discretisation, n_modes)
+

@@ -1,0 +1,497 @@
+"""Stability margin of the loop gain (critical T_D) by two independent methods.
+
+(a) **Frequency response** (Nyquist): the closed loop ``1 + g L0(s) = 0``
+    has a pole on the imaginary axis at s = j omega exactly when L0(j omega)
+    is real and negative, at the gain ``g = -1 / L0(j omega)``. L0 is
+    evaluated from the modal sum of the plant (O(modes) per frequency, no
+    polynomial); the phase-crossing frequencies are bracketed on a grid that
+    is dense around every resonance and refined adaptively wherever the
+    phase turns by more than 22.5 degrees between two points, and solved
+    with Brent's method.
+(b) **Eigenvalues**: the largest real part of the eigenvalues of the
+    closed-loop state matrix (``A - g B C`` for velocity feedback; the
+    spectral radius for a sampled loop) is driven to zero by Brent's method
+    in g.
+
+When the loop at g = 0 is asymptotically stable (passive damping), the
+critical gain is the smallest crossing gain of (a): the poles depend
+continuously on g and can only leave the left half-plane through the
+imaginary axis. Otherwise (an undamped beam: the open-loop poles *are* on
+the axis) stability on each interval between crossing gains is decided by
+the eigenvalues at an interior gain.
+
+Generic tools that expand the loop into transfer-function polynomials
+(``ss2tf``, python-control's ``margin``/``stability_margins``) lose every
+digit from about 40 states on for this beam; nothing here does that.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import brentq
+
+from .loop import make_loop
+
+__all__ = [
+    "BestDamping",
+    "CriticalGain",
+    "best_damping_gain",
+    "critical_gain",
+    "eigenvalue_critical_gain",
+    "frequency_crossings",
+]
+
+_T_GRID = np.array([-40, -15, -6, -3, -1.5, -0.8, -0.4, -0.15, 0.0, 0.15, 0.4, 0.8, 1.5, 3,
+                    6, 15, 40], dtype=float)
+
+
+@dataclass(frozen=True)
+class CriticalGain:
+    """Result of :func:`critical_gain`.
+
+    Attributes
+    ----------
+    gain : float or None
+        Critical gain (T_D [N s/m] for velocity/PD feedback; the controller
+        multiplier for other controllers): the loop is stable for
+        ``0 < g < gain`` and not at ``gain``. ``0.0`` when the loop is
+        unstable for every small gain > 0; None when it is stable for every
+        gain >= 0.
+    crossover_hz : float or None
+        Frequency at which the poles cross the stability boundary [Hz].
+    unstable_mode : int or None
+        1-based index of the structural mode that goes unstable.
+    method_agreement : float or None
+        Relative difference |g_a - g_b| / g_b of the frequency-response
+        (a) and eigenvalue (b) methods (0.0 when both find no crossing).
+    frequency_gain, eigenvalue_gain : float or None
+        The two estimates.
+    status : str
+        'stable below the critical gain', 'stable for every gain' or
+        'unstable for every gain' (unstable for every small gain).
+    crossings : tuple of (gain, hz)
+        Every imaginary-axis (unit-circle) crossing found by method (a).
+    open_loop_stable : bool
+        Whether the loop at zero gain is asymptotically stable.
+    stable_intervals : tuple of (low, high)
+        Gain intervals of stability (``high`` = inf when unbounded) when they
+        were determined (open loop not asymptotically stable).
+    gain_name, gain_unit : str
+        'T_D' / 'N s/m' or 'gain' / '-'.
+    """
+
+    gain: float | None
+    crossover_hz: float | None
+    unstable_mode: int | None
+    method_agreement: float | None
+    frequency_gain: float | None
+    eigenvalue_gain: float | None
+    status: str
+    crossings: tuple[tuple[float, float], ...]
+    open_loop_stable: bool
+    stable_intervals: tuple[tuple[float, float], ...] = ()
+    gain_name: str = "T_D"
+    gain_unit: str = "N s/m"
+    sample_time: float | None = None
+    delay_samples: int = 0
+
+    @property
+    def stable_for_every_gain(self) -> bool:
+        return self.gain is None
+
+    def to_dict(self) -> dict:
+        return {"critical_gain": self.gain, "crossover_hz": self.crossover_hz,
+                "unstable_mode": self.unstable_mode,
+                "method_agreement": self.method_agreement,
+                "frequency_method_gain": self.frequency_gain,
+                "eigenvalue_method_gain": self.eigenvalue_gain, "status": self.status,
+                "open_loop_stable": self.open_loop_stable,
+                "crossings": [{"gain": g, "hz": f} for g, f in self.crossings],
+                "stable_intervals": [list(iv) for iv in self.stable_intervals],
+                "gain_name": self.gain_name, "gain_unit": self.gain_unit,
+                "sample_time": self.sample_time, "delay_samples": self.delay_samples}
+
+
+# ---------------------------------------------------------------- method (a)
+def _grid(kernel) -> np.ndarray:
+    centres, widths = kernel.resonances()
+    ok = np.isfinite(centres) & (centres > 0)
+    centres, widths = centres[ok], widths[ok]
+    pts = [(centres[:, None] + widths[:, None] * _T_GRID[None, :]).ravel()]
+    if kernel.is_discrete:
+        pts.append(np.linspace(0.0, np.pi, 801))
+        x = np.concatenate(pts)
+        x = x[(x >= 0) & (x <= np.pi)]
+    else:
+        lo = max(centres.min() / 100.0, 1e-6) if centres.size else 1e-3
+        hi = centres.max() * 100.0 if centres.size else 1e6
+        pts.append(np.geomspace(lo, hi, int(20 * np.log10(hi / lo)) + 2))
+        if centres.size > 1:
+            c = np.sort(centres)
+            pts.append(np.sqrt(c[1:] * c[:-1]))
+        x = np.concatenate(pts)
+        x = x[x > 0]
+    # exclude points on undamped resonances (L0 infinite there)
+    return np.unique(x)
+
+
+def _refine(kernel, x, L, fl, max_passes=40, max_points=200_000):
+    for _ in range(max_passes):
+        with np.errstate(all="ignore"):
+            dphi = np.abs(np.angle(L[1:] / L[:-1]))
+        ok = np.abs(L) > 1e3 * fl                      # significant digits left
+        bad = (~np.isfinite(dphi) | (dphi > np.pi / 8)) & (ok[1:] | ok[:-1])
+        bad &= (x[1:] - x[:-1]) > 1e-13 * np.abs(x[1:])
+        if not bad.any() or x.size > max_points:
+            break
+        i = np.flatnonzero(bad)
+        if kernel.is_discrete or x[i].min() <= 0:
+            mid = 0.5 * (x[i] + x[i + 1])
+        else:
+            mid = np.sqrt(x[i] * x[i + 1])
+        Lm, fm = kernel.loop_response(mid, with_floor=True)
+        x = np.insert(x, i + 1, mid)
+        L = np.insert(L, i + 1, Lm)
+        fl = np.insert(fl, i + 1, fm)
+    return x, L, fl
+
+
+def frequency_crossings(kernel) -> list[tuple[float, float]]:
+    """Method (a): all (gain, x) with L0(x) real negative, x = omega [rad/s] or theta.
+
+    Sorted by gain. x = 0 and (sampled) theta = pi are included when L0 is
+    real negative there. Frequencies where L0 is below its rounding-error
+    floor (far above the resonances of heavily damped modes) are skipped:
+    a crossing there would need a gain beyond 1e13 / max|L0|.
+    """
+    x = _grid(kernel)
+    with np.errstate(all="ignore"):
+        L, fl = kernel.loop_response(x, with_floor=True)
+        x, L, fl = _refine(kernel, x, L, fl)
+    out = []
+
+    def f(t):
+        v = kernel.loop_response(np.array([t]))[0]
+        return v.imag / abs(v) if v != 0 else 0.0
+
+    with np.errstate(all="ignore"):
+        sg = np.sign(L.imag)
+        good = np.isfinite(L) & (np.abs(L) > 1e3 * fl)
+        idx = np.flatnonzero(good[:-1] & good[1:] & (sg[:-1] * sg[1:] < 0)
+                             & ((L.real[:-1] < 0) | (L.real[1:] < 0)))
+    for i in idx:
+        try:
+            r = brentq(f, x[i], x[i + 1], xtol=1e-15 * abs(x[i + 1]), rtol=1e-15,
+                       maxiter=200)
+        except ValueError:  # pragma: no cover - no sign change after all
+            continue
+        v = kernel.loop_response(np.array([r]))[0]
+        if np.isfinite(v) and v.real < 0 and abs(v.imag) <= 1e-6 * abs(v):
+            out.append((float(-1.0 / v.real), float(r)))
+    ends = [0.0] + ([np.pi] if kernel.is_discrete else [])
+    with np.errstate(all="ignore"):
+        for e in ends:
+            v, fe = kernel.loop_response(np.array([e]), with_floor=True)
+            v = v[0]
+            if np.isfinite(v) and v.real < 0 and abs(v.imag) <= 1e-9 * abs(v) \
+                    and abs(v) > 1e3 * fe[0]:
+                out.append((float(-1.0 / v.real), float(e)))
+    out.sort()
+    return out
+
+
+def _x_to_hz(kernel, x: float) -> float:
+    return float(x / (2 * np.pi * kernel.Ts)) if kernel.is_discrete else float(x / (2 * np.pi))
+
+
+# ---------------------------------------------------------------- method (b)
+def _bracket_root(kernel, lo, hi, xtol_rel=1e-13):
+    """Brent on the growth measure between lo (stable) and hi (unstable)."""
+    return brentq(kernel.growth, lo, hi, xtol=xtol_rel * hi, rtol=1e-15, maxiter=200)
+
+
+def eigenvalue_critical_gain(loop_or_model, g_max: float | None = None, tol: float = 1e-12,
+                             **loop_options) -> float | None:
+    """Method (b) alone: bisection on the closed-loop eigenvalues.
+
+    Scans gains geometrically from a small value to ``g_max`` (default
+    1e6 / max|L0|) for the first unstable one, then bisects to relative
+    tolerance ``tol``. Assumes the loop is stable for small gains. This is
+    the slow, assumption-light reference of the benchmarks.
+
+    Returns
+    -------
+    float or None
+        The critical gain, None when every scanned gain is stable.
+    """
+    loop = make_loop(loop_or_model, **loop_options)
+    K = loop.kernel
+    scale = _gain_scale(K)
+    g_max = 1e6 * scale if g_max is None else float(g_max)
+    gains = np.geomspace(1e-4 * scale, g_max, 61)
+    prev = 0.0
+    for g in gains:
+        if K.growth(g) >= 0:
+            lo, hi = prev, g
+            while hi - lo > tol * hi:
+                mid = 0.5 * (lo + hi)
+                if K.growth(mid) < 0:
+                    lo = mid
+                else:
+                    hi = mid
+            return 0.5 * (lo + hi)
+        prev = g
+    return None
+
+
+def _gain_scale(K) -> float:
+    """1 / (typical |L0| between resonances): the gain at which things happen."""
+    c, _ = K.resonances()
+    c = np.sort(c[np.isfinite(c) & (c > 0)])
+    if c.size > 1:
+        x = np.sqrt(c[1:] * c[:-1])
+    elif c.size == 1:
+        x = c * np.array([0.5, 2.0])
+    else:
+        x = np.array([1.0, 10.0, 100.0])
+    x = x[x <= np.pi] if K.is_discrete else x
+    if x.size == 0:
+        x = np.array([np.pi / 2])
+    with np.errstate(all="ignore"):
+        L = np.abs(K.loop_response(x))
+    L = L[np.isfinite(L) & (L > 0)]
+    return 1.0 / float(np.max(L)) if L.size else 1.0
+
+
+def _nearest_mode(loop, lam) -> int:
+    """1-based structural mode nearest to the closed-loop pole lam."""
+    P = loop._displacement_plant
+    w = np.asarray(P.modes.omega)
+    if loop.is_sampled:
+        Ts = loop.sample_time
+        z = np.exp(1j * w * Ts)
+        zl = lam / abs(lam) if lam != 0 else 1.0
+        zl = zl.real + 1j * abs(zl.imag)
+        z = z.real + 1j * np.abs(z.imag)
+        return int(np.argmin(np.abs(z - zl)) + 1)
+    return int(np.argmin(np.abs(np.log(w / max(abs(lam), 1e-300)))) + 1)
+
+
+def _most_unstable(K, g):
+    lam = K.poles(g)
+    i = np.argmax(np.abs(lam)) if K.is_discrete else np.argmax(lam.real)
+    return lam[i]
+
+
+# ---------------------------------------------------------------- public
+def critical_gain(model, actuator: int = 1, sensor: int | None = None,
+                  sensor_type: str = "velocity", kp: float = 0.0,
+                  sample_time: float | None = None, delay_samples: int = 0, *,
+                  controller=None, discretisation: str = "tustin",
+                  n_modes: int | None = None) -> CriticalGain:
+    """Critical loop gain (stability margin of T_D), by two independent methods.
+
+    Parameters
+    ----------
+    model : LumpedBeam or FeedbackLoop
+        The beam (a FeedbackLoop brings its own controller and options; its
+        controller's gain is ignored).
+    actuator, sensor : int
+        Nodes q and r (1-based; default 1 and N).
+    sensor_type : {'displacement', 'velocity', 'acceleration'}
+        Sensor quantity (Table 3).
+    kp : float
+        Fixed proportional gain k_P of the PD controller [N/m] (Fig. 8); the
+        scanned gain is then T_D.
+    sample_time : float, optional
+        Ts [s] of a sampled (ZOH) loop.
+    delay_samples : int
+        Computation delay d [samples].
+    controller : optional
+        Any controller of :mod:`beamavc.control.controllers`; its gain is
+        scanned (``kp`` is then ignored).
+
+    Returns
+    -------
+    CriticalGain
+
+    Notes
+    -----
+    Section 4 of the paper: "the margin value of the derivative time
+    constant is slightly greater than 7" (N = 5, actuator 1, sensor 5,
+    velocity feedback). See the module docstring for the methods.
+    """
+    loop = make_loop(model, actuator, sensor, sensor_type, kp, controller, sample_time,
+                     delay_samples, discretisation, n_modes)
+    K = loop.kernel
+    parts = loop._parts
+    base = K.poles(0.0)
+    from .loop import _is_stable
+
+    base_stable = _is_stable(K, base, margin=1e-9)   # clearly damped
+    cr = frequency_crossings(K)
+    positive = [(g, x) for g, x in cr if g > 0]
+    meta = {"crossings": tuple((g, _x_to_hz(K, x)) for g, x in positive),
+                "open_loop_stable": base_stable, "gain_name": parts.gain_name,
+                "gain_unit": parts.gain_unit, "sample_time": loop.sample_time,
+                "delay_samples": loop.delay_samples}
+    if base_stable:
+        if positive:
+            ga, xa = positive[0]
+            gb = _eig_near(K, ga)
+            if gb is None:   # method (a) and (b) disagree: trust the eigenvalues
+                gb = _eig_scan(K)
+            g_star = gb if gb is not None else ga
+            mode = _nearest_mode(loop, _most_unstable(K, g_star * (1 + 1e-7)))
+            agree = abs(ga - gb) / gb if gb is not None else float("inf")
+            return CriticalGain(float(g_star), _x_to_hz(K, xa), mode, float(agree), ga,
+                                gb, "stable below the critical gain", **meta)
+        gb = _eig_scan(K)
+        if gb is None:
+            return CriticalGain(None, None, None, 0.0, None, None, "stable for every gain",
+                                **meta)
+        lam = _most_unstable(K, gb * (1 + 1e-7))
+        hz = abs(np.angle(lam)) / (2 * np.pi * K.Ts) if K.is_discrete else abs(lam.imag) / (
+            2 * np.pi)
+        return CriticalGain(float(gb), float(hz), _nearest_mode(loop, lam), float("inf"), None,
+                            gb, "stable below the critical gain", **meta)
+    # open loop not asymptotically stable: decide each interval by eigenvalues
+    edges = [0.0] + [g for g, _ in positive]
+    intervals = []
+    scale = _gain_scale(K)
+    for i, lo in enumerate(edges[:60]):
+        hi = edges[i + 1] if i + 1 < len(edges) else np.inf
+        if np.isinf(hi):
+            probe = max(lo * 2.0, scale) if lo > 0 else scale
+        elif lo == 0.0:
+            probe = min(hi * 0.5, scale)
+        else:
+            probe = np.sqrt(lo * hi)
+        intervals.append((lo, hi, _is_stable(K, K.poles(probe)), probe))
+    stable_iv = tuple((lo, hi) for lo, hi, st, _ in intervals if st)
+    first = intervals[0]
+    if first[2]:   # stable for small gains
+        if np.isinf(first[1]):
+            return CriticalGain(None, None, None, 0.0, None, None, "stable for every gain",
+                                stable_intervals=stable_iv, **meta)
+        ga, xa = positive[0]
+        gb = _eig_near(K, ga)
+        g_star = gb if gb is not None else ga
+        mode = _nearest_mode(loop, _most_unstable(K, g_star * (1 + 1e-7)))
+        agree = abs(ga - gb) / gb if gb is not None else float("inf")
+        return CriticalGain(float(g_star), _x_to_hz(K, xa), mode, float(agree), ga, gb,
+                            "stable below the critical gain", stable_intervals=stable_iv,
+                            **meta)
+    lam = _most_unstable(K, first[3])
+    hz = abs(np.angle(lam)) / (2 * np.pi * K.Ts) if K.is_discrete else abs(lam.imag) / (
+        2 * np.pi)
+    return CriticalGain(0.0, float(hz), _nearest_mode(loop, lam), None, None, None,
+                        "unstable for every gain", stable_intervals=stable_iv, **meta)
+
+
+def _eig_near(K, g0: float) -> float | None:
+    """Method (b) about a candidate g0: bracket the sign change of the growth, then Brent."""
+    for delta in (1e-6, 1e-4, 1e-2, 0.2):
+        lo, hi = g0 * (1 - delta), g0 * (1 + delta)
+        hlo, hhi = K.growth(lo), K.growth(hi)
+        if hlo < 0 <= hhi:
+            return float(_bracket_root(K, lo, hi))
+    return None
+
+
+def _eig_scan(K) -> float | None:
+    """Method (b) without a candidate: geometric scan, then Brent."""
+    scale = _gain_scale(K)
+    prev = 0.0
+    for g in np.geomspace(1e-3 * scale, 1e7 * scale, 21):
+        if K.growth(g) >= 0:
+            lo = prev if prev > 0 else g * 1e-3
+            if K.growth(lo) >= 0:
+                return float(lo)
+            return float(_bracket_root(K, lo, g))
+        prev = g
+    return None
+
+
+# ---------------------------------------------------------------- best damping
+@dataclass(frozen=True)
+class BestDamping:
+    """Result of :func:`best_damping_gain`.
+
+    Attributes
+    ----------
+    gain : float
+        Gain maximising the smallest damping ratio of the closed-loop
+        structural poles [N s/m for T_D].
+    min_damping : float
+        That smallest damping ratio [-].
+    mode : int
+        The mode that has it (1-based).
+    analysis : LoopAnalysis
+        The loop at that gain.
+    """
+
+    gain: float
+    min_damping: float
+    mode: int
+    analysis: object
+
+
+def best_damping_gain(model, actuator: int = 1, sensor: int | None = None,
+                      sensor_type: str = "velocity", kp: float = 0.0,
+                      sample_time: float | None = None, delay_samples: int = 0, *,
+                      controller=None, modes: int | None = None, discretisation="tustin",
+                      n_modes=None, critical=None) -> BestDamping:
+    """The gain that maximises the smallest modal damping ratio.
+
+    Parameters
+    ----------
+    modes : int, optional
+        Only the lowest ``modes`` structural modes count (default all).
+    critical : CriticalGain, optional
+        Reuse a computed critical gain (else it is computed).
+
+    Notes
+    -----
+    The search runs over (0, g_crit) (or 1e-3..1e4 times the natural gain
+    scale 1/max|L0| when the loop is stable for every gain), on a geometric
+    grid followed by a bounded scalar search of the best bracket.
+    """
+    from scipy.optimize import minimize_scalar
+
+    from .loop import analyse_poles
+
+    loop = make_loop(model, actuator, sensor, sensor_type, kp, controller, sample_time,
+                     delay_samples, discretisation, n_modes)
+    K = loop.kernel
+    crit = critical if critical is not None else critical_gain(loop)
+    scale = _gain_scale(K)
+    hi = crit.gain if crit.gain is not None else 1e4 * scale
+    if hi == 0.0:
+        an = analyse_poles(loop, K.poles(0.0))
+        worst = min(an.modes[: modes or None], key=lambda r: r.closed_damping)
+        return BestDamping(0.0, worst.closed_damping, worst.mode, an)
+    lo = min(1e-4 * scale, hi * 1e-4)
+
+    def objective(logg):
+        an = analyse_poles(loop, K.poles(float(np.exp(logg))))
+        rows = an.modes[: modes or None]
+        return -min(r.closed_damping for r in rows)
+
+    grid = np.linspace(np.log(lo), np.log(hi), 41)[:-1]
+    vals = np.array([objective(t) for t in grid])
+    i = int(np.argmin(vals))
+    a, b = grid[max(i - 1, 0)], grid[min(i + 1, grid.size - 1)]
+    if b > a:
+        res = minimize_scalar(objective, bounds=(a, b), method="bounded",
+                              options={"xatol": 1e-6})
+        t = res.x if res.fun <= vals[i] else grid[i]
+    else:
+        t = grid[i]
+    g = float(np.exp(t))
+    an = analyse_poles(loop, K.poles(g))
+    rows = an.modes[: modes or None]
+    worst = min(rows, key=lambda r: r.closed_damping)
+    return BestDamping(g, worst.closed_damping, worst.mode, an)
