@@ -27,6 +27,7 @@ COMMANDS = {
     "config": "config",
     "convergence": "convergence",
     "placement": "placement",
+    "simulate": "simulate",
 }
 
 

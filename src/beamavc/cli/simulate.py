@@ -1,0 +1,227 @@
+"""``beamavc simulate``: release test / forced response, open or closed loop (section 4, Fig. 7)."""
+
+from __future__ import annotations
+
+from ._options import (add_model_options, add_output_options, check_outputs, csv_text,
+                       format_table, model_from_args, print_json)
+
+
+def register(sub) -> None:
+    p = sub.add_parser(
+        "simulate", help="time response: release test, decay, disturbances (Fig. 7)",
+        description="Time response of the beam, simulated exactly (modal coordinates and "
+                    "matrix exponentials, no ODE solver), open loop or with velocity "
+                    "feedback F_q = -T_D v_r (or PD with --kp) from a sensor at node r to an "
+                    "actuator at node q. Default: the release test of eq. 26 (static "
+                    "deflection under a 10 N downward tip force, released from rest), "
+                    "actuator at node 1, velocity sensor at the tip. Several --gain values "
+                    "give one run each (as in Fig. 7). The settling time is the time after "
+                    "which |y_N| stays within 5 % of |y_N(0)|.")
+    add_model_options(p)
+    g = p.add_argument_group("loop")
+    g.add_argument("--actuator", "-q", type=int, default=1, metavar="Q",
+                   help="node of the actuator force, 1..N; default 1 (next to the clamp)")
+    g.add_argument("--sensor", "-r", type=int, default=None, metavar="R",
+                   help="node of the sensor, 1..N; default N (the free end)")
+    g.add_argument("--sensor-type", default="velocity",
+                   metavar="{displacement,velocity,acceleration}",
+                   help="sensor quantity (Table 3); default velocity")
+    g.add_argument("--gain", "--td", dest="gain", type=float, nargs="+", default=[0.0],
+                   metavar="TD",
+                   help="derivative time constant(s) T_D [N s/m]; 0 = AVC off (default); "
+                        "several values give one run each")
+    g.add_argument("--kp", type=float, default=0.0, metavar="X",
+                   help="proportional gain k_P [N/m] of the PD controller (Fig. 8); default 0")
+    g.add_argument("--sample-time", type=float, default=None, metavar="TS",
+                   help="digital controller period Ts [s] (ZOH); Ts * sample-rate must be an "
+                        "integer; default analogue")
+    g.add_argument("--delay-samples", type=int, default=0, metavar="D",
+                   help="computation delay [samples] of the digital controller; default 0")
+    a = p.add_argument_group("actuator and sensor beyond the ideal force source")
+    a.add_argument("--saturation", type=float, default=None, metavar="N",
+                   help="actuator force limit [N] (nonlinear: RK4 path)")
+    a.add_argument("--actuator-time-constant", type=float, default=0.0, metavar="S",
+                   help="first-order actuator lag tau [s]; default 0 (ideal)")
+    a.add_argument("--hysteresis", default=None, metavar="ALPHA,BETA,GAMMA[,N]",
+                   help="Bouc-Wen actuator hysteresis (needs --actuator-time-constant)")
+    a.add_argument("--sensor-noise", type=float, default=0.0, metavar="SIGMA",
+                   help="std of white noise added to the sensor signal; default 0")
+    a.add_argument("--noise-seed", type=int, default=0, metavar="SEED",
+                   help="seed of the sensor noise; default 0")
+    s = p.add_argument_group("simulation")
+    s.add_argument("--duration", type=float, default=1.0, metavar="S",
+                   help="simulated time [s]; default 1")
+    s.add_argument("--sample-rate", type=float, default=10000.0, metavar="HZ",
+                   help="output sample rate [Hz]; samples at t = k / rate; default 10000")
+    s.add_argument("--initial", default="release", metavar="{release,rest,mode:K}",
+                   help="initial state: the release test of eq. 26 (default), at rest, or "
+                        "mode K scaled to the release tip deflection")
+    s.add_argument("--tip-force", type=float, default=10.0, metavar="N",
+                   help="downward static tip force of the release test [N]; default 10 "
+                        "(eq. 26)")
+    s.add_argument("--disturbance", action="append", default=[],
+                   metavar="KIND:NODE[:KEY=VAL,...]",
+                   help="external force, repeatable: impulse:NODE[:magnitude=NS,time=S], "
+                        "step:NODE[:amplitude=N,time=S], harmonic:NODE[:amplitude=N,"
+                        "frequency_hz=F,phase=RAD,start=S,stop=S], chirp:NODE[:amplitude=N,"
+                        "f0_hz=F,f1_hz=F,sweep_time=S], random:NODE[:rms=N,bandwidth_hz=F,"
+                        "seed=K], gravity")
+    s.add_argument("--gravity", action="store_true",
+                   help="add the beam's weight and start from its static equilibrium")
+    add_output_options(p, csv=True, plot=True)
+    p.set_defaults(run=run)
+
+
+def _initial(model, args):
+    from ..simulation import mode_state, release_state, rest_state
+
+    text = str(args.initial).strip().lower()
+    if text == "release":
+        return release_state(model, args.tip_force)
+    if text == "rest":
+        return rest_state(model)
+    if text.startswith("mode:"):
+        try:
+            k = int(text[5:])
+        except ValueError:
+            raise ValueError(f"--initial mode:K needs an integer K, got {args.initial!r}"
+                             ) from None
+        tip = release_state(model, args.tip_force).tip_displacement
+        return mode_state(model, k, tip if tip != 0 else -1e-3)
+    raise ValueError(f"--initial must be 'release', 'rest' or 'mode:K', got {args.initial!r}")
+
+
+def _actuator(args):
+    from ..simulation import Actuator, BoucWen
+
+    hy = None
+    if args.hysteresis is not None:
+        try:
+            vals = [float(v) for v in str(args.hysteresis).split(",")]
+        except ValueError:
+            raise ValueError(f"--hysteresis must be ALPHA,BETA,GAMMA[,N], got "
+                             f"{args.hysteresis!r}") from None
+        if len(vals) not in (3, 4):
+            raise ValueError(f"--hysteresis must be ALPHA,BETA,GAMMA[,N], got "
+                             f"{args.hysteresis!r}")
+        hy = BoucWen(*vals)
+    if args.saturation is None and args.actuator_time_constant == 0.0 and hy is None:
+        return None
+    return Actuator(args.saturation, args.actuator_time_constant, hy)
+
+
+def compute(args):
+    """Validate everything, run one simulation per gain; return (model, results, data)."""
+    from .. import __version__
+    from .._validation import check_choice, check_finite, check_int, check_node, \
+        check_positive
+    from ..control import FeedbackLoop, PDController, VelocityFeedback
+    from ..metrics import response_summary
+    from ..simulation import parse_disturbance, participation, participation_candidates, \
+        simulate
+    from ..statespace import QUANTITIES
+
+    model = model_from_args(args)
+    n = model.n_nodes
+    check_node("--actuator", args.actuator, n)
+    sensor = n if args.sensor is None else check_node("--sensor", args.sensor, n)
+    sensor_type = check_choice("--sensor-type", args.sensor_type, QUANTITIES)
+    gains = [check_finite("--gain", g) for g in args.gain]
+    kp = check_finite("--kp", args.kp)
+    duration = check_positive("--duration", args.duration, "s")
+    rate = check_positive("--sample-rate", args.sample_rate, "Hz")
+    ts = None if args.sample_time is None else check_positive("--sample-time",
+                                                              args.sample_time, "s")
+    delay = check_int("--delay-samples", args.delay_samples, 0)
+    if delay and ts is None:
+        raise ValueError(f"--delay-samples {delay} needs --sample-time")
+    check_finite("--tip-force", args.tip_force)
+    if args.csv and len(gains) != 1:
+        raise ValueError(f"--csv writes one run: give exactly one --gain value, got "
+                         f"{len(gains)} (run once per gain)")
+    dists = [parse_disturbance(d) for d in args.disturbance]
+    for d in dists:
+        d.check(model, duration, rate)
+    act = _actuator(args)
+    ic = _initial(model, args)
+    part = participation(model, ic.displacement)
+    cands = participation_candidates(model, ic.displacement)
+    results, runs = {}, []
+    for td in gains:
+        ctrl = PDController(kp, td) if kp != 0.0 else VelocityFeedback(td)
+        loop = None
+        if td != 0.0 or kp != 0.0:
+            loop = FeedbackLoop(model, ctrl, actuator=args.actuator, sensor=sensor,
+                                sensor_type=sensor_type, sample_time=ts, delay_samples=delay)
+        res = simulate(model, duration, rate, initial=ic, controller=loop,
+                       disturbances=dists, gravity=args.gravity,
+                       sensor_noise=args.sensor_noise, noise_seed=args.noise_seed,
+                       actuator_model=act)
+        results[td] = res
+        rec = {"gain_td": td, "kp": kp, "loop": "open (AVC off)" if loop is None else
+               ("sampled" if ts else "analogue")}
+        rec.update(response_summary(res))
+        rec["participation_percent"] = part.tolist()
+        rec["method"] = res.method
+        rec["stop_time_s"] = res.stop_time_s
+        rec["n_samples"] = res.n_samples
+        runs.append(rec)
+    data = {
+        "runs": runs,
+        "participation_percent": part.tolist(),
+        "participation_definition": "|alpha_n| / sum |alpha_m|, alpha_n = v_n^T M y0 (eq. 27)",
+        "participation_candidates_percent": {k: v.tolist() for k, v in cands.items()},
+        "initial": ic.label,
+        "actuator": args.actuator, "sensor": sensor, "sensor_type": sensor_type,
+        "sample_time_s": ts, "delay_samples": delay, "duration_s": duration,
+        "sample_rate_hz": rate, "disturbances": list(args.disturbance),
+        "gravity": bool(args.gravity),
+        "model": model.describe(), "beamavc_version": __version__,
+    }
+    return model, results, data
+
+
+def run(args) -> int:
+    check_outputs(args, "csv", "plot")
+    model, results, data = compute(args)
+    if args.csv:
+        from .._io import write_text
+
+        res = next(iter(results.values()))
+        write_text(args.csv, csv_text(res.csv_header(), res.to_csv_rows()))
+    if args.plot:
+        import matplotlib.pyplot as plt
+
+        from ..plots import save_figure
+        from ..plots.simulation import plot_decay
+
+        axes = plot_decay(results, stacked=len(results) > 1)
+        fig = axes[0].figure if hasattr(axes, "__len__") else axes.figure
+        try:
+            save_figure(fig, args.plot)
+        finally:
+            plt.close(fig)
+    if args.json:
+        print_json(data)
+        return 0
+    part = ", ".join(f"{p:.3g} %" for p in data["participation_percent"])
+    print(f"{data['initial']}; N = {model.n_elements}; actuator node {data['actuator']}, "
+          f"{data['sensor_type']} sensor at node {data['sensor']}; "
+          f"{data['duration_s']:g} s at {data['sample_rate_hz']:g} Hz")
+    print(f"modal participation (|alpha_n| / sum |alpha|, eq. 27): {part}")
+
+    def fmt(x, spec):
+        return "-" if x is None or x != x else format(x, spec)
+
+    rows = []
+    for r in data["runs"]:
+        rows.append([f"{r['gain_td']:g}", "yes" if r["stable"] else "NO",
+                     fmt(r["growth_rate_per_s"], ".4g"),
+                     fmt(r["settling_time_s"], ".4g") if r["settling_time_s"] is not None
+                     else f"> {data['duration_s']:g}",
+                     fmt(r["log_decrement"], ".4g"), fmt(r["peak_force_N"], ".4g"),
+                     fmt(r["rms_force_N"], ".4g"),
+                     "stopped" if r["diverged"] else ""])
+    print(format_table(["T_D [N s/m]", "stable", "growth [1/s]", "settling 5% [s]",
+                        "log decr.", "peak F [N]", "rms F [N]", "note"], rows))
+    return 0
