@@ -38,6 +38,13 @@ _EXPORTS = {
     "StructurallyStableController": "control",
     "critical_gain": "control",
     "best_damping_gain": "control",
+    "simulate": "simulation",
+    "SimulationResult": "simulation",
+    "InitialCondition": "simulation",
+    "release_state": "simulation",
+    "Actuator": "simulation",
+    "metrics": None,
+    "simulation": None,
     "continuum": None,
 }
 

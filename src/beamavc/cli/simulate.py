@@ -2,8 +2,15 @@
 
 from __future__ import annotations
 
-from ._options import (add_model_options, add_output_options, check_outputs, csv_text,
-                       format_table, model_from_args, print_json)
+from ._options import (
+    add_model_options,
+    add_output_options,
+    check_outputs,
+    csv_text,
+    format_table,
+    model_from_args,
+    print_json,
+)
 
 
 def register(sub) -> None:
@@ -113,12 +120,10 @@ def _actuator(args):
 def compute(args):
     """Validate everything, run one simulation per gain; return (model, results, data)."""
     from .. import __version__
-    from .._validation import check_choice, check_finite, check_int, check_node, \
-        check_positive
+    from .._validation import check_choice, check_finite, check_int, check_node, check_positive
     from ..control import FeedbackLoop, PDController, VelocityFeedback
     from ..metrics import response_summary
-    from ..simulation import parse_disturbance, participation, participation_candidates, \
-        simulate
+    from ..simulation import parse_disturbance, participation, participation_candidates, simulate
     from ..statespace import QUANTITIES
 
     model = model_from_args(args)
@@ -182,6 +187,8 @@ def compute(args):
 
 
 def run(args) -> int:
+    import math
+
     check_outputs(args, "csv", "plot")
     model, results, data = compute(args)
     if args.csv:
@@ -211,7 +218,7 @@ def run(args) -> int:
     print(f"modal participation (|alpha_n| / sum |alpha|, eq. 27): {part}")
 
     def fmt(x, spec):
-        return "-" if x is None or x != x else format(x, spec)
+        return "-" if x is None or math.isnan(x) else format(x, spec)
 
     rows = []
     for r in data["runs"]:
