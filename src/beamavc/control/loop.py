@@ -354,6 +354,11 @@ def analyse_poles(loop: FeedbackLoop, poles: np.ndarray) -> LoopAnalysis:
     growth = _growth_rate(loop, poles)
     for i, j in zip(rows, cols):
         lam = cand[j]
+        if loop.is_sampled:   # the branch of ln(z) / Ts nearest the continuous mode
+            ws = 2 * np.pi / loop.sample_time
+            opts = [lam, np.conj(lam)]
+            opts = [o + 1j * ws * np.round((ol[i].imag - o.imag) / ws) for o in opts]
+            lam = min(opts, key=lambda o: abs(o - ol[i]))
         matched.add(upper[j])
         rows_out.append(ModeDamping(int(i + 1), float(w[i] / (2 * np.pi)), float(z[i]),
                                     float(abs(lam) / (2 * np.pi)),
