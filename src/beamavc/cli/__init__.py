@@ -27,6 +27,7 @@ COMMANDS = {
     "config": "config",
     "convergence": "convergence",
     "placement": "placement",
+    "sweep": "sweep",
     "simulate": "simulate",
 }
 

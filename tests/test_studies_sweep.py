@@ -1,0 +1,201 @@
+"""Parameter sweeps: spec validation, correctness vs direct calls, parallel, resume, Dask."""
+
+from __future__ import annotations
+
+import csv
+import math
+
+import numpy as np
+import pytest
+
+from beamavc.beam import Beam
+from beamavc.cli import main
+from beamavc.lumped import LumpedBeam
+from beamavc.statespace import plant
+from beamavc.studies.sweep import load_sweep, run_sweep, sweep_from_dict, write_parquet
+
+MODES = """
+[model]
+n_elements = 5
+[sweep]
+study = "modes"
+modes = 2
+samples = 6
+seed = 7
+[sweep.grid]
+"model.mass_model" = ["uniform", "concentrated"]
+[sweep.random]
+"beam.youngs_modulus" = { spread = 0.1 }
+"beam.density" = { low = 7000.0, high = 8000.0 }
+"""
+
+STABILITY = """
+[model]
+n_elements = 5
+[sweep]
+study = "stability"
+[sweep.grid]
+"controller.gain" = { start = 1.0, stop = 10.0, num = 10 }
+[sweep.grid.loop]
+actuator = [1, 2]
+"""
+
+
+@pytest.fixture
+def modes_file(tmp_path):
+    p = tmp_path / "modes.toml"
+    p.write_text(MODES)
+    return p
+
+
+@pytest.fixture
+def stability_file(tmp_path):
+    p = tmp_path / "stab.toml"
+    p.write_text(STABILITY)
+    return p
+
+
+def test_spec_points_and_draws(modes_file):
+    s = load_sweep(modes_file)
+    assert s.n_points == 12 and s.samples == 6 and s.grid_size == 2
+    assert s.parameters == ("model.mass_model", "beam.youngs_modulus", "beam.density")
+    pts = s.points()
+    assert [p["model.mass_model"] for _, p in pts] == ["uniform"] * 6 + ["concentrated"] * 6
+    e = np.array([p["beam.youngs_modulus"] for _, p in pts])
+    np.testing.assert_array_equal(e[:6], e[6:])          # common random numbers
+    assert np.all(np.abs(e / 2.14e11 - 1) <= 0.1)
+    assert s.points([3]) == [pts[3]] and load_sweep(modes_file).sweep_id == s.sweep_id
+    log = sweep_from_dict({"sweep": {"grid": {"sampling.sample_time": {
+        "start": 1e-4, "stop": 1e-2, "num": 3, "scale": "log"}}}})
+    np.testing.assert_allclose(log.grid[0][1], [1e-4, 1e-3, 1e-2])
+
+
+def test_modes_outputs_match_direct_models(modes_file):
+    s = load_sweep(modes_file)
+    res = run_sweep(s, workers=1)
+    assert res.failed == 0 and len(res.rows) == 12
+    for r in res.rows[::5]:
+        beam = Beam(youngs_modulus=r["beam.youngs_modulus"], density=r["beam.density"])
+        ref = LumpedBeam(beam, 5, mass_model=r["model.mass_model"]).modes(2).frequencies_hz
+        assert [r["f1_hz"], r["f2_hz"]] == pytest.approx(ref.tolist(), rel=1e-12)
+        # f ~ sqrt(E / rho): scaling from the nominal beam (independent check)
+        nominal = LumpedBeam(Beam(), 5, mass_model=r["model.mass_model"]).modes(1)
+        scale = math.sqrt(r["beam.youngs_modulus"] / 2.14e11 * 7850 / r["beam.density"])
+        assert r["f1_hz"] == pytest.approx(nominal.frequencies_hz[0] * scale, rel=1e-10)
+
+
+def test_stability_matches_closed_loop_eigenvalues(stability_file):
+    pytest.importorskip("beamavc.control")
+    res = run_sweep(load_sweep(stability_file), workers=1)
+    model = LumpedBeam()
+    for r in res.rows:
+        P = plant(model, r["loop.actuator"], 5, "velocity", form="physical")
+        lam = np.linalg.eigvals(P.A - r["controller.gain"] * P.B @ P.C)
+        assert r["stable"] == bool(lam.real.max() < 0)
+        assert r["growth_rate"] == pytest.approx(lam.real.max(), rel=1e-6, abs=1e-9)
+    # Paper, section 4: the margin is slightly above T_D = 7 (actuator 1)
+    stable = {r["controller.gain"]: r["stable"] for r in res.rows if r["loop.actuator"] == 1}
+    assert stable[7.0] and not stable[9.0]
+
+
+def test_parallel_equals_serial_and_resume(tmp_path, modes_file):
+    s = load_sweep(modes_file)
+    serial = run_sweep(s, workers=1)
+    out = tmp_path / "out.csv"
+    par = run_sweep(s, out, workers=2, chunk_size=2)
+    assert par.workers == 2
+    assert [r["f1_hz"] for r in par.rows] == [r["f1_hz"] for r in serial.rows]
+    # simulate a killed run: keep 5 finished rows and a torn line
+    lines = out.read_text().splitlines(keepends=True)
+    out.write_text("".join(lines[:6]) + lines[6][:15])
+    seen = []
+    again = run_sweep(s, out, workers=1, progress=lambda d, t, e: seen.append(d))
+    assert again.computed == 7 and seen[0] == 5 and seen[-1] == 12
+    with open(out) as fh:
+        rows = list(csv.DictReader(fh))
+    assert sorted(int(r["point"]) for r in rows) == list(range(12))
+    np.testing.assert_allclose([float(r["f1_hz"]) for r in sorted(rows, key=lambda r: int(
+        r["point"]))], [r["f1_hz"] for r in serial.rows], rtol=1e-15)
+    assert run_sweep(s, out, workers=1).computed == 0      # all done: nothing to compute
+    other = sweep_from_dict({"sweep": {"study": "modes", "grid": {"model.n_elements": [2]}}})
+    with pytest.raises(ValueError, match="different sweep"):
+        run_sweep(other, out)
+    assert run_sweep(s, out, workers=1, restart=True).computed == 12
+
+
+def test_bad_points_are_recorded_not_fatal():
+    s = sweep_from_dict({"sweep": {"study": "modes", "samples": 40, "seed": 1,
+                                   "random": {"beam.density": {"mean": 100.0, "std": 200.0}}}})
+    res = run_sweep(s, workers=1)
+    bad = [r for r in res.rows if r["status"] != "ok"]
+    assert bad and all("beam.density" in r["status"] for r in bad)
+    assert all(r["f1_hz"] is None for r in bad) and res.failed == len(bad) < 40
+
+
+@pytest.mark.parametrize("table,message", [
+    ({"sweep": {"grid": {"beam.youngs_modulu": [1.0]}}}, 'sweep.grid."beam.youngs_modulu"'),
+    ({"sweep": {"grid": {"controller.gain": {"start": 0, "stop": 1, "num": 0}}}},
+     'sweep.grid."controller.gain": empty range'),
+    ({"sweep": {"grid": {"controller.gain": []}}}, 'sweep.grid."controller.gain": empty range'),
+    ({"sweep": {"random": {"beam.density": {"spread": 0}}}},
+     'sweep.random."beam.density": empty range'),
+    ({"sweep": {"random": {"beam.density": {"low": 2, "high": 1}}}},
+     'sweep.random."beam.density": empty range'),
+    ({"sweep": {"grid": {"length": [1.0]}}}, "did you mean 'beam.length'"),
+    ({"sweep": {"study": "modez", "grid": {"model.n_elements": [2]}}}, "sweep.study"),
+    ({"sweep": {"gird": {}}}, "sweep.gird"),
+    ({"sweep": {}}, "nothing to sweep"),
+    ({"beam": {"lenght": 1}, "sweep": {"grid": {"model.n_elements": [2]}}}, "beam.lenght"),
+    ({"sweep": {"grid": {"beam.density": [-1.0]}}}, "beam.density must be"),
+    ({"sweep": {"grid": {"output.csv": ["a"]}}}, 'sweep.grid."output.csv": unknown parameter'),
+])
+def test_bad_sweep_files_name_the_key(table, message):
+    with pytest.raises(ValueError) as err:
+        sweep_from_dict(table)
+    text = str(err.value)
+    assert message in text and "\n" not in text
+
+
+def test_cli(tmp_path, stability_file, capsys):
+    pytest.importorskip("beamavc.control")
+    out, png = tmp_path / "r.csv", tmp_path / "r.png"
+    assert main(["sweep", str(stability_file), "--csv", str(out), "--plot", str(png),
+                 "-j", "1", "--quiet"]) == 0
+    text = capsys.readouterr().out
+    assert "20 points (0 resumed, 20 computed" in text and "min_damping" in text
+    assert png.stat().st_size > 1000
+    assert main(["sweep", str(stability_file), "--csv", str(out), "--json", "-j", "1"]) == 0
+    cap = capsys.readouterr()
+    assert '"computed": 0' in cap.out and "20/20 points" in cap.err
+    bad = tmp_path / "bad.toml"
+    bad.write_text('[sweep]\n[sweep.grid]\n"controller.gain" = {start = 1, stop = 2, num = 0}\n')
+    assert main(["sweep", str(bad)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and 'controller.gain": empty range' in err[0]
+    assert main(["sweep", str(tmp_path / "missing.toml")]) == 2
+    assert "does not exist" in capsys.readouterr().err
+
+
+def test_parquet(tmp_path, modes_file):
+    pq = pytest.importorskip("pyarrow.parquet")
+    s = load_sweep(modes_file)
+    res = run_sweep(s, workers=1)
+    path = write_parquet(res.rows, tmp_path / "r.parquet", columns=s.columns)
+    table = pq.read_table(path)
+    assert table.column_names == list(s.columns) and table.num_rows == 12
+    np.testing.assert_allclose(table.column("f1_hz").to_numpy(), res.column("f1_hz"))
+
+
+def test_dask_local_cluster(tmp_path, modes_file):
+    distributed = pytest.importorskip("distributed")
+    s = load_sweep(modes_file)
+    serial = run_sweep(s, workers=1)
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=2, processes=False,
+                                  dashboard_address=None) as cluster:
+        with distributed.Client(cluster) as client:
+            res = run_sweep(s, tmp_path / "d.csv", scheduler=client, chunk_size=3)
+        # and by scheduler address (run_sweep opens and closes its own client)
+        again = run_sweep(s, tmp_path / "e.csv", scheduler=cluster.scheduler_address)
+    assert res.computed == 12 and again.computed == 12
+    np.testing.assert_allclose(res.column("f1_hz"), serial.column("f1_hz"), rtol=1e-15)
+    np.testing.assert_allclose(again.column("f2_hz"), serial.column("f2_hz"), rtol=1e-15)
