@@ -182,7 +182,7 @@ def test_stronger_damping_raises_critical_gain():
 
 # ------------------------------------------------------------------ validation
 @pytest.mark.parametrize("kw, match", [
-    ({"sensor_type": "speed"}, "quantity"),
+    ({"sensor_type": "speed"}, "sensor_type"),
     ({"actuator": 0}, "actuator"),
     ({"sensor": 6}, "sensor"),
     ({"sample_time": 0.0}, "sample_time"),

@@ -27,6 +27,8 @@ COMMANDS = {
     "config": "config",
     "convergence": "convergence",
     "placement": "placement",
+    "margin": "margin",
+    "rlocus": "rlocus",
     "sweep": "sweep",
     "simulate": "simulate",
 }

@@ -169,7 +169,10 @@ class FeedbackLoop:
         object.__setattr__(self, "actuator", check_node("actuator", self.actuator, n))
         object.__setattr__(self, "sensor",
                            check_node("sensor", n if self.sensor is None else self.sensor, n))
-        object.__setattr__(self, "sensor_type", QUANTITIES[quantity_order(self.sensor_type)])
+        st = self.sensor_type
+        st = check_choice("sensor_type", st, QUANTITIES) if isinstance(st, str) else \
+            QUANTITIES[quantity_order(st)]
+        object.__setattr__(self, "sensor_type", st)
         if isinstance(self.controller, (int, float, np.floating, np.integer)) \
                 and not isinstance(self.controller, bool):
             object.__setattr__(self, "controller", VelocityFeedback(float(self.controller)))

@@ -1,0 +1,78 @@
+"""``beamavc rlocus``: root locus of the AVC loop over the gain T_D."""
+
+from __future__ import annotations
+
+from ._options import (
+    add_model_options,
+    add_output_options,
+    check_outputs,
+    csv_text,
+    model_from_args,
+    print_json,
+)
+from .margin import add_loop_options, loop_from_args
+
+
+def register(sub) -> None:
+    p = sub.add_parser("rlocus", help="root locus of the AVC loop over T_D",
+                       description="Closed-loop poles as the gain T_D grows (eigenvalues of "
+                                   "the closed-loop state matrix, adaptive gain grid, poles "
+                                   "tracked), with the critical gain marked.")
+    add_model_options(p)
+    add_loop_options(p)
+    p.add_argument("--gains", type=float, nargs="+", default=None, metavar="T_D",
+                   help="gains to include [N s/m] (the grid is refined between them); "
+                        "default a geometric grid up to 3x the critical gain")
+    p.add_argument("--max-gain", type=float, default=None, metavar="T_D",
+                   help="upper end of the default grid [N s/m]")
+    p.add_argument("--points", type=int, default=60, metavar="K",
+                   help="points of the initial grid; default 60")
+    p.add_argument("--gain", type=float, default=None, metavar="T_D",
+                   help="current gain to mark on the plot [N s/m]")
+    p.add_argument("--max-hz", type=float, default=None, metavar="HZ",
+                   help="upper frequency limit of the plot [Hz]")
+    add_output_options(p, csv=True, plot=True)
+    p.set_defaults(run=run)
+
+
+def run(args) -> int:
+    check_outputs(args, "csv", "plot")
+    from .._validation import check_finite
+    from ..control.rootlocus import root_locus
+
+    model = model_from_args(args)
+    loop = loop_from_args(args, model, 1.0)
+    if args.gain is not None:
+        check_finite("gain", args.gain)
+    rl = root_locus(loop, gains=args.gains, max_gain=args.max_gain, n_points=args.points,
+                    include=() if args.gain is None else (args.gain,))
+    s = rl.s_poles
+    if args.csv:
+        from .._io import write_text
+
+        header = ["gain", "branch", "real", "imag", "damping"]
+        z = rl.damping
+        rows = [[float(g), j + 1, float(s[i, j].real), float(s[i, j].imag), float(z[i, j])]
+                for i, g in enumerate(rl.gains) for j in range(s.shape[1])]
+        write_text(args.csv, csv_text(header, rows))
+    if args.plot:
+        from ..plots import save_figure
+        from ..plots.control import plot_root_locus
+
+        ax = plot_root_locus(rl, current_gain=args.gain, max_hz=args.max_hz)
+        save_figure(ax.figure, args.plot)
+    c = rl.critical
+    if args.json:
+        data = rl.to_dict()
+        data.update({"status": c.status, "method_agreement": c.method_agreement,
+                     "loop": loop.describe(), "model": model.describe()})
+        print_json(data)
+        return 0
+    crit = ("none (stable for every gain)" if c.gain is None else
+            "0 (unstable for every gain)" if c.gain == 0.0 else
+            f"{c.gain:.9g} {rl.gain_unit} (mode {c.unstable_mode}, {c.crossover_hz:.6g} Hz)")
+    print(f"root locus: {rl.gains.size} gains from 0 to {rl.gains.max():.6g} {rl.gain_unit}, "
+          f"{s.shape[1]} poles; critical {rl.gain_name} = {crit}")
+    if args.plot:
+        print(f"wrote {args.plot}")
+    return 0

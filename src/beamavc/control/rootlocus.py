@@ -1,0 +1,159 @@
+"""Root locus of the loop gain: closed-loop poles vs T_D, adaptive and tracked.
+
+The poles are the eigenvalues of the closed-loop state matrix at each gain
+(no characteristic polynomial is formed). The gain grid is refined
+wherever a pole moves by more than ``tol`` (relative) between two gains,
+and every imaginary-axis crossing gain of the frequency method is included,
+so no crossing is missed. Poles are tracked from gain to gain by a minimum
+total-distance assignment.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .loop import make_loop
+
+__all__ = ["RootLocus", "root_locus"]
+
+
+@dataclass(frozen=True, eq=False)
+class RootLocus:
+    """Result of :func:`root_locus`.
+
+    Attributes
+    ----------
+    gains : ndarray
+        Gains, ascending, starting at 0 (T_D [N s/m] for velocity/PD feedback).
+    poles : ndarray
+        (len(gains), n_poles) closed-loop poles, column j one tracked branch;
+        s [rad/s] for a continuous loop, z for a sampled one.
+    critical : CriticalGain
+        The stability margin of the loop.
+    sample_time : float or None
+    gain_name, gain_unit : str
+    """
+
+    gains: np.ndarray
+    poles: np.ndarray
+    critical: object
+    sample_time: float | None = None
+    gain_name: str = "T_D"
+    gain_unit: str = "N s/m"
+
+    @property
+    def s_poles(self) -> np.ndarray:
+        """Poles as s [rad/s] (ln(z) / Ts for a sampled loop)."""
+        if self.sample_time is None:
+            return self.poles
+        return np.log(self.poles.astype(complex)) / self.sample_time
+
+    @property
+    def damping(self) -> np.ndarray:
+        """Damping ratio -Re(s)/|s| of every pole [-]."""
+        s = self.s_poles
+        with np.errstate(invalid="ignore", divide="ignore"):
+            return np.where(np.abs(s) > 0, -s.real / np.abs(s), 0.0)
+
+    def to_dict(self) -> dict:
+        s = self.s_poles
+        return {"gains": self.gains.tolist(), "poles_real": s.real.tolist(),
+                "poles_imag": s.imag.tolist(), "critical_gain": self.critical.gain,
+                "crossover_hz": self.critical.crossover_hz,
+                "unstable_mode": self.critical.unstable_mode,
+                "sample_time": self.sample_time, "gain_name": self.gain_name,
+                "gain_unit": self.gain_unit}
+
+
+def _track(prev: np.ndarray, cur: np.ndarray) -> np.ndarray:
+    from scipy.optimize import linear_sum_assignment
+
+    cost = np.abs(prev[:, None] - cur[None, :])
+    _, cols = linear_sum_assignment(cost)
+    return cur[cols]
+
+
+def root_locus(model, actuator: int = 1, sensor: int | None = None,
+               sensor_type: str = "velocity", kp: float = 0.0,
+               sample_time: float | None = None, delay_samples: int = 0, *,
+               controller=None, gains=None, include=(), max_gain: float | None = None,
+               n_points: int = 60, max_points: int = 800, tol: float = 0.05,
+               discretisation: str = "tustin", n_modes: int | None = None) -> RootLocus:
+    """Closed-loop poles over a gain range (adaptive in gain, poles tracked).
+
+    Parameters
+    ----------
+    model : LumpedBeam or FeedbackLoop
+    gains : array_like, optional
+        Gains to include (>= 0); the grid is still refined between them.
+    include : sequence of float
+        Gains that are always part of the grid (e.g. the current gain).
+    max_gain : float, optional
+        Upper end of the default grid (default 3 x the critical gain, or
+        1e3 / max|L0| when the loop is stable for every gain).
+    n_points : int
+        Points of the initial geometric grid.
+    max_points : int
+        Cap on the refined grid.
+    tol : float
+        Refine where a pole moves more than ``tol`` times its distance
+        scale between neighbouring gains.
+    """
+    from .._validation import check_int, check_positive
+    from .margins import _gain_scale, critical_gain
+
+    loop = make_loop(model, actuator, sensor, sensor_type, kp, controller, sample_time,
+                     delay_samples, discretisation, n_modes)
+    n_points = check_int("n_points", n_points, 2)
+    max_points = check_int("max_points", max_points, n_points)
+    tol = check_positive("tol", tol)
+    K = loop.kernel
+    crit = critical_gain(loop)
+    scale = _gain_scale(K)
+    if gains is None:
+        if max_gain is None:
+            gmax = 3.0 * crit.gain if crit.gain else 1e3 * scale
+        else:
+            gmax = check_positive("max_gain", max_gain)
+        g = np.geomspace(min(1e-3 * scale, gmax * 1e-4), gmax, n_points)
+    else:
+        g = np.atleast_1d(np.asarray(gains, dtype=float))
+        if g.size == 0 or not np.all(np.isfinite(g)) or np.any(g < 0):
+            raise ValueError("gains must be finite numbers >= 0")
+        gmax = g.max()
+    extra = [c for c, _ in crit.crossings if c <= gmax]
+    extra += [float(x) for x in np.atleast_1d(np.asarray(include, dtype=float))
+              if np.isfinite(x) and x >= 0]
+    if crit.gain:
+        extra.append(crit.gain)
+    g = np.unique(np.concatenate([[0.0], g, extra]))
+    cache = {float(x): K.poles(float(x)) for x in g}
+    ref = np.abs(cache[0.0])
+    floor = max(np.median(ref) * 1e-3, 1e-9) if ref.size else 1.0
+    while len(cache) < max_points:
+        gs = np.array(sorted(cache))
+        tracked = _tracked(gs, cache)
+        step = np.abs(np.diff(tracked, axis=0)) / (np.abs(tracked[:-1]) + floor)
+        bad = np.flatnonzero((step.max(axis=1) > tol) & (np.diff(gs) > 1e-9 * gs[1:]))
+        if bad.size == 0:
+            break
+        bad = bad[: max_points - len(cache)]
+        for i in bad:
+            a, b = gs[i], gs[i + 1]
+            mid = np.sqrt(a * b) if a > 0 else b / 10.0 if b > 10 * scale * 1e-6 else b / 2
+            cache[float(mid)] = K.poles(float(mid))
+    gs = np.array(sorted(cache))
+    parts = loop._parts
+    return RootLocus(gs, _tracked(gs, cache), crit, loop.sample_time, parts.gain_name,
+                     parts.gain_unit)
+
+
+def _tracked(gs, cache) -> np.ndarray:
+    first = cache[float(gs[0])]
+    order = np.lexsort((first.imag, first.real))
+    rows = [first[order]]
+    for x in gs[1:]:
+        rows.append(_track(rows[-1], cache[float(x)]))
+    return np.array(rows)

@@ -1,0 +1,92 @@
+"""Root locus and pole maps of the AVC loop (section 3)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ._style import new_axes
+
+__all__ = ["plot_root_locus"]
+
+
+def plot_root_locus(locus, ax=None, current_gain: float | None = None,
+                    max_hz: float | None = None,
+                    damping_lines=(0.005, 0.01, 0.02, 0.05, 0.1), title: str | None = None):
+    """Root locus in the s-plane: Re(s) [1/s] vs Im(s) / 2 pi [Hz], upper half.
+
+    Parameters
+    ----------
+    locus : RootLocus
+        From :func:`beamavc.control.root_locus`.
+    ax : matplotlib Axes, optional
+    current_gain : float, optional
+        Mark the poles at this gain (circles).
+    max_hz : float, optional
+        Upper limit of the frequency axis [Hz] (default: just above the
+        mode that goes unstable, or the fifth branch).
+    damping_lines : sequence of float
+        Constant damping-ratio rays zeta drawn as dotted lines.
+
+    Returns
+    -------
+    Axes
+    """
+    import matplotlib.pyplot as plt
+    from matplotlib.colors import LogNorm
+
+    ax = new_axes(ax)
+    s = locus.s_poles
+    g = locus.gains
+    hz = s.imag / (2 * np.pi)
+    keep = np.max(hz, axis=0) > -1e-9           # branches in the upper half-plane
+    if max_hz is None:
+        top = np.sort(np.abs(hz[0][hz[0] > 0]))
+        ref = locus.critical.crossover_hz or 0.0
+        base = top[min(1, top.size - 1)] if top.size else 1.0
+        max_hz = 1.3 * max(base, ref)
+    sel = keep & (np.min(np.abs(hz), axis=0) <= max_hz) & (np.max(hz, axis=0) > 0)
+    pos = g > 0
+    norm = LogNorm(vmin=g[pos].min(), vmax=g[pos].max()) if pos.sum() > 1 else None
+    for j in np.flatnonzero(sel):
+        ax.plot(s[:, j].real, hz[:, j], color="0.6", lw=0.8, zorder=1)
+        sc = ax.scatter(s[pos, j].real, hz[pos, j], c=g[pos], s=6, cmap="viridis", norm=norm,
+                        zorder=2)
+    ax.plot(s[0, sel].real, hz[0, sel], "kx", ms=7, label="open loop (gain 0)", zorder=3)
+    crit = locus.critical
+    unit = f" {locus.gain_unit}" if locus.gain_unit != "-" else ""
+    if crit.gain:
+        i = int(np.argmin(np.abs(g - crit.gain)))
+        ax.plot(s[i, sel].real, hz[i, sel], "r+", ms=10, mew=1.5,
+                label=f"critical {locus.gain_name} = {crit.gain:.4g}{unit}", zorder=4)
+    if current_gain is not None:
+        from .._validation import check_nonnegative
+
+        cg = check_nonnegative("current_gain", current_gain)
+        i = int(np.argmin(np.abs(g - cg)))
+        ax.plot(s[i, sel].real, hz[i, sel], "o", mfc="none", mec="C1", ms=8,
+                label=f"{locus.gain_name} = {g[i]:.4g}{unit}", zorder=4)
+    xr = s[:, sel].real
+    lo = float(np.min(xr)) if xr.size else -1.0
+    hi = float(np.max(xr)) if xr.size else 1.0
+    span = max(hi - lo, 1e-9)
+    ax.set_xlim(lo - 0.05 * span, max(hi, 0.0) + 0.05 * span)
+    ax.set_ylim(0, max_hz)
+    yy = np.array([0.0, max_hz])
+    for z in damping_lines:
+        ax.plot(-z / np.sqrt(1 - z * z) * 2 * np.pi * yy, yy, ":", color="0.5", lw=0.7)
+        xz = -z / np.sqrt(1 - z * z) * 2 * np.pi * max_hz
+        if lo - 0.05 * span < xz < 0:
+            ax.annotate(f"ζ={z:g}", (xz, max_hz), fontsize=7, color="0.4", ha="center",
+                        va="bottom", annotation_clip=False)
+    ax.axvline(0.0, color="k", lw=0.8)
+    ax.set_xlabel("Re(s) [1/s]")
+    ax.set_ylabel("Im(s) / 2π [Hz]")
+    if sel.any() and norm is not None:
+        cb = plt.colorbar(sc, ax=ax)
+        cb.set_label(f"{locus.gain_name}{' [' + locus.gain_unit + ']' if unit else ''}")
+    if title is None:
+        title = "Root locus" + (f" (sampled, Ts = {locus.sample_time:g} s)"
+                                if locus.sample_time else "")
+    ax.set_title(title)
+    ax.legend(loc="best")
+    return ax
