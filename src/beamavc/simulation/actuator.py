@@ -11,11 +11,12 @@ actuator as the chain
 * Saturation and hysteresis are nonlinear: :func:`simulate_nonlinear`
   integrates the whole loop with the classical fixed-step Runge-Kutta method
   (RK4) on a sub-grid of the output grid (``substeps`` steps per sample; by
-  default chosen so that ``h_s |lambda|_max <= 0.25`` and ``h_s <= tau/5``).
+  default chosen so that ``h_s |lambda|_max <= 0.1`` and ``h_s <= tau/5``: about 1e-9
+  relative on the paper's beam).
   For smooth right-hand sides the global error is O(h_s^4) (tested:
   halving h_s divides the error by ~16 when the nonlinearity is inactive);
   at a saturation kink the local order drops, and the tests bound the error
-  by comparison with a 4x finer run. With a large saturation limit and no
+  by comparison with a run at half the step. With a large saturation limit and no
   hysteresis the result agrees with the exact linear path to ~1e-9.
 
 Bouc-Wen model (Rakotondrabe's form for piezo actuators, in force units)::
@@ -171,7 +172,7 @@ def simulate_nonlinear(base, t, loop, act: Actuator, sigma, seed, limit, substep
     if lag:
         lam_max = max(lam_max, 1.0 / tau)
     if substeps is None:
-        hs_max = 0.25 / lam_max
+        hs_max = 0.1 / lam_max
         if lag:
             hs_max = min(hs_max, tau / 5)
         substeps = max(1, math.ceil(h / hs_max))
@@ -193,15 +194,28 @@ def simulate_nonlinear(base, t, loop, act: Actuator, sigma, seed, limit, substep
             Fa = min(max(Fc_held, -Fmax), Fmax)
         return Fa - (s[i_h] if hy is not None else 0.0), Fa
 
+    Ap = base.A[:2 * m, :2 * m]                    # modal [q, q'] dynamics
+    bq = np.concatenate([np.zeros(m), Vq])
+    Cs_x = Cs[:, :2 * m]
+    hy_rate = hy.rate if hy is not None else None
+    i_e0 = i_e.start
+
     def deriv(s, wv, noise_v, Fc_held):
-        q, v = s[i_q], s[i_v]
-        ds = np.zeros(ns)
-        F, _Fa = beam_force(s, Fc_held)
+        x = s[:2 * m]
+        v = x[m:]
+        ds = np.empty(ns)
+        F = s[i_a] if lag else min(max(Fc_held, -Fmax), Fmax)
+        if hy is not None:
+            F = F - s[i_h]
+        fw = VtP @ wv
         if not sampled:
-            sig = Cs[:, :m] @ q + Cs[:, m:] @ v + Ds * F + Dsw @ wv + noise_v
-            Fc = float(Cc @ s[i_c] + Dc @ sig) if nc else float(Dc @ sig)
+            sig = Cs_x @ x + Ds * F + Dsw @ wv + noise_v
             if nc:
-                ds[i_c] = Ac @ s[i_c] + Bc @ sig
+                xc = s[i_c]
+                Fc = float(Cc @ xc + Dc @ sig)
+                ds[i_c] = Ac @ xc + Bc @ sig
+            else:
+                Fc = float(Dc @ sig)
             if not lag:
                 F = min(max(Fc, -Fmax), Fmax)
         else:
@@ -210,13 +224,13 @@ def simulate_nonlinear(base, t, loop, act: Actuator, sigma, seed, limit, substep
             dFa = (min(max(Fc, -Fmax), Fmax) - s[i_a]) / tau
             ds[i_a] = dFa
             if hy is not None:
-                ds[i_h] = hy.rate(s[i_h], dFa)
-        ds[i_q] = v
-        fw = VtP @ wv
-        ds[i_v] = -w2 * q - two_zw * v + Vq * F + fw
-        ds[i_e.start] = float(np.sum(dissip * v * v))
-        ds[i_e.start + 1] = F * float(Vq @ v)
-        ds[i_e.start + 2] = float(fw @ v)
+                ds[i_h] = hy_rate(s[i_h], dFa)
+        dx = Ap @ x + bq * F
+        dx[m:] += fw
+        ds[:2 * m] = dx
+        ds[i_e0] = float(dissip @ (v * v))
+        ds[i_e0 + 1] = F * float(Vq @ v)
+        ds[i_e0 + 2] = float(fw @ v)
         return ds
 
     s = np.zeros(ns)
