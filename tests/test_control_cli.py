@@ -1,0 +1,86 @@
+"""CLI 'beamavc margin' and 'beamavc rlocus'."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from beamavc import Beam, LumpedBeam
+from beamavc.cli import main
+from beamavc.control import FeedbackLoop
+
+
+def _json(capsys, argv):
+    assert main(argv) == 0
+    return json.loads(capsys.readouterr().out)
+
+
+def test_margin_json_paper_configuration(capsys):
+    d = _json(capsys, ["margin", "--json"])
+    for key in ("critical_gain", "crossover_hz", "unstable_mode", "method_agreement",
+                "best_gain", "modes", "gain", "status"):
+        assert key in d
+    # Paper, section 4: "slightly greater than 7"; this model: 8.11 N s/m, mode 2
+    assert d["critical_gain"] == pytest.approx(8.1107, rel=1e-4)
+    assert d["unstable_mode"] == 2 and d["method_agreement"] < 1e-6
+    assert len(d["modes"]) == 5
+    # the table at --gain agrees with the library
+    d7 = _json(capsys, ["margin", "--json", "--gain", "7"])
+    an = FeedbackLoop(LumpedBeam(Beam(), n_elements=5), 7.0).analysis()
+    assert d7["modes"][0]["closed_damping"] == pytest.approx(an.modes[0].closed_damping)
+    assert d7["stable_at_gain"] is True
+
+
+def test_margin_json_null_when_stable_for_every_gain(capsys):
+    d = _json(capsys, ["margin", "--json", "--sensor", "1", "--undamped"])
+    assert d["critical_gain"] is None and d["status"] == "stable for every gain"
+    d = _json(capsys, ["margin", "--json", "--undamped"])
+    assert d["critical_gain"] == 0.0
+
+
+def test_margin_sampled_json(capsys):
+    d = _json(capsys, ["margin", "--json", "--sample-time", "1e-3", "--delay-samples", "1"])
+    assert d["sample_time"] == 1e-3 and d["sampling"]["modes_below_nyquist"] == 3
+    assert d["sampling"]["n_poles"] == 11
+
+
+def test_margin_text(capsys):
+    assert main(["margin", "--kp", "100", "--sensor-type", "displacement"]) == 0
+    out = capsys.readouterr().out
+    assert "critical T_D" in out and "zeta closed" in out
+
+
+@pytest.mark.parametrize("argv, msg", [
+    (["margin", "--sensor-type", "speed"], "sensor_type must be one of"),
+    (["margin", "--sample-time", "0"], "sample_time must be a finite number > 0"),
+    (["margin", "--sample-time=-1e-3"], "sample_time must be a finite number > 0"),
+    (["margin", "--sample-time", "1e-3", "--delay-samples=-1"], "delay_samples must be"),
+    (["margin", "--delay-samples", "2"], "needs a sample_time"),
+    (["margin", "--actuator", "0"], "actuator must be an integer in 1..5, got 0"),
+    (["margin", "--sensor", "6"], "sensor must be an integer in 1..5, got 6"),
+    (["rlocus", "--sensor", "9"], "sensor must be an integer in 1..5, got 9"),
+    (["rlocus", "--gains=-1"], "gains must be finite numbers >= 0"),
+])
+def test_bad_input_one_line_exit_2(capsys, argv, msg):
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert msg in err and err.count("\n") == 1
+
+
+def test_rlocus_json_and_plot(capsys, tmp_path):
+    out = tmp_path / "rl.png"
+    d = _json(capsys, ["rlocus", "--json", "--plot", str(out), "--gain", "7"])
+    assert out.stat().st_size > 1000
+    assert d["critical_gain"] == pytest.approx(8.1107, rel=1e-4)
+    assert 7.0 in d["gains"] and d["gains"][0] == 0.0
+    assert len(d["poles_real"][0]) == 10
+    assert main(["rlocus", "--plot", str(out)]) == 2        # exists, no --force
+    assert "exists" in capsys.readouterr().err
+
+
+def test_rlocus_csv(capsys, tmp_path):
+    out = tmp_path / "rl.csv"
+    assert main(["rlocus", "-N", "3", "--csv", str(out), "--points", "10"]) == 0
+    lines = out.read_text().splitlines()
+    assert lines[0] == "gain,branch,real,imag,damping" and len(lines) > 10 * 6
