@@ -137,6 +137,12 @@ def compute(args):
     rate = check_positive("--sample-rate", args.sample_rate, "Hz")
     ts = None if args.sample_time is None else check_positive("--sample-time",
                                                               args.sample_time, "s")
+    if ts is not None:
+        ratio = ts * rate
+        if round(ratio) < 1 or abs(ratio - round(ratio)) > 1e-6 * max(1.0, ratio):
+            raise ValueError(f"--sample-time * --sample-rate must be a positive integer (the "
+                             f"output grid must contain the controller instants), got "
+                             f"{ratio:.6g}")
     delay = check_int("--delay-samples", args.delay_samples, 0)
     if delay and ts is None:
         raise ValueError(f"--delay-samples {delay} needs --sample-time")

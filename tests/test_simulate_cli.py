@@ -1,0 +1,112 @@
+"""``beamavc simulate``: CSV/JSON/plot outputs, exact time column, bad input."""
+
+from __future__ import annotations
+
+import csv
+import json
+
+import numpy as np
+import pytest
+
+from beamavc import Beam, LumpedBeam
+from beamavc.cli import main
+from beamavc.simulation import release_state, simulate
+
+
+def _json(capsys, argv):
+    assert main(argv) == 0
+    return json.loads(capsys.readouterr().out)
+
+
+def test_json_has_one_record_per_gain(capsys):
+    data = _json(capsys, ["simulate", "--gain", "0", "7", "10", "--duration", "0.5",
+                          "--sample-rate", "2000", "--json"])
+    runs = data["runs"]
+    assert [r["gain_td"] for r in runs] == [0.0, 7.0, 10.0]
+    for r in runs:
+        for key in ("initial_tip_displacement_m", "settling_time_s", "participation_percent",
+                    "stable", "growth_rate_per_s", "peak_tip_displacement_m",
+                    "rms_tip_displacement_m", "peak_force_N", "rms_force_N", "log_decrement"):
+            assert key in r
+        # eq. 26: -10 N L^3 / (3 E I)
+        b = Beam()
+        assert r["initial_tip_displacement_m"] == pytest.approx(
+            -10 * b.length ** 3 / (3 * b.flexural_rigidity), rel=1e-12)
+        assert np.round(r["participation_percent"][:3], 1).tolist() == [97.2, 2.4, 0.3]
+    assert runs[0]["stable"] and runs[1]["stable"]
+    assert not runs[2]["stable"] and runs[2]["growth_rate_per_s"] > 0   # above ~8.1
+    assert runs[0]["peak_force_N"] == 0.0
+    assert set(data["participation_candidates_percent"]) >= {"amplitude", "energy", "tip"}
+
+
+def test_csv_columns_and_exact_time_column(tmp_path, capsys):
+    out = tmp_path / "run.csv"
+    assert main(["simulate", "--gain", "5", "--duration", "0.3", "--sample-rate", "3000",
+                 "--csv", str(out)]) == 0
+    capsys.readouterr()
+    with open(out, newline="") as fh:
+        rows = list(csv.reader(fh))
+    header = rows[0]
+    assert header[:7] == ["time_s", "y1_m", "y2_m", "y3_m", "y4_m", "y5_m", "force_N"]
+    body = rows[1:]
+    assert len(body) == 901
+    for k, row in enumerate(body):
+        assert float(row[0]) == k / 3000.0          # t = k / fs exactly, not summed
+    m = LumpedBeam()
+    ref = simulate(m, 0.3, 3000.0, controller=5.0)
+    y5 = np.array([float(r[5]) for r in body])
+    np.testing.assert_allclose(y5, ref.displacements[:, 4], rtol=0, atol=0)
+    assert float(body[0][5]) == pytest.approx(release_state(m).tip_displacement, rel=1e-13)
+
+
+def test_plot_and_options(tmp_path, capsys):
+    png = tmp_path / "fig.png"
+    assert main(["simulate", "--gain", "0", "3", "7", "--duration", "0.2", "--sample-rate",
+                 "1000", "--plot", str(png)]) == 0
+    out = capsys.readouterr().out
+    assert "97.2 %" in out and "T_D" in out
+    assert png.stat().st_size > 1000
+    data = _json(capsys, ["simulate", "--gain", "5", "--kp", "100", "--sample-time", "1e-4",
+                          "--delay-samples", "1", "--duration", "0.05", "--disturbance",
+                          "impulse:3:magnitude=1e-3,time=0.01", "--disturbance", "gravity",
+                          "--saturation", "1.5", "--initial", "rest", "--json"])
+    r = data["runs"][0]
+    assert r["peak_force_N"] <= 1.5 + 1e-12 and r["method"].startswith("rk4")
+    data = _json(capsys, ["simulate", "--initial", "mode:2", "--duration", "0.05", "--json"])
+    p = data["runs"][0]["participation_percent"]
+    assert p[1] == pytest.approx(100.0)
+
+
+@pytest.mark.parametrize("argv, msg", [
+    (["--duration", "0"], "--duration must be a finite number > 0"),
+    (["--duration", "-2"], "--duration must be a finite number > 0"),
+    (["--sample-rate", "0"], "--sample-rate must be a finite number > 0"),
+    (["--sample-rate", "nan"], "--sample-rate must be a finite number > 0"),
+    (["--gain", "nan"], "--gain must be a finite number"),
+    (["--gain", "1", "inf"], "--gain must be a finite number"),
+    (["--sensor", "6"], "--sensor must be an integer in 1..5"),
+    (["--actuator", "0"], "--actuator must be an integer in 1..5"),
+    (["--disturbance", "step:9"], "node must be an integer in 1..5"),
+    (["--disturbance", "wind:2"], "disturbance must be KIND:NODE"),
+    (["--gain", "1", "2"], "--csv writes one run"),
+    (["--delay-samples", "2"], "needs --sample-time"),
+    (["--sample-time", "1.5e-4"], "must be a positive integer"),
+    (["--initial", "up"], "--initial must be"),
+])
+def test_bad_input_exit_2_one_line_and_no_file(tmp_path, capsys, argv, msg):
+    out = tmp_path / "o.csv"
+    code = main(["simulate", "--duration", "0.01", *argv, "--csv", str(out)])
+    assert code == 2
+    err = capsys.readouterr().err.strip()
+    assert msg in err and len(err.splitlines()) == 1 and "Traceback" not in err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_existing_output_is_refused_without_force(tmp_path, capsys):
+    out = tmp_path / "o.csv"
+    out.write_text("keep")
+    assert main(["simulate", "--duration", "0.01", "--csv", str(out)]) == 2
+    assert out.read_text() == "keep"
+    capsys.readouterr()
+    assert main(["simulate", "--duration", "0.01", "--csv", str(out), "--force"]) == 0
+    assert out.read_text().startswith("time_s,")
