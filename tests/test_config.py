@@ -6,15 +6,22 @@ import importlib.util
 import json
 import subprocess
 import sys
-import tomllib
 from pathlib import Path
 
 import pytest
+import tomllib
 
 from beamavc import Beam, LumpedBeam, ModalDamping, RayleighDamping
 from beamavc.cli import COMMANDS, build_parser, main
-from beamavc.config import (SCHEMA, Study, load_study, study_from_dict, template, to_toml,
-                            validate_values)
+from beamavc.config import (
+    SCHEMA,
+    Study,
+    load_study,
+    study_from_dict,
+    template,
+    to_toml,
+    validate_values,
+)
 from beamavc.damping import NO_DAMPING
 
 DOCS = Path(__file__).resolve().parents[1] / "docs"
@@ -122,11 +129,13 @@ def test_load_study_prefixes_the_file(tmp_path):
         load_study(tmp_path)
 
 
-def test_bad_inputs_page_is_current(tmp_path, monkeypatch):
+def test_bad_inputs_page_renders(tmp_path, monkeypatch):
+    # the docs build generates docs/bad-inputs.md from these lists (docs/hooks.py)
     gen = _gen_bad_inputs()
     monkeypatch.chdir(tmp_path)
-    assert (DOCS / "bad-inputs.md").read_text(encoding="utf-8") == gen.render(), \
-        "run: python docs/gen_bad_inputs.py"
+    page = gen.render()
+    assert page.startswith("# Bad inputs") and page.count("\n| ") > 40
+    assert "beam.length must be a finite number > 0 m, got -1" in page
 
 
 def test_every_bad_input_is_refused(tmp_path, monkeypatch):
@@ -200,7 +209,7 @@ def test_config_error_exit_code_and_no_traceback(tmp_path):
     f = tmp_path / "bad.toml"
     f.write_text("[beam]\nlength = -1\n")
     r = subprocess.run([sys.executable, "-m", "beamavc", "modes", "--config", str(f)],
-                       capture_output=True, text=True, timeout=60)
+                       capture_output=True, text=True, timeout=60, check=False)
     assert r.returncode == 2
     assert r.stderr.strip() == (f"beamavc modes: error: {f}: beam.length must be a finite "
                                 "number > 0 m, got -1")

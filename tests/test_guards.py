@@ -10,9 +10,17 @@ import pytest
 
 from beamavc import Beam, LumpedBeam, SlendernessWarning
 from beamavc.continuum import natural_frequencies_hz
-from beamavc.guards import (ConditioningWarning, DiscretisationWarning, SamplingWarning,
-                            check_eigenbasis, check_frequency_range, check_sample_time,
-                            check_slenderness, is_stable, valid_frequency_limit)
+from beamavc.guards import (
+    ConditioningWarning,
+    DiscretisationWarning,
+    SamplingWarning,
+    check_eigenbasis,
+    check_frequency_range,
+    check_sample_time,
+    check_slenderness,
+    is_stable,
+    valid_frequency_limit,
+)
 
 
 def test_slenderness():

@@ -9,6 +9,7 @@ modal/physical equivalence of the state-space plant (eq. 19, 25).
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -160,7 +161,7 @@ def test_lumped_fundamental_converges_to_the_continuum(beam, mass_model):
     exact = continuum.natural_frequencies(beam, 1)[0]
     errors = [abs(LumpedBeam(beam, n, mass_model).modes(1).omega[0] - exact) / exact
               for n in (5, 10, 20, 40)]
-    assert all(b < a for a, b in zip(errors, errors[1:]))
+    assert all(b < a for a, b in itertools.pairwise(errors))
     assert errors[-1] < 0.01
 
 

@@ -21,7 +21,7 @@ def test_tutorial_runs(script, tmp_path):
     env = {**os.environ, "MPLBACKEND": "Agg", "BEAMAVC_TUTORIAL_OUT": str(tmp_path),
            "PYTHONWARNINGS": "error::UserWarning"}
     r = subprocess.run([sys.executable, str(script)], cwd=tmp_path, env=env,
-                       capture_output=True, text=True, timeout=120)
+                       capture_output=True, text=True, timeout=120, check=False)
     assert r.returncode == 0, r.stderr[-2000:]
     assert r.stdout.strip()
     # each tutorial checks its own numbers with assert; outputs stay in tmp_path

@@ -44,7 +44,7 @@ assert err < 1e-9
 import matplotlib
 
 matplotlib.use("Agg")
-from beamavc.plots import new_axes, save_figure  # noqa: E402
+from beamavc.plots import new_axes, save_figure
 
 ax = new_axes()
 ax.loglog(f_hz, np.abs(G))

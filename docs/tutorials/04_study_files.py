@@ -13,8 +13,9 @@ import os
 import subprocess
 import sys
 import tempfile
-import tomllib
 from pathlib import Path
+
+import tomllib
 
 from beamavc.config import load_study, study_from_dict, template
 

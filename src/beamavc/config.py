@@ -45,21 +45,21 @@ else:  # pragma: no cover - Python 3.10
 
 __all__ = [
     "SCHEMA",
-    "Key",
-    "Study",
-    "Loop",
     "Controller",
+    "FrequencyRange",
+    "Key",
+    "Loop",
+    "Output",
     "Sampling",
     "Simulation",
-    "FrequencyRange",
-    "Output",
+    "Study",
     "load_study",
-    "study_from_dict",
     "read_study_values",
-    "validate_values",
+    "study_from_dict",
     "study_from_values",
     "template",
     "to_toml",
+    "validate_values",
 ]
 
 _NUMBER = "number"        # finite real number in [low, high] (bounds optional / exclusive)
@@ -347,7 +347,6 @@ class Study:
     def to_dict(self) -> dict[str, dict[str, object]]:
         """The study as nested plain data (tables -> keys; unset keys omitted)."""
         from .damping import ModalDamping
-
         from .lumped import LumpedBeam
 
         m, d = self.model, self.model.damping
@@ -475,13 +474,14 @@ def validate_values(data: Mapping) -> dict[str, object]:
         One line naming the key path, the value and the valid range.
     """
     if not isinstance(data, Mapping):
-        raise ValueError(f"a study must be a table of tables, got {_describe(data)}")
+        # ValueError, not TypeError: one contract for every bad study (CLI exit code 2)
+        raise ValueError(f"a study must be a table of tables, got {_describe(data)}")  # noqa: TRY004
     values: dict[str, object] = {}
     for section, table in data.items():
         if section not in SECTIONS:
             raise _unknown(f"table [{section}]", str(section), SECTIONS)
         if not isinstance(table, Mapping):
-            raise ValueError(f"{section} must be a table ([{section}] with keys), "
+            raise ValueError(f"{section} must be a table ([{section}] with keys), "  # noqa: TRY004
                              f"got {_describe(table)}")
         for name, value in table.items():
             path = f"{section}.{name}"

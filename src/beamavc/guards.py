@@ -29,16 +29,16 @@ import numpy as np
 from ._validation import check_positive
 
 __all__ = [
-    "ModelValidityWarning",
-    "DiscretisationWarning",
-    "SamplingWarning",
     "ConditioningWarning",
-    "check_slenderness",
-    "valid_frequency_limit",
+    "DiscretisationWarning",
+    "ModelValidityWarning",
+    "SamplingWarning",
+    "check_eigenbasis",
     "check_frequency_range",
     "check_sample_time",
-    "check_eigenbasis",
+    "check_slenderness",
     "is_stable",
+    "valid_frequency_limit",
 ]
 
 #: default relative frequency error of a mode still counted as reproduced

@@ -50,7 +50,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub.required = True
     for name, module in COMMANDS.items():
         importlib.import_module(f".{module}", __name__).register(sub)
-    for name, p in sub.choices.items():  # every command reads a study file
+    for p in sub.choices.values():  # every command reads a study file
         if not any("--config" in a.option_strings for a in p._actions):
             p.add_argument("--config", metavar="FILE", default=None,
                            help="read the study from a TOML file (see 'beamavc config "
