@@ -111,7 +111,13 @@ def test_refuses_missing_parent(tmp_path, capsys):
     assert "does not exist" in capsys.readouterr().err
 
 
-def test_interrupted_run_leaves_nothing(tmp_path, monkeypatch):
+@pytest.fixture
+def core_steps_only(monkeypatch):
+    """Skip the slow control/simulation steps where only the file handling is tested."""
+    monkeypatch.setattr("beamavc.reproduce._optional_steps", lambda: [])
+
+
+def test_interrupted_run_leaves_nothing(tmp_path, monkeypatch, core_steps_only):
     from beamavc import reproduce as rep
 
     def boom(*a, **k):
@@ -123,7 +129,7 @@ def test_interrupted_run_leaves_nothing(tmp_path, monkeypatch):
     assert list(tmp_path.iterdir()) == []
 
 
-def test_force_replaces_old_results(tmp_path):
+def test_force_replaces_old_results(tmp_path, core_steps_only):
     out = tmp_path / "res"
     out.mkdir()
     (out / "stale.txt").write_text("old")

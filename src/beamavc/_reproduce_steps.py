@@ -262,9 +262,9 @@ def step_spillover():
 def step_convergence():
     """Beyond the paper: lumped vs FE vs continuum convergence."""
     from .plots.studies import plot_convergence
-    from .studies.convergence import convergence_study
+    from .studies.convergence import convergence_study, default_grid
 
-    c = convergence_study(n_modes=3)
+    c = convergence_study(n_modes=3, n_elements=default_grid(1000, 12))
     ax = plot_convergence(c, modes=(1,))
     fig = np.atleast_1d(ax)[0].figure
     rows = [(o["variant"], o["order"], o.get("order_vs_euler_bernoulli"),
