@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -154,7 +156,7 @@ def test_sampled_critical_gain_converges_to_continuous():
     m = _model(5)
     cont, sampled = critical_gain_vs_sample_time(m, [1e-3, 1e-4, 1e-5, 1e-6])
     err = [abs(r.gain - cont.gain) / cont.gain for r in sampled]
-    assert all(a > b for a, b in zip(err, err[1:]))          # monotone convergence
+    assert all(a > b for a, b in itertools.pairwise(err))   # monotone convergence
     assert err[-1] < 1e-5
     assert all(r.method_agreement < 1e-6 for r in sampled)
     assert all(r.unstable_mode == 2 for r in sampled)

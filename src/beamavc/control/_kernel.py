@@ -231,7 +231,16 @@ class Kernel:
                             self.controller(g), 0)
 
     def poles(self, g: float) -> np.ndarray:
-        return sla.eigvals(self.system(g)[0], check_finite=False)
+        """All closed-loop eigenvalues at gain g (the last few are cached)."""
+        g = float(g)
+        cache = self.__dict__.setdefault("_poles_cache", {})
+        if g not in cache:
+            if len(cache) >= 8:
+                cache.pop(next(iter(cache)))
+            lam = sla.eigvals(self.system(g)[0], check_finite=False)
+            lam.flags.writeable = False
+            cache[g] = lam
+        return cache[g]
 
     def growth(self, g: float) -> float:
         """Stability measure: max Re(s) [1/s] (continuous) or max |z| - 1 (discrete)."""
@@ -248,6 +257,60 @@ class Kernel:
             return 1e-10
         scale = np.max(np.abs(self.poles(g))) if self.A.size else 1.0
         return 1e-12 * max(scale, 1.0)
+
+    # ------------------------------------------------------------ structured eigenvalues
+    @property
+    def rank_one(self) -> bool:
+        """Continuous modal plant with a static controller: A_cl = A + B f^T (rank one)."""
+        return (not self.is_discrete and self.modal and self.variable.n_states == 0
+                and (self.fixed is None or self.fixed.n_states == 0))
+
+    def open_loop_poles(self) -> np.ndarray:
+        """Poles of the modal plant alone (analytic, -zeta w +- j w sqrt(1 - zeta^2))."""
+        w, z = self.omega, self.zeta
+        r = np.sqrt((z * z - 1.0).astype(complex))
+        return np.concatenate([w * (-z + r), w * (-z - r)])
+
+    def _feedback_row(self, g: float) -> np.ndarray:
+        Dk = self.controller(g)[3]                        # (1, ny)
+        e = 1.0 / (1.0 + (Dk @ self.D)[0, 0])
+        return -e * (Dk @ self.C)[0]                      # A_cl = A + B f^T
+
+    def eigenvalue_near(self, g: float, sigma: complex, max_iter: int = 60) -> complex:
+        """The eigenvalue of A_cl(g) nearest ``sigma`` by shift-invert iteration.
+
+        Needs :attr:`rank_one`. Each step solves (A - sigma I + B f^T) y = x
+        with the 2 x 2 modal blocks of A and the Sherman-Morrison formula:
+        O(n) per step, no dense matrix is formed.
+        """
+        w, z = self.omega, self.zeta
+        m = w.size
+        f = self._feedback_row(g)
+        det = sigma * sigma + 2 * z * w * sigma + w * w
+
+        def block_solve(y):
+            y1, y2 = y[:m], y[m:]
+            return np.concatenate([((-2 * z * w - sigma) * y1 - y2) / det,
+                                   (w * w * y1 - sigma * y2) / det])
+
+        wv = block_solve(self.B[:, 0].astype(complex))
+        denom = 1.0 + f @ wv
+
+        def solve(y):
+            zz = block_solve(y)
+            return zz - wv * ((f @ zz) / denom)
+
+        x = wv / np.linalg.norm(wv)
+        lam = sigma
+        for _ in range(max_iter):
+            y = solve(x)
+            mu = np.vdot(x, y) / np.vdot(x, x)
+            new = sigma + 1.0 / mu
+            x = y / np.linalg.norm(y)
+            if abs(new - lam) <= 1e-15 * abs(new):
+                return complex(new)
+            lam = new
+        return complex(lam)
 
     # ------------------------------------------------------------ frequency domain
     def plant_response(self, x: np.ndarray, with_scale: bool = False):

@@ -327,7 +327,7 @@ def critical_gain(model, actuator: int = 1, sensor: int | None = None,
                      delay_samples, discretisation, n_modes)
     K = loop.kernel
     parts = loop._parts
-    base = K.poles(0.0)
+    base = K.open_loop_poles() if (K.rank_one and K.fixed is None) else K.poles(0.0)
     from .loop import _is_stable
 
     base_stable = _is_stable(K, base, margin=1e-9)   # clearly damped
@@ -340,7 +340,7 @@ def critical_gain(model, actuator: int = 1, sensor: int | None = None,
     if base_stable:
         if positive:
             ga, xa = positive[0]
-            gb = _eig_near(K, ga)
+            gb = _eig_near(K, ga, xa)
             if gb is None:   # method (a) and (b) disagree: trust the eigenvalues
                 gb = _eig_scan(K)
             g_star = gb if gb is not None else ga
@@ -377,7 +377,7 @@ def critical_gain(model, actuator: int = 1, sensor: int | None = None,
             return CriticalGain(None, None, None, 0.0, None, None, "stable for every gain",
                                 stable_intervals=stable_iv, **meta)
         ga, xa = positive[0]
-        gb = _eig_near(K, ga)
+        gb = _eig_near(K, ga, xa)
         g_star = gb if gb is not None else ga
         mode = _nearest_mode(loop, _most_unstable(K, g_star * (1 + 1e-7)))
         agree = abs(ga - gb) / gb if gb is not None else float("inf")
@@ -391,8 +391,28 @@ def critical_gain(model, actuator: int = 1, sensor: int | None = None,
                         "unstable for every gain", stable_intervals=stable_iv, **meta)
 
 
-def _eig_near(K, g0: float) -> float | None:
-    """Method (b) about a candidate g0: bracket the sign change of the growth, then Brent."""
+def _eig_near(K, g0: float, x0: float | None = None) -> float | None:
+    """Method (b) about a candidate g0: the eigenvalues of the closed-loop matrix.
+
+    Fast path (continuous modal plant, static controller): Brent in g on the
+    real part of the closed-loop eigenvalue nearest j omega_0 (shift-invert
+    iteration, O(n) per gain), then the *full* spectrum is checked: max Re < 0
+    just below the root and > 0 just above. Otherwise (or if that check
+    fails): Brent on the max real part of the full spectrum.
+    """
+    if K.rank_one and x0 is not None and x0 > 0:
+        sigma = 1j * x0
+
+        def re(g):
+            return K.eigenvalue_near(g, sigma).real
+
+        for delta in (1e-6, 1e-4, 1e-2):
+            lo, hi = g0 * (1 - delta), g0 * (1 + delta)
+            if re(lo) < 0 <= re(hi):
+                gb = brentq(re, lo, hi, xtol=1e-14 * hi, rtol=1e-15, maxiter=200)
+                if K.growth(gb * (1 - 1e-7)) < 0 <= K.growth(gb * (1 + 1e-7)):
+                    return float(gb)
+                break
     for delta in (1e-6, 1e-4, 1e-2, 0.2):
         lo, hi = g0 * (1 - delta), g0 * (1 + delta)
         hlo, hhi = K.growth(lo), K.growth(hi)
