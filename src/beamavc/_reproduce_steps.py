@@ -141,6 +141,20 @@ def step_margin():
                      ("mode", "open_hz", "open_damping", "closed_hz", "closed_damping"),
                      [(m.mode, m.open_hz, m.open_damping, m.closed_hz, m.closed_damping)
                       for m in _analysis(model, 7.0).modes])
+    from .control import FeedbackLoop, PDController
+
+    k_tip = 3 * model.beam.flexural_rigidity / model.beam.length ** 3
+    kp_rows = []
+    for kp in (0.0, 10.0, 100.0, 1000.0):
+        a = FeedbackLoop(model, PDController(kp, 7.0), sensor_type="displacement").analysis()
+        kp_rows.append((kp, critical_gain(model, sensor_type="displacement", kp=kp).gain,
+                        a.modes[0].closed_hz, a.modes[0].closed_damping,
+                        a.modes[1].closed_damping))
+    kp_table = Table("kp_influence", "PD controller of Fig. 8 (k_P + T_D s on the tip "
+                     f"displacement, T_D = 7): k_P against the tip stiffness 3EI/L^3 = "
+                     f"{k_tip:.0f} N/m",
+                     ("kp_N_per_m", "critical_gain_N_s_per_m", "mode1_closed_hz",
+                      "mode1_damping", "mode2_damping"), kp_rows)
     note = (f"computed critical T_D = {cg.gain:.4f} N s/m (mode {cg.unstable_mode} goes unstable "
             f"at {cg.crossover_hz:.1f} Hz; frequency-response crossing and closed-loop "
             f"eigenvalues agree to {cg.method_agreement:.1e}). The loop is stable at T_D = 7 as "
@@ -158,14 +172,20 @@ def step_margin():
             f"maximises the smallest modal damping ratio is T_D = {best.gain:.4g} N s/m "
             f"(smallest ratio {best.min_damping:.4f}, mode {best.mode}). Without passive "
             f"damping the non-collocated loop is {und_nc.status}, the collocated one "
-            f"{und_c.status} (section 2.4's point: passive damping is what makes the "
-            "non-collocated loop stable at all).")
-    return [_section("Section 4: stability margin of T_D", text, [variants, table_cl],
+            f"{und_c.status}: as the abstract says, a very small inherent damping is what makes "
+            "the non-collocated loop stable below the critical gain.")
+    text += (" The proportional gain of the PD controller (Fig. 8) is almost without influence, "
+             "as the paper says: up to k_P = 1000 N/m it moves the critical T_D by "
+             f"{100 * abs(kp_rows[-1][1] / kp_rows[0][1] - 1):.2f} % and the first mode by "
+             f"{kp_rows[-1][2] - kp_rows[0][2]:.2f} Hz.")
+    return [_section("Section 4: stability margin of T_D", text, [variants, table_cl, kp_table],
                      values={"section4.critical_derivative_gain": cg.gain,
                              "note:section4.critical_derivative_gain": note},
                      table_formats={"critical_gain_N_s_per_m": ".4f", "crossover_hz": ".2f",
                                     "open_hz": ".2f", "closed_hz": ".2f",
-                                    "open_damping": ".5f", "closed_damping": ".5f"})]
+                                    "open_damping": ".5f", "closed_damping": ".5f",
+                                    "mode1_closed_hz": ".3f", "mode1_damping": ".5f",
+                                    "mode2_damping": ".5f"})]
 
 
 def _analysis(model, gain):
