@@ -233,3 +233,38 @@ def test_fe_model_kind(tmp_path, capsys):
     f.write_text("[model]\nkind = 'fe'\n")
     assert main(["modes", "--config", str(f)]) == 2       # modes has no --model option
     assert "is not supported by 'beamavc modes'" in capsys.readouterr().err
+
+
+def test_config_mapping_rules(tmp_path, monkeypatch, capsys):
+    """Ambiguous names need the right group; config_keys renames or switches keys off."""
+    import types
+
+    from beamavc import cli
+
+    seen = {}
+    mod = types.ModuleType("beamavc.cli._cfg_cmd")
+
+    def register(sub):
+        p = sub.add_parser("cfg-cmd")
+        p.add_argument("--points", type=int, default=16)          # not a frequency grid
+        p.add_argument("--gain", type=float, nargs="+", default=[0.0])
+        p.add_argument("--n-freq", type=int, default=10)
+        g = p.add_argument_group("frequencies (Hz)")
+        g.add_argument("--fmax", type=float, default=5.0)
+        p.set_defaults(run=run, config_keys={"frequency.points": "n_freq",
+                                             "frequency.fmax": None})
+
+    def run(args):
+        seen.update(vars(args))
+        return 0
+
+    mod.register, mod.run = register, run
+    monkeypatch.setitem(sys.modules, "beamavc.cli._cfg_cmd", mod)
+    monkeypatch.setitem(cli.COMMANDS, "cfg-cmd", "_cfg_cmd")
+    f = tmp_path / "s.toml"
+    f.write_text("[frequency]\npoints = 99\nfmax = 50.0\n[controller]\ngain = 3.0\n")
+    assert main(["cfg-cmd", "--config", str(f)]) == 0
+    assert seen["points"] == 16 and seen["n_freq"] == 99 and seen["fmax"] == 5.0
+    assert seen["gain"] == [3.0]                                   # wrapped for nargs="+"
+    assert main(["cfg-cmd", "--config", str(f), "--gain", "1", "2"]) == 0
+    assert seen["gain"] == [1.0, 2.0]

@@ -93,6 +93,9 @@ class Key:
         Valid values of a 'choice'.
     dests : tuple of str
         argparse destinations a command may use for this key (first match wins).
+    dest_group : str
+        For an ambiguous destination name: it counts only if its option sits in an
+        argument group whose title contains this text (e.g. 'freq' for ``points``).
     example : object
         Value shown (commented out) in the template when ``default`` is None.
     """
@@ -110,6 +113,7 @@ class Key:
     choices: tuple[str, ...] = ()
     dests: tuple[str, ...] = ()
     example: object = None
+    dest_group: str = ""
 
     @property
     def path(self) -> str:
@@ -216,7 +220,7 @@ SCHEMA: tuple[Key, ...] = (
     _k("frequency", "fmax", _NUMBER, 1000.0, "highest frequency of responses", unit="Hz",
        low=0, low_open=True, dests=("fmax", "f_max")),
     _k("frequency", "points", _INT, 2000, "number of (log-spaced) frequencies", low=2,
-       dests=("points", "n_points")),
+       dests=("points", "n_points"), dest_group="freq"),
     _k("output", "csv", _PATH, None, "write the table as CSV to this file", dests=("csv",),
        example="results.csv"),
     _k("output", "plot", _PATH, None, "write a figure (.png, .svg, .pdf)", dests=("plot",),

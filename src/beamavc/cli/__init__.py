@@ -91,6 +91,7 @@ def _apply_config(parser: argparse.ArgumentParser, argv: list[str]) -> str | Non
     if command is None:
         return None
     from ..config import _BY_PATH, read_study_values
+    from ._options import config_dest
 
     values = read_study_values(known.config)
     p = subs[command]
@@ -107,18 +108,15 @@ def _apply_config(parser: argparse.ArgumentParser, argv: list[str]) -> str | Non
                              f"'beamavc {command}' (lumped model only)")
         if path == "model.stiffness_factor" and value == "auto":
             value = None
-        dests = (mapping[path],) if path in mapping else _BY_PATH[path].dests
-        for dest in dests:
-            action = actions.get(dest)
-            if action is None:
-                continue
-            if action.nargs in ("+", "*") and not isinstance(value, list):
-                value = [value]
-            elif isinstance(action.nargs, int) and action.nargs > 1 and \
-                    not isinstance(value, list):
-                value = [value] * action.nargs
-            defaults[dest] = value
-            break
+        dest = config_dest(p, _BY_PATH[path], mapping)
+        action = actions.get(dest) if dest is not None else None
+        if action is None:
+            continue
+        if action.nargs in ("+", "*") and not isinstance(value, list):
+            value = [value]
+        elif isinstance(action.nargs, int) and action.nargs > 1 and not isinstance(value, list):
+            value = [value] * action.nargs
+        defaults[dest] = value
     p.set_defaults(**defaults)
     return known.config
 
@@ -145,6 +143,7 @@ def main(argv: list[str] | None = None) -> int:
     from . import _options
 
     _options._CURRENT["args"] = args
+    _options._CURRENT["parser"] = _subparsers(parser)[args.command]
     try:
         with warnings.catch_warnings():
             # model-validity warnings (SlendernessWarning, guards) are one line on stderr,

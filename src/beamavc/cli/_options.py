@@ -137,7 +137,28 @@ def check_outputs(args, *names: str) -> None:
 _CURRENT: dict = {}
 
 
-def effective_study(args) -> dict:
+def config_dest(parser: argparse.ArgumentParser, key, mapping=None) -> str | None:
+    """The argparse destination of ``parser`` that the study key ``key`` sets, or None.
+
+    ``mapping`` (a command's ``config_keys``) overrides the schema: ``{"frequency.points":
+    "n_freq"}`` renames, ``None`` switches the key off for that command.
+    """
+    mapping = mapping or {}
+    if key.path in mapping:
+        return mapping[key.path]
+    groups = {id(a): (g.title or "") for g in parser._action_groups for a in g._group_actions}
+    by_dest = {a.dest: a for a in parser._actions}
+    for dest in key.dests:
+        action = by_dest.get(dest)
+        if action is None:
+            continue
+        if key.dest_group and key.dest_group not in groups.get(id(action), "").lower():
+            continue
+        return dest
+    return None
+
+
+def effective_study(args, parser: argparse.ArgumentParser | None = None) -> dict:
     """The study the parsed ``args`` describe, as nested plain data (TOML tables).
 
     Only the keys of :data:`beamavc.config.SCHEMA` that this command has
@@ -147,15 +168,22 @@ def effective_study(args) -> dict:
 
     ns = vars(args)
     keys = dict(ns.get("config_keys") or {})
+    parser = _CURRENT.get("parser") if parser is None else parser
     out: dict[str, dict] = {}
     for key in SCHEMA:
         if key.section == "damping" or key.section == "output":
             continue
-        dests = (keys[key.path],) if key.path in keys else key.dests
+        if parser is not None:
+            dest = config_dest(parser, key, keys)
+            dests = () if dest is None else (dest,)
+        else:
+            dests = (keys[key.path],) if key.path in keys else key.dests
         for dest in dests:
             if dest in ns and ns[dest] is not None:
-                v = ns[dest]
-                out.setdefault(key.section, {})[key.name] = _plain(v)
+                v = _plain(ns[dest])
+                if isinstance(v, list) and len(v) == 1 and key.kind != "ratios":
+                    v = v[0]  # e.g. --gain 7 of a command that takes several gains
+                out.setdefault(key.section, {})[key.name] = v
                 break
     if "stiffness_factor" in ns and ns["stiffness_factor"] is None:
         out.setdefault("model", {})["stiffness_factor"] = "auto"
