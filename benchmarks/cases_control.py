@@ -1,0 +1,78 @@
+"""Critical gain cases (issue 4): the paper's loop (actuator 1, sensor N, velocity feedback).
+
+ours: ``beamavc.control.critical_gain`` on a freshly built model (its modal
+solution included): frequency-response phase crossings + eigenvalue
+confirmation. peer: plain bisection on the largest real part of the
+closed-loop eigenvalues ``A - T_D B C`` (``eigenvalue_critical_gain``, 61
+geometric gains then bisection to 1e-12, 1e-10 for N = 200 in --quick), on the same plant. Errors: ours vs
+the bisection, and the bisection vs our independent frequency-method value.
+
+Extra keys record python-control's ``stability_margins`` on the exported
+state space (it goes through transfer-function polynomials): its gain margin
+(``control_margins_gain``, None when it raises), whether it is right to 1e-6
+(``control_margins_right``) and what it raised.
+"""
+
+from __future__ import annotations
+
+import time
+import warnings
+
+from _harness import Result, best_time, case
+
+from beamavc import LumpedBeam
+from beamavc.control import critical_gain, eigenvalue_critical_gain
+from beamavc.statespace import plant
+
+
+def _control_margin(model, n):
+    try:
+        import control
+    except ImportError:  # pragma: no cover - bench extra missing
+        return {"control_margins_gain": None, "control_margins_error": "not installed"}
+    sys = plant(model, 1, n, "velocity").to_control()
+    t = time.perf_counter()
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            gm = float(control.stability_margins(sys)[0])
+        err = None
+    except Exception as exc:  # noqa: BLE001 - record whatever it raises
+        gm, err = None, f"{type(exc).__name__}: {exc}"[:120]
+    return {"control_margins_gain": gm, "control_margins_s": time.perf_counter() - t,
+            "control_margins_error": err}
+
+
+def _run(n: int, repeat: int, tol: float = 1e-12) -> Result:
+    def ours():
+        return critical_gain(LumpedBeam(n_elements=n))
+
+    ours_s, res = best_time(ours, repeat=repeat, min_time=0.0)
+    model = LumpedBeam(n_elements=n)
+    model.modes()
+    t = time.perf_counter()
+    ref = eigenvalue_critical_gain(model, tol=tol)
+    peer_s = time.perf_counter() - t
+    extra = {"critical_gain": res.gain, "crossover_hz": res.crossover_hz,
+             "unstable_mode": res.unstable_mode, "method_agreement": res.method_agreement,
+             "bisection_gain": ref}
+    extra.update(_control_margin(model, n))
+    gm = extra["control_margins_gain"]
+    extra["control_margins_right"] = bool(gm is not None and abs(gm - ref) <= 1e-6 * ref)
+    return Result(ours_s, abs(res.gain - ref) / ref, "eigenvalue bisection", peer_s,
+                  abs(ref - res.frequency_gain) / res.frequency_gain, extra)
+
+
+@case("critical_gain_n5", quick=True)
+def critical_gain_n5(quick: bool = False) -> Result:
+    return _run(5, repeat=5)
+
+
+@case("critical_gain_n200", quick=True)
+def critical_gain_n200(quick: bool = False) -> Result:
+    return _run(200, repeat=3, tol=1e-10 if quick else 1e-12)
+
+
+@case("critical_gain_n500", quick=False)
+def critical_gain_n500(quick: bool = False) -> Result:
+    return _run(500, repeat=1)
