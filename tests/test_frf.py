@@ -384,6 +384,17 @@ def test_cli_explicit_frequencies_and_options(capsys):
     assert "(m/s)/N" in out and "16.14" in out
 
 
+def test_cli_fe_model(capsys):
+    fem = pytest.importorskip("beamavc.fem")
+    assert main(["frf", "--model", "fe", "-N", "10", "--frequencies", "5,16,50",
+                 "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    ref = frequency_response(fem.FEBeam(n_elements=10), TWO_PI * np.array([5.0, 16.0, 50.0]),
+                             1, 10, "velocity", method="direct")
+    np.testing.assert_allclose(data["magnitude"], ref.magnitude, rtol=1e-10)
+    assert data["model"]["model"] == "fe"
+
+
 def test_cli_table(capsys):
     assert main(["frf"]) == 0
     out = capsys.readouterr().out

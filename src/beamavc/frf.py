@@ -340,10 +340,16 @@ def _modal_receptance(model, w, qi, ri, n_modes, residual) -> np.ndarray:
     zn = np.asarray(model.damping.ratios(wn), dtype=float)
     Vq, Vr = modes.shapes[qi, :], modes.shapes[ri, :]
     consts = Vr[:, None, :] * Vq[None, :, :]                      # (p, m_in, modes)
-    denom = (wn ** 2)[None, :] - (w ** 2)[:, None] + 2j * (zn * wn)[None, :] * w[:, None]
+    kc = consts.reshape(-1, wn.size).T                            # (modes, p m_in)
+    # 1 / (x + j y) = (x - j y) / (x^2 + y^2), in real arithmetic (about 3x faster)
+    x = (wn ** 2)[None, :] - (w ** 2)[:, None]                    # (F, modes)
+    y = (2.0 * zn * wn)[None, :] * w[:, None]
     with np.errstate(divide="ignore", invalid="ignore"):
-        G = 1.0 / denom                                           # (F, modes)
-    H = (G @ consts.reshape(-1, wn.size).T).reshape(w.size, len(ri), len(qi))
+        d = 1.0 / (x * x + y * y)
+        H = (x * d) @ kc - 1j * ((y * d) @ kc)
+        if not np.all(np.isfinite(d)):                            # exactly at an undamped pole
+            H = (1.0 / (x + 1j * y)) @ kc
+    H = H.reshape(w.size, len(ri), len(qi))
     if residual and m < N:
         loads = np.zeros((N, len(qi)))
         loads[qi, np.arange(len(qi))] = 1.0

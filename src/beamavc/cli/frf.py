@@ -23,7 +23,7 @@ def register(sub) -> None:
                     "the quantity per newton: m/N, (m/s)/N, (m/s^2)/N. Without --frequencies, "
                     "the grid is log-spaced and dense around each resonance, so no peak is "
                     "missed.")
-    add_model_options(p)
+    add_model_options(p, fe=True)
     g = p.add_argument_group("transfer function")
     g.add_argument("--actuator", "-q", type=int, default=1, metavar="Q",
                    help="node of the force, 1..N (1 = next to the clamp); default 1")

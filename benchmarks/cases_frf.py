@@ -1,0 +1,136 @@
+"""Frequency-response cases (issue 3): 5,000 frequencies, force on node 1, tip velocity.
+
+ours: ``beamavc.frequency_response`` (modal superposition, eq. 24) on a freshly built
+model (the modal solution included); peer: python-control's ``frequency_response``
+on the exported state space ``plant(model, 1, N, 'velocity').to_control()``.
+Both are compared with an independent direct solve of (K + j w C - w^2 M) Y = F
+(banded LU plus one refinement step with an extended-precision residual): the
+complex relative error max over the frequencies. ``reference_noise`` is how much a
+second refinement step changes that reference (its own accuracy); near the first
+resonance at N = 200 it is ~ 1e-9, so the ``*_error_mp`` entries also compare all
+three with a 40-digit banded solve at a subset of the frequencies (every 100th,
+and every peak and notch with its neighbours).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from _harness import Result, best_time, case
+
+from beamavc import LumpedBeam, frequency_response
+from beamavc.statespace import plant, second_order
+
+N_FREQUENCIES = 5000
+
+
+def _rel(a, b) -> float:
+    return float(np.max(np.abs(np.asarray(a) - b) / np.abs(b)))
+
+
+def _mp_tip_velocity(model, omega, dps: int = 40) -> np.ndarray:
+    """j w H_{N,1}(j w) by a banded Gaussian elimination in ``dps``-digit arithmetic.
+
+    K = (K_delta / dL^2) D^T D with the exact integer stencil D^T D, M from the
+    coefficients A, B (eq. 9), C = alpha M + beta K: the model's own data, no
+    rounding of the products. No pivoting is needed at 40 digits (pivot growth
+    ~ 1/zeta costs a few digits at most).
+    """
+    import mpmath as mp
+
+    N, b = model.n_dof, 2
+    pattern = (model.curvature_matrix.T @ model.curvature_matrix).toarray()
+    Mf = model.mass_matrix.toarray()
+    out = []
+    with mp.workdps(dps):
+        scale = mp.mpf(model.joint_stiffness / model.element_length ** 2)
+        alpha, beta = mp.mpf(model.damping.alpha), mp.mpf(model.damping.beta)
+        band = range(-b, b + 1)
+        K = [[scale * int(pattern[i, i + d]) if 0 <= i + d < N else mp.mpf(0) for d in band]
+             for i in range(N)]
+        M = [[mp.mpf(Mf[i, i + d]) if 0 <= i + d < N else mp.mpf(0) for d in band]
+             for i in range(N)]
+        for w in omega:
+            w = mp.mpf(w)
+            jw = mp.mpc(0, w)
+            # A[i][d + b] = Z[i, i + d]
+            A = [[K[i][c] + jw * (alpha * M[i][c] + beta * K[i][c]) - w * w * M[i][c]
+                  for c in range(2 * b + 1)] for i in range(N)]
+            f = [mp.mpc(0)] * N
+            f[0] = mp.mpc(1)
+            for k in range(N):
+                piv = A[k][b]
+                for i in range(k + 1, min(k + b + 1, N)):
+                    lik = A[i][k - i + b] / piv
+                    for j in range(k + 1, min(k + b + 1, N)):
+                        A[i][j - i + b] -= lik * A[k][j - k + b]
+                    f[i] -= lik * f[k]
+            y = [mp.mpc(0)] * N
+            for i in range(N - 1, -1, -1):
+                acc = f[i]
+                for j in range(i + 1, min(i + b + 1, N)):
+                    acc -= A[i][j - i + b] * y[j]
+                y[i] = acc / A[i][b]
+            out.append(complex(jw * y[N - 1]))
+    return np.array(out)
+
+
+def _check_points(h_ref: np.ndarray, every: int = 100) -> np.ndarray:
+    """Indices for the high-precision check: a regular subset plus every peak and notch."""
+    m = np.abs(h_ref)
+    ext = np.flatnonzero(((m[1:-1] > m[:-2]) & (m[1:-1] > m[2:]))
+                         | ((m[1:-1] < m[:-2]) & (m[1:-1] < m[2:]))) + 1
+    near = np.concatenate([ext - 1, ext, ext + 1])
+    return np.unique(np.concatenate([np.arange(0, m.size, every), near, [m.size - 1]]))
+
+
+def _frf_case(N: int, quick: bool) -> Result:
+    import control
+
+    w = 2 * math.pi * np.geomspace(1.0, 2000.0, N_FREQUENCIES)
+    so = second_order(LumpedBeam(n_elements=N), 1, N, "velocity")
+    ref = so.frequency_response(w, refine=1)[:, 0, 0]
+    noise = _rel(so.frequency_response(w, refine=2)[:, 0, 0], ref)
+
+    def ours():
+        return frequency_response(LumpedBeam(n_elements=N), w, 1, N, "velocity").response
+
+    model = LumpedBeam(n_elements=N)
+    model.modes()
+
+    def ours_cached():
+        return frequency_response(model, w, 1, N, "velocity").response
+
+    sys = plant(model, 1, N, "velocity").to_control()
+
+    def peer():
+        return np.asarray(control.frequency_response(sys, w).complex).ravel()
+
+    t_ours, h_ours = best_time(ours, repeat=5 if quick else 10)
+    t_cached, _ = best_time(ours_cached, repeat=5 if quick else 10)
+    t_peer, h_peer = best_time(peer, repeat=1 if quick else 2, min_time=0.0, max_time=60.0)
+    # 40-digit check on a subset (regular points, every peak and notch of the response)
+    idx = _check_points(ref)
+    h_mp = _mp_tip_velocity(model, w[idx])
+    return Result(t_ours, _rel(h_ours, ref), "control.frequency_response (ss)", t_peer,
+                  _rel(h_peer, ref),
+                  extra={"n_elements": N, "n_frequencies": N_FREQUENCIES,
+                         "ours_cached_modes_s": t_cached, "reference_noise": noise,
+                         "ours_vs_peer": _rel(h_ours, h_peer),
+                         "mp_points": int(idx.size),
+                         "ours_error_mp": _rel(h_ours[idx], h_mp),
+                         "peer_error_mp": _rel(h_peer[idx], h_mp),
+                         "direct_error_mp": _rel(ref[idx], h_mp)})
+
+
+@case("frf_n50", quick=True)
+def frf_n50(quick: bool) -> Result:
+    """N = 50: 5,000 frequencies, H_{N,1} velocity; ours vs python-control."""
+    return _frf_case(50, quick)
+
+
+@case("frf_n200", quick=False)
+def frf_n200(quick: bool) -> Result:
+    """N = 200: 5,000 frequencies, H_{N,1} velocity; ours vs python-control."""
+    return _frf_case(200, quick)
