@@ -118,11 +118,7 @@ def _draw(responses, ax_mag, ax_ph, mark, annotate, title, legend, styles) -> No
                             markersize=4, color=line.get_color(),
                             markerfacecolor=line.get_color() if is_peak else "white")
                 if annotate and i == 0:
-                    text = f"{fp:.4g} Hz" if is_peak else f"$f_{{{n}}}$ = {fp:.4g} Hz"
-                    ax_mag.annotate(text, (fp, dbp), xytext=(0, 5) if is_peak else (4, 4),
-                                    textcoords="offset points",
-                                    ha="center" if is_peak else "left", va="bottom",
-                                    fontsize=7.5, color="0.2")
+                    _annotate(ax_mag, fp, dbp, n, is_peak, f[0], f[-1])
     q = responses[0].quantity if len(quantities) == 1 else None
     name, unit = QUANTITY_LABELS.get(q, ("magnitude", "dB re 1 SI unit/N"))
     ax_mag.set_ylabel(f"|{name}| [{unit}]")
@@ -150,6 +146,18 @@ def _draw(responses, ax_mag, ax_ph, mark, annotate, title, legend, styles) -> No
     ax_mag.xaxis.set_major_formatter(mticker.FuncFormatter(_hz_format))
     if ax_ph is not None:
         ax_ph.xaxis.set_major_formatter(mticker.FuncFormatter(_hz_format))
+
+
+def _annotate(ax, fp, dbp, n, is_peak, f_lo, f_hi) -> None:
+    """Label a resonance: the peak frequency above a peak; below the curve otherwise."""
+    if is_peak:
+        ax.annotate(f"{fp:.4g} Hz", (fp, dbp), xytext=(0, 5), textcoords="offset points",
+                    ha="center", va="bottom", fontsize=7.5, color="0.2")
+        return
+    right = math.log(fp / f_lo) > 0.8 * math.log(f_hi / f_lo)   # keep the text inside
+    ax.annotate(f"$f_{{{n}}}$ = {fp:.4g} Hz", (fp, dbp), xytext=(-5 if right else 5, -5),
+                textcoords="offset points", ha="right" if right else "left", va="top",
+                fontsize=7.5, color="0.2")
 
 
 def _hz_format(x, pos=None) -> str:
