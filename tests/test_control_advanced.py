@@ -245,3 +245,42 @@ def test_velocity_feedback_independent_of_sensor_type():
          for s in ("displacement", "velocity", "acceleration")]
     np.testing.assert_allclose(p[0], p[1])
     np.testing.assert_allclose(p[0], p[2])
+
+
+# ------------------------------------------------------------------ more oracles
+def test_accelerometer_lti_controller_with_feedthrough_matches_python_control():
+    """Acceleration output has D = V_r V_q^T: the algebraic loop (1 + D_k D)^-1."""
+    m = _model(4)
+    num, den = [0.02, 0.0], [1.0, 80.0]          # leaky integrator of the acceleration
+    loop = FeedbackLoop(m, LTIController.from_tf(num, den), 1, 4, "acceleration")
+    P = plant(m, 1, 4, "acceleration").to_control()
+    ref = control.feedback(P, control.tf(num, den)).poles()
+    np.testing.assert_allclose(_sorted(loop.poles()), _sorted(ref), rtol=1e-8)
+    static = FeedbackLoop(m, LTIController.from_tf([0.3], [1.0]), 1, 4, "acceleration")
+    ref = control.feedback(P, 0.3).poles()
+    np.testing.assert_allclose(_sorted(static.poles()), _sorted(ref), rtol=1e-8)
+
+
+def test_zoh_controller_discretisation_matches_python_control():
+    m = _model(4)
+    Ts = 2e-4
+    num, den = [25.0, 0.0], [1.0, 400.0]
+    loop = FeedbackLoop(m, LTIController.from_tf(num, den), 1, 4, sample_time=Ts,
+                        discretisation="zoh")
+    Pd = control.c2d(plant(m, 1, 4, "velocity").to_control(), Ts, "zoh")
+    Kd = control.c2d(control.ss(control.tf(num, den)), Ts, "zoh")
+    ref = control.feedback(Pd, Kd).poles()
+    np.testing.assert_allclose(_sorted(loop.poles()), _sorted(ref), atol=1e-9)
+
+
+def test_fe_model_loop_matches_python_control():
+    from beamavc.fem import FEBeam
+
+    m = FEBeam(n_elements=4)
+    loop = FeedbackLoop(m, 5.0, 1, 4)
+    P = plant(m, 1, 4, "velocity").to_control()
+    np.testing.assert_allclose(_sorted(loop.poles()), _sorted(control.feedback(P, 5.0).poles()),
+                               rtol=1e-9)
+    res = critical_gain(m, 1, 4)
+    gm = control.stability_margins(P)[0]
+    assert res.gain == pytest.approx(gm, rel=1e-8)

@@ -338,20 +338,18 @@ def critical_gain(model, actuator: int = 1, sensor: int | None = None,
                 "gain_unit": parts.gain_unit, "sample_time": loop.sample_time,
                 "delay_samples": loop.delay_samples}
     if base_stable:
-        if positive:
-            ga, xa = positive[0]
+        # the first candidate the eigenvalues confirm (a tangency is not a crossing)
+        for ga, xa in positive[:20]:
             gb = _eig_near(K, ga, xa)
-            if gb is None:   # method (a) and (b) disagree: trust the eigenvalues
-                gb = _eig_scan(K)
-            g_star = gb if gb is not None else ga
-            mode = _nearest_mode(loop, _most_unstable(K, g_star * (1 + 1e-7)))
-            agree = abs(ga - gb) / gb if gb is not None else float("inf")
-            return CriticalGain(float(g_star), _x_to_hz(K, xa), mode, float(agree), ga,
-                                gb, "stable below the critical gain", **meta)
+            if gb is not None:
+                mode = _nearest_mode(loop, _most_unstable(K, gb * (1 + 1e-7)))
+                return CriticalGain(gb, _x_to_hz(K, xa), mode, float(abs(ga - gb) / gb), ga,
+                                    gb, "stable below the critical gain", **meta)
         gb = _eig_scan(K)
         if gb is None:
             return CriticalGain(None, None, None, 0.0, None, None, "stable for every gain",
                                 **meta)
+        # method (a) missed this crossing: report the eigenvalue answer, flag the disagreement
         lam = _most_unstable(K, gb * (1 + 1e-7))
         hz = abs(np.angle(lam)) / (2 * np.pi * K.Ts) if K.is_discrete else abs(lam.imag) / (
             2 * np.pi)
@@ -425,7 +423,7 @@ def _eig_scan(K) -> float | None:
     """Method (b) without a candidate: geometric scan, then Brent."""
     scale = _gain_scale(K)
     prev = 0.0
-    for g in np.geomspace(1e-3 * scale, 1e7 * scale, 21):
+    for g in np.geomspace(1e-2 * scale, 1e6 * scale, 9):
         if K.growth(g) >= 0:
             lo = prev if prev > 0 else g * 1e-3
             if K.growth(lo) >= 0:

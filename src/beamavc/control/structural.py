@@ -182,10 +182,21 @@ def _parity(f, scale: float) -> str:
     return "mixed"
 
 
-def structural_stability(loop) -> StructuralStability:
-    """The structural-stability test of section 3.2 (odd powers of s in eq. 21)."""
-    from ._kernel import small_response
+def structural_stability(loop, actuator: int = 1, sensor: int | None = None,
+                         sensor_type: str = "velocity", kp: float = 0.0, controller=None,
+                         gain: float = 1.0) -> StructuralStability:
+    """The structural-stability test of section 3.2 (odd powers of s in eq. 21).
 
+    Parameters
+    ----------
+    loop : FeedbackLoop or LumpedBeam
+        A loop, or a model with the loop options that follow (velocity
+        feedback T_D = ``gain``, or PD with ``kp``, or ``controller``).
+    """
+    from ._kernel import small_response
+    from .loop import make_loop
+
+    loop = make_loop(loop, actuator, sensor, sensor_type, kp, controller, gain=gain)
     K = loop.kernel
     damped = bool(np.any(np.asarray(K.zeta) > 0)) if K.modal else True
     order = {"displacement": 0, "velocity": 1, "acceleration": 2}
@@ -250,7 +261,7 @@ class InternalStability:
     message: str
 
 
-def internal_stability(loop, rel_tol: float = 0.25) -> InternalStability:
+def internal_stability(loop, rel_tol: float = 0.25, **loop_options) -> InternalStability:
     """Internal stability of a loop, with the pole-zero cancellations it makes.
 
     The decision uses the eigenvalues of the full closed-loop realisation
@@ -259,14 +270,17 @@ def internal_stability(loop, rel_tol: float = 0.25) -> InternalStability:
 
     Parameters
     ----------
-    loop : FeedbackLoop
+    loop : FeedbackLoop or LumpedBeam
+        A loop, or a model with ``loop_options`` (as for :func:`critical_gain`,
+        e.g. ``controller=StructurallyStableController.design(model)``).
     rel_tol : float
         A controller pole p cancels a plant zero z when
         ``|p - z| <= rel_tol |z|`` (the eq. 22 controller is designed on the
         undamped beam, so for a damped beam the cancellation is near, not exact).
     """
-    from .loop import _is_stable
+    from .loop import _is_stable, make_loop
 
+    loop = make_loop(loop, **loop_options)
     Pd = loop._displacement_plant
     zeros = transmission_zeros(Pd)
     K = loop.kernel
