@@ -84,3 +84,19 @@ def test_rlocus_csv(capsys, tmp_path):
     assert main(["rlocus", "-N", "3", "--csv", str(out), "--points", "10"]) == 0
     lines = out.read_text().splitlines()
     assert lines[0] == "gain,branch,real,imag,damping" and len(lines) > 10 * 6
+
+
+def test_plot_critical_gain_vs_sample_time(tmp_path):
+    from beamavc.control import critical_gain_vs_sample_time
+    from beamavc.plots import save_figure
+    from beamavc.plots.control import plot_critical_gain_vs_sample_time
+
+    cont, sampled = critical_gain_vs_sample_time(LumpedBeam(Beam(), n_elements=3),
+                                                 [1e-5, 1e-4, 1e-3])
+    ax = plot_critical_gain_vs_sample_time(cont, sampled)
+    x, y = ax.lines[0].get_data()
+    assert list(x) == [1e-5, 1e-4, 1e-3]
+    assert list(y) == [r.gain for r in sampled]
+    assert ax.lines[1].get_ydata()[0] == cont.gain
+    save_figure(ax.figure, tmp_path / "ts.svg")
+    assert (tmp_path / "ts.svg").stat().st_size > 1000

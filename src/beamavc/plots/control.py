@@ -6,7 +6,7 @@ import numpy as np
 
 from ._style import new_axes
 
-__all__ = ["plot_root_locus"]
+__all__ = ["plot_critical_gain_vs_sample_time", "plot_root_locus"]
 
 
 def plot_root_locus(locus, ax=None, current_gain: float | None = None,
@@ -88,5 +88,37 @@ def plot_root_locus(locus, ax=None, current_gain: float | None = None,
         title = "Root locus" + (f" (sampled, Ts = {locus.sample_time:g} s)"
                                 if locus.sample_time else "")
     ax.set_title(title)
+    ax.legend(loc="best")
+    return ax
+
+
+def plot_critical_gain_vs_sample_time(continuous, sampled, ax=None, title: str | None = None):
+    """Critical gain of a sampled loop vs the sampling period, with the analogue limit.
+
+    Parameters
+    ----------
+    continuous : CriticalGain
+        The continuous loop (dashed line).
+    sampled : sequence of CriticalGain
+        One per sampling period (``sample_time`` set), e.g. from
+        :func:`beamavc.control.critical_gain_vs_sample_time`.
+
+    Returns
+    -------
+    Axes
+    """
+    ax = new_axes(ax)
+    pts = sorted((r.sample_time, r.gain) for r in sampled if r.gain)
+    ts = np.array([p[0] for p in pts])
+    g = np.array([p[1] for p in pts])
+    d = sampled[0].delay_samples if len(sampled) else 0
+    unit = f" [{continuous.gain_unit}]" if continuous.gain_unit != "-" else ""
+    ax.semilogx(ts, g, "o-", label=f"sampled (ZOH{f', delay {d}' if d else ''})")
+    if continuous.gain:
+        ax.axhline(continuous.gain, color="k", ls="--", lw=1,
+                   label=f"continuous: {continuous.gain:.4g}")
+    ax.set_xlabel("sampling period Ts [s]")
+    ax.set_ylabel(f"critical {continuous.gain_name}{unit}")
+    ax.set_title(title or "Critical gain vs sampling period")
     ax.legend(loc="best")
     return ax
