@@ -267,6 +267,17 @@ def test_frequency_grid_resolves_peaks():
     assert plain.peaks()[0][1] < 0.9 * r.peaks()[0][1]
 
 
+def test_frequency_grid_large_model_uses_the_lowest_modes():
+    """N > 400: only the modes up to past omega_max are computed (sparse solver)."""
+    model = LumpedBeam(n_elements=600)
+    grid = frequency_grid(TWO_PI * 1, TWO_PI * 500, 300, model=model)
+    w1, z1 = model.modes(3).omega[0], model.damping_ratios(model.modes(3))[0]
+    assert np.count_nonzero(np.abs(grid / w1 - 1) < z1) >= 10
+    r = frequency_response(model, grid, 1, 600, "velocity", n_modes=30, residual=True)
+    exact = receptance_matrix(model, grid[::30], 1, 600, "velocity", method="direct")
+    assert np.max(np.abs(r.response[::30] - exact[:, 0, 0]) / np.abs(exact[:, 0, 0])) < 1e-3
+
+
 def test_frequency_grid_without_resonances_is_log_spaced():
     g = frequency_grid(1.0, 1e3, 4)
     np.testing.assert_allclose(g, [1.0, 10.0, 100.0, 1000.0], rtol=1e-12)

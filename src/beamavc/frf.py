@@ -230,8 +230,8 @@ def frequency_grid(omega_min: float, omega_max: float, points: int = 1000, *,
     if not 0.0 <= resonance_share < 1.0:
         raise ValueError(f"resonance_share must be in [0, 1), got {resonance_share!r}")
     if model is not None:
-        modes = model.modes()
-        wn, zn = modes.omega, model.damping.ratios(modes.omega)
+        wn = _resonances(model, w1)
+        zn = model.damping.ratios(wn)
     elif natural_frequencies is not None:
         wn = np.atleast_1d(np.asarray(natural_frequencies, dtype=float))
         zn = np.broadcast_to(np.asarray(0.01 if damping_ratios is None else damping_ratios,
@@ -265,6 +265,19 @@ def frequency_grid(omega_min: float, omega_max: float, points: int = 1000, *,
     w = np.exp(x)
     w[0], w[-1] = w0, w1
     return np.maximum.accumulate(w)
+
+
+def _resonances(model, omega_max: float) -> np.ndarray:
+    """Natural frequencies up to past ``omega_max`` [rad/s] (sparse search for large N)."""
+    N = model.n_dof
+    if N <= 400:
+        return model.modes().omega
+    count, top = 16, N // 2 - 1
+    while True:
+        w = model.modes(min(count, top)).omega
+        if w[-1] > 1.5 * omega_max or count >= top:
+            return w
+        count *= 4
 
 
 # ---------------------------------------------------------------- receptance

@@ -352,7 +352,13 @@ class SecondOrderSystem:
         iterative refinement with the residual ``B_f - Z Y`` computed in
         extended precision (numpy longdouble, with K = scale * pattern when
         known). K has cond ~ N^4 (1e9 at N = 200); one step brings the
-        low-frequency error from ~ eps cond(K) down to ~ eps.
+        low-frequency error from ~ eps cond(K) down to ~ eps. Near a lightly
+        damped resonance the refinement converges while eps cond(Z) ~
+        eps N^4 / (2 zeta) << 1: up to N ~ 1000 for the paper's beam at its
+        first mode (the modal sum has no such limit). The extended-precision
+        residual (eps ~ 1e-19, relative to |K| |Y|) sets a floor near
+        resonance: ~ 5e-10 for H_{N,1} at N = 200 (a 40-digit solve shows it;
+        the modal sum is ~ 7e-11 there).
 
         Parameters
         ----------

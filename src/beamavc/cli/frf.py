@@ -36,7 +36,8 @@ def register(sub) -> None:
                    help="modal superposition (eq. 24, default) or direct solve of "
                         "(K + j w C - w^2 M) Y = F")
     g.add_argument("--modes", type=int, default=None, metavar="M",
-                   help="modal sum over the lowest M modes only (default all N)")
+                   help="modal sum over the lowest M modes only (default all N; for large "
+                        "N use e.g. --modes 50 --residual)")
     g.add_argument("--residual", action="store_true",
                    help="add the static residual of the omitted modes (with --modes)")
     f = p.add_argument_group("frequencies (Hz)")
