@@ -284,3 +284,28 @@ def test_fe_model_loop_matches_python_control():
     res = critical_gain(m, 1, 4)
     gm = control.stability_margins(P)[0]
     assert res.gain == pytest.approx(gm, rel=1e-8)
+
+
+def test_undamped_noncollocated_unstable_modes_are_negative_modal_constants():
+    """dlambda/dT_D = -c_n / 2 at T_D = 0 (c_n = v_{q,n} v_{r,n}, eq. 19): the modes with
+    c_n < 0 go unstable first."""
+    m = _model(5, damping=NO_DAMPING)
+    v = m.modes().shapes
+    c = v[m.dof(1)] * v[m.dof(5)]
+    res = critical_gain(m, 1, 5)
+    assert set(res.unstable_modes) == {n + 1 for n in np.flatnonzero(c < 0)}
+
+
+@settings(max_examples=15, deadline=None)
+@given(ts=st.floats(2e-5, 1e-3), d=st.integers(0, 3),
+       sensor=st.integers(2, 5))
+def test_sampled_critical_gain_is_a_stability_boundary(ts, d, sensor):
+    m = _model(5)
+    res = critical_gain(m, 1, sensor, sample_time=ts, delay_samples=d)
+    if res.gain is None:
+        assert FeedbackLoop(m, 10.0, 1, sensor, sample_time=ts, delay_samples=d).analysis().stable
+        return
+    assert res.method_agreement < 1e-6
+    for f, stable in ((1 - 1e-6, True), (1 + 1e-6, False)):
+        loop = FeedbackLoop(m, res.gain * f, 1, sensor, sample_time=ts, delay_samples=d)
+        assert loop.analysis().stable is stable

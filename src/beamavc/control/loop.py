@@ -117,6 +117,12 @@ class LoopAnalysis:
     unstable_modes: tuple[int, ...]
     extra_poles: np.ndarray
 
+    def to_dict(self) -> dict:
+        """JSON-ready summary (extra poles as [real, imag] pairs)."""
+        return {"stable": self.stable, "growth_rate": self.growth_rate,
+                "unstable_modes": list(self.unstable_modes), "modes": self.table(),
+                "extra_poles": [[float(p.real), float(p.imag)] for p in self.extra_poles]}
+
     def table(self) -> list[dict]:
         return [{"mode": r.mode, "open_hz": r.open_hz, "open_damping": r.open_damping,
                      "closed_hz": r.closed_hz, "closed_damping": r.closed_damping,

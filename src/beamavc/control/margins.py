@@ -78,6 +78,9 @@ class CriticalGain:
     stable_intervals : tuple of (low, high)
         Gain intervals of stability (``high`` = inf when unbounded) when they
         were determined (open loop not asymptotically stable).
+    unstable_modes : tuple of int
+        Every structural mode with an unstable pole just above the critical
+        gain (for ``gain == 0``: at a small gain), 1-based.
     gain_name, gain_unit : str
         'T_D' / 'N s/m' or 'gain' / '-'.
     """
@@ -92,6 +95,7 @@ class CriticalGain:
     crossings: tuple[tuple[float, float], ...]
     open_loop_stable: bool
     stable_intervals: tuple[tuple[float, float], ...] = ()
+    unstable_modes: tuple[int, ...] = ()
     gain_name: str = "T_D"
     gain_unit: str = "N s/m"
     sample_time: float | None = None
@@ -110,6 +114,7 @@ class CriticalGain:
                 "open_loop_stable": self.open_loop_stable,
                 "crossings": [{"gain": g, "hz": f} for g, f in self.crossings],
                 "stable_intervals": [list(iv) for iv in self.stable_intervals],
+                "unstable_modes": list(self.unstable_modes),
                 "gain_name": self.gain_name, "gain_unit": self.gain_unit,
                 "sample_time": self.sample_time, "delay_samples": self.delay_samples}
 
@@ -279,6 +284,13 @@ def _nearest_mode(loop, lam) -> int:
     return int(np.argmin(np.abs(np.log(w / max(abs(lam), 1e-300)))) + 1)
 
 
+def _unstable_modes(loop, g) -> tuple[int, ...]:
+    from .loop import analyse_poles
+
+    an = analyse_poles(loop, loop.kernel.poles(g))
+    return tuple(sorted(an.unstable_modes))
+
+
 def _most_unstable(K, g):
     lam = K.poles(g)
     i = np.argmax(np.abs(lam)) if K.is_discrete else np.argmax(lam.real)
@@ -344,7 +356,9 @@ def critical_gain(model, actuator: int = 1, sensor: int | None = None,
             if gb is not None:
                 mode = _nearest_mode(loop, _most_unstable(K, gb * (1 + 1e-7)))
                 return CriticalGain(gb, _x_to_hz(K, xa), mode, float(abs(ga - gb) / gb), ga,
-                                    gb, "stable below the critical gain", **meta)
+                                    gb, "stable below the critical gain",
+                                    unstable_modes=_unstable_modes(loop, gb * (1 + 1e-7)),
+                                    **meta)
         gb = _eig_scan(K)
         if gb is None:
             return CriticalGain(None, None, None, 0.0, None, None, "stable for every gain",
@@ -386,7 +400,8 @@ def critical_gain(model, actuator: int = 1, sensor: int | None = None,
     hz = abs(np.angle(lam)) / (2 * np.pi * K.Ts) if K.is_discrete else abs(lam.imag) / (
         2 * np.pi)
     return CriticalGain(0.0, float(hz), _nearest_mode(loop, lam), None, None, None,
-                        "unstable for every gain", stable_intervals=stable_iv, **meta)
+                        "unstable for every gain", stable_intervals=stable_iv,
+                        unstable_modes=_unstable_modes(loop, first[3]), **meta)
 
 
 def _eig_near(K, g0: float, x0: float | None = None) -> float | None:
