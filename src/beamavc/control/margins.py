@@ -513,13 +513,13 @@ def best_damping_gain(model, actuator: int = 1, sensor: int | None = None,
         rows = an.modes[: modes or None]
         return -min(r.closed_damping for r in rows)
 
-    grid = np.linspace(np.log(lo), np.log(hi), 41)[:-1]
+    grid = np.linspace(np.log(lo), np.log(hi), 26)[:-1]
     vals = np.array([objective(t) for t in grid])
     i = int(np.argmin(vals))
     a, b = grid[max(i - 1, 0)], grid[min(i + 1, grid.size - 1)]
     if b > a:
         res = minimize_scalar(objective, bounds=(a, b), method="bounded",
-                              options={"xatol": 1e-6})
+                              options={"xatol": 1e-5})
         t = res.x if res.fun <= vals[i] else grid[i]
     else:
         t = grid[i]
