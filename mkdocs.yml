@@ -36,6 +36,8 @@ plugins:
         python:
           paths: [src]
           options:
+            extensions:
+              - docs/griffe_roles.py:SphinxRoles
             docstring_style: numpy
             docstring_options:
               warn_unknown_params: false

@@ -214,7 +214,7 @@ SCHEMA: tuple[Key, ...] = (
        "static tip force of the initial deflection (eq. 26)", unit="N",
        dests=("tip_force",)),
     _k("simulation", "seed", _INT, 0, "seed of every random input (reproducible runs)", low=0,
-       dests=("seed",)),
+       dests=("seed", "noise_seed")),
     _k("frequency", "fmin", _NUMBER, 1.0, "lowest frequency of responses", unit="Hz", low=0,
        low_open=True, dests=("fmin", "f_min")),
     _k("frequency", "fmax", _NUMBER, 1000.0, "highest frequency of responses", unit="Hz",
