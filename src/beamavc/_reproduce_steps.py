@@ -127,6 +127,12 @@ def step_margin():
         for eta, label in ((None, "auto"), (1.0, "1")):
             c = critical_gain(paper_model(mass_model=mm, stiffness_factor=eta))
             rows.append((mm, label, c.gain, c.crossover_hz, c.unstable_mode))
+    from .lumped import stiffness_factor
+
+    eta10 = stiffness_factor(10)
+    c_eta10 = critical_gain(paper_model(stiffness_factor=eta10))
+    rows.append(("uniform", f"{eta10:g} (Table 1, N = 10)", c_eta10.gain, c_eta10.crossover_hz,
+                 c_eta10.unstable_mode))
     for N in (10, 50):
         c = critical_gain(paper_model(N), actuator=N // 5)
         rows.append((f"uniform, N = {N}, actuator x = L/5", "auto", c.gain, c.crossover_hz,
@@ -160,10 +166,14 @@ def step_margin():
             f"eigenvalues agree to {cg.method_agreement:.1e}). The loop is stable at T_D = 7 as "
             "in Fig. 7, so the statement 'slightly greater than 7' holds as a bound, but the "
             f"margin is {100 * (cg.gain / 7 - 1):.0f} % above 7, not 'slightly'. The paper gives "
-            "no computed value; it reads the margin off simulations whose largest gain is 7. "
+            "no computed value (it appears to be read off the simulations, whose largest gain is "
+            "7). "
             "The value depends on the model: "
             + "; ".join(f"{r[0]} mass, eta {r[1]}: {r[2]:.2f}" for r in rows[:4]) +
-            ". No variant gives a value just above 7; eta = 1 gives about 6.2.")
+            f". Only one reading lands just above 7: N = 5 with eta = {eta10:g}, the factor of "
+            f"Table 1 for N = 10, gives {c_eta10.gain:.3f} N s/m. The N = 10 concentrated row of "
+            "Table 2 shows the converse swap (computed with eta(5)), so a swapped factor in the "
+            "paper's simulation is a plausible cause; the paper does not say.")
     text = (f"Critical derivative gain of the paper's loop: T_D = {cg.gain:.6g} N s/m; above it "
             f"mode {cg.unstable_mode} ({cg.crossover_hz:.2f} Hz, modal constant of opposite sign "
             f"to mode 1) becomes unstable. Two independent methods (crossing of the negative "
