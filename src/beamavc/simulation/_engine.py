@@ -109,10 +109,13 @@ def eigen_split(A, dt=None):
         return z.astype(complex), np.zeros((0, 0), complex), np.zeros((0, 0), complex), z, 1.0
     Ab, (scale, _) = sla.matrix_balance(A, permute=False, separate=True)
     lam, Xb = np.linalg.eig(Ab)
-    cond = float(np.linalg.cond(Xb))
+    try:
+        Yb = np.linalg.inv(Xb)
+        cond = float(np.linalg.norm(Xb, 1) * np.linalg.norm(Yb, 1))
+    except np.linalg.LinAlgError:
+        cond = math.inf
     if not math.isfinite(cond) or cond > EIG_COND_LIMIT:
         return lam, None, None, None, cond
-    Yb = np.linalg.inv(Xb)
     X = Xb * scale[:, None]
     Y = Yb / scale[None, :]
     keep = lam.imag >= 0.0
@@ -188,16 +191,19 @@ class FreeTrajectory(Trajectory):
 
 
 class ModalTrajectory(Trajectory):
-    """``x_k = sum_j w_j Re(X_j xi_j[k])`` with stored modal sequences xi (K, r)."""
+    """``x_k = sum_j w_j Re(X_j xi_j[k])`` with stored modal sequences xi (r, K)."""
 
     def __init__(self, xi, X, weight):
-        self.xi, self.X, self.weight = xi, X, weight
-        self.n_samples, self.n_states = xi.shape[0], X.shape[0]
+        # real and imaginary parts stacked: Re(W xi) = [Wr, -Wi] . [xi_r; xi_i]
+        self.xs = np.concatenate([xi.real, xi.imag], axis=0)
+        self.X, self.weight = X, weight
+        self.n_samples, self.n_states = xi.shape[1], X.shape[0]
 
     def apply(self, C):
         C = np.atleast_2d(np.asarray(C, dtype=float))
         W = (C @ self.X) * self.weight[None, :]                  # (p, r)
-        return (self.xi @ W.T).real
+        Ws = np.concatenate([W.real, -W.imag], axis=1)
+        return np.einsum("pj,jk->kp", Ws, self.xs)
 
 
 class SumTrajectory(Trajectory):
@@ -217,16 +223,19 @@ class Truncated(Trajectory):
         return self.inner.apply(C)[:self.n_samples]
 
 
-def propagate(Phi, x0, forcing, n_samples, eig=None, dt=None):
-    """Solve ``x_{k+1} = Phi x_k + forcing_k`` for k = 0..K-2, ``x_0 = x0``.
+def propagate(Phi, x0, inputs, jumps, n_samples, eig=None):
+    """Solve ``x_{k+1} = Phi x_k + sum_a G_a u_a[k]`` for k = 0..K-2, ``x_0 = x0``.
 
     Parameters
     ----------
-    Phi : ndarray (n, n)
+    Phi : ndarray (n, n) or None
+        Needed for the stepping method only.
     x0 : ndarray (n,)
-    forcing : ndarray (K-1, n) or None
-        None for a free response. Impulses are added to ``forcing[k-1]``
-        (they appear in ``x_k``).
+    inputs : list of (U, G)
+        ``U`` (K-1, m) input samples and ``G`` (n, m) their matrix.
+    jumps : dict
+        ``{k: dx}`` state jumps (impulses) added to ``x_k`` (k >= 1; a jump
+        at k = 0 must be added to ``x0``).
     n_samples : int
         K.
     eig : tuple or None
@@ -235,37 +244,41 @@ def propagate(Phi, x0, forcing, n_samples, eig=None, dt=None):
 
     Returns
     -------
-    Trajectory, method : str
+    Trajectory
     """
     K = int(n_samples)
+    inputs = [(U[:K - 1], G) for U, G in inputs if U.shape[1] and np.any(U[:K - 1])]
+    jumps = {k: dx for k, dx in jumps.items() if 0 < k < K}
     if eig is not None:
         z, X, Y, weight = eig
         c = Y @ x0
-        if forcing is None or not np.any(forcing):
-            return FreeTrajectory(z, X, c, weight, K), "modal"
+        if not inputs and not jumps:
+            return FreeTrajectory(z, X, c, weight, K)
         from scipy.signal import lfilter
 
-        G = forcing @ Y.T                                         # (K-1, r) complex
-        xi = np.empty((K, z.size), complex)
+        E = np.zeros((z.size, K), complex)
+        E[:, 0] = c
+        for U, G in inputs:                       # project the inputs first (r x m)
+            E[:, 1:] += np.einsum("ra,ka->rk", Y @ G, U)
+        for k, dx in jumps.items():
+            E[:, k] += Y @ dx
+        xi = np.empty_like(E)
         for j in range(z.size):
-            e = np.empty(K, complex)
-            e[0] = c[j]
-            e[1:] = G[:, j]
-            xi[:, j] = lfilter([1.0], [1.0, -z[j]], e)
-        return ModalTrajectory(xi, X, weight), "modal"
+            xi[j] = lfilter([1.0], [1.0, -z[j]], E[j])
+        return ModalTrajectory(xi, X, weight)
     x = np.empty((K, x0.size))
     x[0] = x0
+    forcing = np.zeros((K - 1, x0.size))
+    for U, G in inputs:
+        forcing += U @ G.T
+    for k, dx in jumps.items():
+        forcing[k - 1] += dx
     xk = x0.copy()
     PhiT = Phi.T.copy()
-    if forcing is None:
-        for k in range(1, K):
-            xk = xk @ PhiT
-            x[k] = xk
-    else:
-        for k in range(1, K):
-            xk = xk @ PhiT + forcing[k - 1]
-            x[k] = xk
-    return StateTrajectory(x), "stepping"
+    for k in range(1, K):
+        xk = xk @ PhiT + forcing[k - 1]
+        x[k] = xk
+    return StateTrajectory(x)
 
 
 def growth_horizon(growth_per_step: float, n_samples: int) -> int:

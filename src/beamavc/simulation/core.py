@@ -519,33 +519,30 @@ def _is_unstable(growth, lam, dt=None):
     return growth * dt > 1e-12
 
 
-def _run_linear(A, Be, foh, E, x0, h, K, jumps, monitor, limit, growth):
-    """Trajectory of x' = A x + Be e (held), exact, with the instability stop."""
-    lam, X, Y, weight, cond = eng.eigen_split(A)
+def _run_linear(A, Be, foh, E, x0, h, K, jumps, monitor, limit, growth, eig=None):
+    """Trajectory of x' = A x + Be e (held), exact, with the instability stop.
+
+    ``eig``: the result of ``_engine.eigen_split(A)`` if already computed.
+    """
+    lam, X, Y, weight, cond = eng.eigen_split(A) if eig is None else eig
     unstable = growth > 0
     K_run = eng.growth_horizon(growth * h, K) if unstable else K
     forced = bool(jumps) or (E.shape[1] > 0 and bool(np.any(E[:K_run])))
-    need_phi = forced or X is None
-    forcing = None
-    if need_phi:
+    inputs = []
+    Phi = None
+    if forced or X is None:
         zoh = ~foh
         Phi, Gz, Gf0, Gf1 = eng.discretise(A, Be[:, zoh], Be[:, foh], h)
         if forced:
             Ez, Ef = E[:K_run, zoh], E[:K_run, foh]
-            forcing = Ez[:-1] @ Gz.T + Ef[:-1] @ Gf0.T + Ef[1:] @ Gf1.T
-            for k, dx in jumps.items():
-                if 0 < k < K_run:
-                    forcing[k - 1] += dx
+            inputs = [(Ez[:-1], Gz), (Ef[:-1], Gf0), (Ef[1:], Gf1)]
             if 0 in jumps:
                 x0 = x0 + jumps[0]
-    else:
-        Phi = None
     if X is not None:
-        traj, method = eng.propagate(None, x0, forcing, K_run,
-                                     eig=(np.exp(lam * h), X, Y, weight))
+        traj = eng.propagate(None, x0, inputs, jumps, K_run, eig=(np.exp(lam * h), X, Y, weight))
         method = f"modal (eigen-decomposition, eigenvector condition {cond:.2g})"
     else:
-        traj, _ = eng.propagate(Phi, x0, forcing, K_run)
+        traj = eng.propagate(Phi, x0, inputs, jumps, K_run)
         method = (f"stepping (matrix-exponential recurrence: eigenvector condition "
                   f"{cond:.2g} > {eng.EIG_COND_LIMIT:.0e})")
     n_keep = K_run
@@ -577,7 +574,8 @@ def _solve_continuous(sys, loop, t, h, sigma, seed, limit):
     if p:
         E = np.hstack([E, _noise(K, p, sigma, seed)])
         foh = np.concatenate([foh, np.zeros(p, bool)])
-    lam = np.linalg.eigvals(Acl)
+    eig = eng.eigen_split(Acl)
+    lam = eig[0]
     growth = _growth(lam)
     unstable = _is_unstable(growth, lam)
     x0 = np.concatenate([sys.x0, np.zeros(nc)])
@@ -585,7 +583,7 @@ def _solve_continuous(sys, loop, t, h, sigma, seed, limit):
              sys.impulse_jumps(K, h).items()}
     traj, method, diverged = _run_linear(Acl, Be, foh, E, x0, h, K, jumps,
                                          maps["displacement"][0], limit,
-                                         growth if unstable else 0.0)
+                                         growth if unstable else 0.0, eig)
     force_cols = [(c, sys.P[:, c]) for c in range(sys.P.shape[1])]
     src = _LinearSource(traj, E, foh, Acl, Be, maps, Sq, Sqd, sys.w, sys.zeta, sys.V, sys.Vq,
                         h, jumps, force_cols, sys.P)
@@ -651,17 +649,17 @@ def _solve_sampled(sys, loop, t, h, sigma, seed, limit):
         Om[nx + nc] += Dc[0]
         for i in range(1, L):
             Psi[nx + nc + i, nx + nc + i - 1] = 1.0
-    lam = np.linalg.eigvals(Psi)
+    lz, X, Y, weight, cond = eng.eigen_split(Psi)
+    lam = lz
     growth = _growth(lam, Ts)
     unstable = _is_unstable(growth, lam, Ts)
     KT_run = eng.growth_horizon(growth * Ts, KT) if unstable else KT
-    lz, X, Y, weight, cond = eng.eigen_split(Psi)
-    forcing = r[:KT_run - 1] @ Om.T
+    inputs = [(r[:KT_run - 1], Om)]
     if X is not None:
-        trajz, _ = eng.propagate(None, np.zeros(nzeta), forcing, KT_run, eig=(lz, X, Y, weight))
+        trajz = eng.propagate(None, np.zeros(nzeta), inputs, {}, KT_run, eig=(lz, X, Y, weight))
         method = f"sampled-data: modal recurrence at Ts (eigenvector condition {cond:.2g})"
     else:
-        trajz, _ = eng.propagate(Psi, np.zeros(nzeta), forcing, KT_run)
+        trajz = eng.propagate(Psi, np.zeros(nzeta), inputs, {}, KT_run)
         method = (f"sampled-data: stepping recurrence at Ts (eigenvector condition "
                   f"{cond:.2g} > {eng.EIG_COND_LIMIT:.0e})")
     Fk = trajz.apply(Fz)[:, 0] + r[:KT_run] @ Fr[0]
