@@ -60,7 +60,7 @@ def _free_decay(n_elements: int, td: float, duration: float, fs: float, peers: t
     model = LumpedBeam(Beam(), n_elements=n_elements)
     loop = FeedbackLoop(model, VelocityFeedback(td))
     A, B, c, x0 = _closed_loop(model, td)
-    K = int(round(duration * fs)) + 1
+    K = round(duration * fs) + 1
     t = np.arange(K) / fs
     idx = np.unique(np.linspace(0, K - 1, 200).astype(int))
     ref = _expm_reference(A, x0, c, t, idx)
