@@ -134,7 +134,7 @@ def test_free_decay_matches_python_control_initial_response():
     control = pytest.importorskip("control")
     m = _model()
     r = simulate(m, 0.5, 10e3, controller=_gain(5.0))
-    A, P = _physical_closed_loop(m, 5.0)
+    A, _P = _physical_closed_loop(m, 5.0)
     C = np.hstack([np.eye(5), np.zeros((5, 5))])
     sys = control.ss(A, np.zeros((10, 1)), C, np.zeros((5, 1)))
     resp = control.initial_response(sys, r.time_s, _x0(release_state(m)))
@@ -351,7 +351,7 @@ def _reference_sampled(model, td, Ts, d, T):
     Phi, G = E[:n, :n], E[:n, n:]
     x = _x0(release_state(model))
     out, buf = [x[4]], [0.0] * d
-    for _ in range(int(round(T / Ts))):
+    for _ in range(round(T / Ts)):
         v = -td * x[9]
         buf.append(v)
         F = buf.pop(0)
