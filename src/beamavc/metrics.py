@@ -6,11 +6,12 @@ Definitions
   time after which ``|y(t)| <= eps |y_ref|`` for the rest of the record,
   with ``y_ref = y(0)`` (the initial tip displacement of a release test)
   unless given. None when the record ends above the threshold.
-* **Logarithmic decrement** ``delta``: the slope of ``ln`` of successive
-  positive peaks against the peak number (least squares over the peaks
-  above ``floor`` times the first one), i.e. ``ln(x_i / x_{i+1})`` averaged;
-  peaks are refined by a parabola through the three samples around each
-  maximum. Equivalent damping ratio ``zeta = delta / sqrt(4 pi^2 + delta^2)``
+* **Logarithmic decrement** ``delta``: minus the slope of ``ln`` of
+  successive peaks (one per period of the dominant frequency, on the side
+  of the largest excursion) against the peak number; least squares over the
+  peaks above ``floor`` (default 5 %) of the first one, i.e.
+  ``ln(x_i / x_{i+1})`` averaged. Peaks are refined by a parabola through
+  the three samples around each maximum. Equivalent damping ratio ``zeta = delta / sqrt(4 pi^2 + delta^2)``
   (exact for a single damped mode).
 * **Decay envelope**: ``|y + j H[y]|`` (Hilbert transform) or the linear
   interpolation of the absolute peaks (``method='peaks'``).
@@ -81,8 +82,15 @@ def settling_time(t, y, threshold: float = SETTLING_THRESHOLD, reference: float 
     return float(t[last + 1])
 
 
-def peaks(t, y, sign: int = 1):
+def peaks(t, y, sign: int = 1, dominant: bool = False):
     """Local maxima of ``sign * y`` refined by parabolic interpolation.
+
+    Parameters
+    ----------
+    dominant : bool
+        Keep only the highest maximum within 0.6 period of the dominant
+        frequency (the largest FFT line), so that the ripple of higher modes
+        riding on the fundamental is not counted as extra peaks.
 
     Returns
     -------
@@ -90,28 +98,40 @@ def peaks(t, y, sign: int = 1):
         Peak times [s] and values of ``sign * y`` (positive for a decaying
         oscillation about zero).
     """
+    from scipy.signal import find_peaks
+
     t, y = _arrays(t, y)
     s = sign * y
     if s.size < 3:
         return np.zeros(0), np.zeros(0)
-    i = np.flatnonzero((s[1:-1] > s[:-2]) & (s[1:-1] >= s[2:]) & (s[1:-1] > 0)) + 1
+    dt = t[1] - t[0]
+    distance = 1
+    if dominant:
+        spec = np.abs(np.fft.rfft(s - s.mean()))
+        k = int(np.argmax(spec[1:])) + 1 if spec.size > 1 else 0
+        if k:
+            period = s.size * dt / k
+            distance = max(1, int(0.6 * period / dt))
+    i, _ = find_peaks(s, height=0.0, distance=distance)
+    i = i[(i > 0) & (i < s.size - 1)]
     y0, y1, y2 = s[i - 1], s[i], s[i + 1]
     den = y0 - 2 * y1 + y2
     with np.errstate(divide="ignore", invalid="ignore"):
         d = np.where(den != 0, 0.5 * (y0 - y2) / den, 0.0)
     d = np.clip(d, -0.5, 0.5)
-    dt = t[1] - t[0] if t.size > 1 else 0.0
     return t[i] + d * dt, y1 - 0.25 * (y0 - y2) * d
 
 
-def logarithmic_decrement(t, y, floor: float = 1e-3, max_peaks: int | None = None):
+def logarithmic_decrement(t, y, floor: float = 0.05, max_peaks: int | None = None):
     """Logarithmic decrement of a decaying oscillation (see the module notes).
 
     Parameters
     ----------
     t, y : array_like
     floor : float
-        Ignore peaks below ``floor`` times the first peak (noise, round-off).
+        Ignore peaks below ``floor`` times the first peak (default 5 %: the
+        late record of a multi-mode decay is dominated by the slowest mode,
+        which may not be the one that started it).
     max_peaks : int, optional
         Use at most this many peaks (e.g. the first cycles only).
 
@@ -121,7 +141,7 @@ def logarithmic_decrement(t, y, floor: float = 1e-3, max_peaks: int | None = Non
         ``log_decrement`` [-], ``damping_ratio`` [-], ``period_s``,
         ``frequency_hz``, ``n_peaks``; NaN entries when fewer than 2 peaks.
     """
-    tp, yp = peaks(t, y, sign=1 if _first_extremum_sign(y) >= 0 else -1)
+    tp, yp = peaks(t, y, sign=1 if _first_extremum_sign(y) >= 0 else -1, dominant=True)
     if yp.size:
         keep = yp > floor * yp[0]
         tp, yp = tp[keep], yp[keep]
