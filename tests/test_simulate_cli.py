@@ -110,3 +110,25 @@ def test_existing_output_is_refused_without_force(tmp_path, capsys):
     capsys.readouterr()
     assert main(["simulate", "--duration", "0.01", "--csv", str(out), "--force"]) == 0
     assert out.read_text().startswith("time_s,")
+
+
+def test_plot_functions_return_their_axes(tmp_path):
+    import matplotlib.pyplot as plt
+
+    from beamavc.plots import save_figure
+    from beamavc.plots.simulation import plot_decay, plot_energies
+
+    m = LumpedBeam()
+    results = {td: simulate(m, 0.1, 1000.0, controller=td or None) for td in (0.0, 7.0, 10.0)}
+    axes = plot_decay(results)
+    assert len(axes) == 3 and len(axes[1].lines) >= 2       # reference + curve per panel
+    ax = plot_decay(results, stacked=False, envelope=True)
+    assert len(ax.lines) == 2 * 3 + 1
+    r = results[7.0]
+    ax2 = r.plot(label="T_D = 7")
+    np.testing.assert_allclose(ax2.lines[0].get_ydata(), 1e3 * r.tip_displacement)
+    ax3 = plot_energies(r)
+    assert ax3.get_ylabel() == "energy [J]"
+    out = save_figure(axes[0].figure, tmp_path / "f.svg")
+    assert out.stat().st_size > 1000
+    plt.close("all")

@@ -206,15 +206,6 @@ class ModalTrajectory(Trajectory):
         return np.einsum("pj,jk->kp", Ws, self.xs)
 
 
-class SumTrajectory(Trajectory):
-    def __init__(self, *parts):
-        self.parts = parts
-        self.n_samples, self.n_states = parts[0].n_samples, parts[0].n_states
-
-    def apply(self, C):
-        return sum(p.apply(C) for p in self.parts)
-
-
 class Truncated(Trajectory):
     def __init__(self, inner: Trajectory, n_samples: int):
         self.inner, self.n_samples, self.n_states = inner, int(n_samples), inner.n_states

@@ -351,16 +351,16 @@ class _LinearSource:
     """Evaluates the outputs of a linear solution on demand (internal).
 
     ``traj`` holds the states z_k; ``E`` (K, ne) the exogenous samples with
-    ``foh`` flags; ``maps[name] = (Cz, De)``; ``force_rows`` says which
-    exogenous columns are forces with which load pattern (for their work).
+    ``foh`` flags; ``maps[name] = (Cz, De)``; ``force_cols`` lists
+    (exogenous column, load pattern) of the disturbance forces (for their work).
     """
 
     def __init__(self, traj, E, foh, A, Be, maps, Sq, Sqd, w, zeta, V, Vq, h, jumps,
-                 force_cols, P):
+                 force_cols):
         self.traj, self.E, self.foh, self.A, self.Be = traj, E, foh, A, Be
         self.maps, self.Sq, self.Sqd, self.w, self.zeta = maps, Sq, Sqd, w, zeta
         self.V, self.Vq, self.h, self.jumps = V, Vq, h, jumps
-        self.force_cols, self.P = force_cols, P
+        self.force_cols = force_cols
         self.K = traj.n_samples
         self._cache = {}
 
@@ -586,7 +586,7 @@ def _solve_continuous(sys, loop, t, h, sigma, seed, limit):
                                          growth if unstable else 0.0, eig)
     force_cols = [(c, sys.P[:, c]) for c in range(sys.P.shape[1])]
     src = _LinearSource(traj, E, foh, Acl, Be, maps, Sq, Sqd, sys.w, sys.zeta, sys.V, sys.Vq,
-                        h, jumps, force_cols, sys.P)
+                        h, jumps, force_cols)
     meta = {"loop": "open" if loop.ctrl is None else "continuous", "sample_rate_hz": 1 / h,
             "n_states": int(Acl.shape[0]), "poles_max_real_per_s": growth}
     return _finish(t, traj, method, not unstable, growth, diverged, loop, sys.ic, src, meta)
@@ -697,7 +697,7 @@ def _solve_sampled(sys, loop, t, h, sigma, seed, limit):
         E2, foh2, Be2 = E, foh, Be
     force_cols = [(c, sys.P[:, c]) for c in range(nw)]
     src = _LinearSource(traj, E2, foh2, sys.A, Be2, maps, sys.Sq, sys.Sqd, sys.w, sys.zeta,
-                        sys.V, sys.Vq, h, jumps, force_cols, sys.P)
+                        sys.V, sys.Vq, h, jumps, force_cols)
     meta = {"loop": "sampled", "sample_time_s": Ts, "delay_samples": d,
             "sample_rate_hz": 1 / h, "n_states": int(nzeta), "inter_sample": m2}
     return _finish(t, traj, method, not unstable, growth, diverged, loop, sys.ic, src, meta)
