@@ -192,7 +192,16 @@ def simulate(model, duration: float = 1.0, sample_rate: float = 10_000.0, *,
     zeta w) q' + diag(w^2) q = V^T F``; the state-space form of eq. 25.
     The discretisation is exact (matrix exponential); the disturbance
     signals are held (ZOH or FOH, see :mod:`.disturbances`); impulses are
-    exact jumps. Accuracy ~1e-12 relative on a free decay.
+    exact jumps. Accuracy on a free decay of the paper's beam (N = 5): ~5e-13
+    of y_N(0) over 1 s (tests: expm, solve_ivp, python-control). For large N
+    the closed-loop matrix spans |lambda| from ~1e2 to ~1e8 rad/s (N = 100)
+    and every dense method, the expm reference included, agrees only to
+    ~1e-9 over 1 s (eps ||A|| t).
+
+    ``result.method`` says how the response was computed: 'modal' (the
+    eigenvectors of the loop are well conditioned) or 'stepping' (the
+    matrix-exponential recurrence, used when cond > 1e6, e.g. for a
+    critically damped mode), or 'rk4' (nonlinear actuator).
     """
     T = check_positive("duration", duration, "s")
     fs = check_positive("sample_rate", sample_rate, "Hz")
