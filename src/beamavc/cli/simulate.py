@@ -234,7 +234,8 @@ def run(args) -> int:
                      else f"> {data['duration_s']:g}",
                      fmt(r["log_decrement"], ".4g"), fmt(r["peak_force_N"], ".4g"),
                      fmt(r["rms_force_N"], ".4g"),
-                     "stopped" if r["diverged"] else ""])
+                     f"stopped at {r['stop_time_s']:.4g} s (|y| > beam length)"
+                     if r["diverged"] else ""])
     print(format_table(["T_D [N s/m]", "stable", "growth [1/s]", "settling 5% [s]",
                         "log decr.", "peak F [N]", "rms F [N]", "note"], rows))
     return 0
