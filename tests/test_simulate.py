@@ -454,3 +454,24 @@ def test_property_any_loop_agrees_with_expm_and_balances_energy(td, q, r, quanti
     assert np.max(np.abs(res.displacements[-1] - ref[:5])) < 1e-9 * y0
     scale = max(float(np.max(res.energy)), float(np.max(np.abs(res.supplied_energy))))
     assert np.max(np.abs(res.energy_balance_error)) < 1e-9 * scale
+
+
+def test_open_loop_is_the_closed_form_modal_solution_at_n100():
+    """Open loop: q_n(t) = q_n(0) e^{-zeta w t} (cos w_d t + zeta w / w_d sin w_d t) per mode."""
+    m = _model(100)
+    r = simulate(m, 0.2, 5e3)
+    assert "closed form per mode" in r.method
+    modes = m.modes()
+    w, z, V = modes.omega, m.damping.ratios(modes.omega), modes.shapes
+    y0 = release_state(m).displacement
+    q0 = V.T @ (m.mass_matrix @ y0)
+    t = r.time_s[-1]
+    q = np.zeros_like(q0)
+    under = z < 1
+    wd = w[under] * np.sqrt(1 - z[under] ** 2)
+    q[under] = q0[under] * np.exp(-z[under] * w[under] * t) * (
+        np.cos(wd * t) + z[under] * w[under] / wd * np.sin(wd * t))
+    over = ~under                      # overdamped: both roots real, decayed to ~0 by t
+    lam = -w[over] * (z[over] - np.sqrt(z[over] ** 2 - 1))
+    assert np.all(np.exp(lam * t) < 1e-30)
+    assert np.max(np.abs(r.displacements[-1] - V @ q)) < 1e-11 * abs(y0[-1])

@@ -511,6 +511,44 @@ def _close_continuous(sys, ctrl, noise_cols):
     return Acl, Be, maps, np.hstack([sys.Sq, pad]), np.hstack([sys.Sqd, pad]), nc
 
 
+def _open_loop_eig(w, zeta):
+    """Eigen-data of the modal plant in closed form, per 2x2 block of mode n.
+
+    States [q, q']; mode n has lambda = -zeta w +- j w sqrt(1 - zeta^2)
+    (overdamped: two real roots, the small one as w^2 / lambda_big without
+    cancellation) and eigenvectors e_q + lambda e_q'. Critically damped
+    modes are defective: the condition number is reported as infinite.
+    """
+    m = w.size
+    lam, cols, rows, weight, conds = [], [], [], [], []
+    for n in range(m):
+        wn, zn = float(w[n]), float(zeta[n])
+        if abs(zn - 1.0) < 1e-8 or wn == 0.0:
+            return np.array(lam + [-wn], complex), None, None, None, math.inf
+        if zn < 1.0:
+            l1 = complex(-zn * wn, wn * math.sqrt(1.0 - zn * zn))
+            pairs = [(l1, l1.conjugate(), 2.0)]
+        else:
+            big = -wn * (zn + math.sqrt(zn * zn - 1.0))
+            small = wn * wn / big
+            pairs = [(complex(big), complex(small), 1.0), (complex(small), complex(big), 1.0)]
+        for la, lb, wt in pairs:
+            col = np.zeros(2 * m, complex)
+            col[n], col[m + n] = 1.0, la
+            row = np.zeros(2 * m, complex)
+            row[n], row[m + n] = lb / (lb - la), -1.0 / (lb - la)
+            lam.append(la)
+            cols.append(col)
+            rows.append(row)
+            weight.append(wt)
+        l1, l2 = pairs[0][0], pairs[0][1]
+        conds.append(np.linalg.cond(np.array([[1.0, 1.0], [l1 / wn, l2 / wn]])))
+    cond = float(max(conds))
+    if cond > eng.EIG_COND_LIMIT:
+        return np.array(lam), None, None, None, cond
+    return (np.array(lam), np.column_stack(cols), np.vstack(rows), np.array(weight), cond)
+
+
 def _growth(lam, dt=None):
     """Largest growth rate [1/s] of continuous (or, with dt, discrete) eigenvalues."""
     if lam.size == 0:
@@ -528,7 +566,8 @@ def _is_unstable(growth, lam, dt=None):
     return growth * dt > 1e-12
 
 
-def _run_linear(A, Be, foh, E, x0, h, K, jumps, monitor, limit, growth, eig=None):
+def _run_linear(A, Be, foh, E, x0, h, K, jumps, monitor, limit, growth, eig=None,
+                label="eigen-decomposition"):
     """Trajectory of x' = A x + Be e (held), exact, with the instability stop.
 
     ``eig``: the result of ``_engine.eigen_split(A)`` if already computed.
@@ -549,7 +588,7 @@ def _run_linear(A, Be, foh, E, x0, h, K, jumps, monitor, limit, growth, eig=None
                 x0 = x0 + jumps[0]
     if X is not None:
         traj = eng.propagate(None, x0, inputs, jumps, K_run, eig=(np.exp(lam * h), X, Y, weight))
-        method = f"modal (eigen-decomposition, eigenvector condition {cond:.2g})"
+        method = f"modal ({label}, eigenvector condition {cond:.2g})"
     else:
         traj = eng.propagate(Phi, x0, inputs, jumps, K_run)
         method = (f"stepping (matrix-exponential recurrence: eigenvector condition "
@@ -583,7 +622,12 @@ def _solve_continuous(sys, loop, t, h, sigma, seed, limit):
     if p:
         E = np.hstack([E, _noise(K, p, sigma, seed)])
         foh = np.concatenate([foh, np.zeros(p, bool)])
-    eig = eng.eigen_split(Acl)
+    if loop.ctrl is None and sys.nx == 2 * sys.m:
+        eig = _open_loop_eig(sys.w, sys.zeta)   # closed form per mode (block-diagonal)
+        label = "closed form per mode"
+    else:
+        eig = eng.eigen_split(Acl)
+        label = "eigen-decomposition of the closed loop"
     lam = eig[0]
     growth = _growth(lam)
     unstable = _is_unstable(growth, lam)
@@ -592,7 +636,7 @@ def _solve_continuous(sys, loop, t, h, sigma, seed, limit):
              sys.impulse_jumps(K, h).items()}
     traj, method, diverged = _run_linear(Acl, Be, foh, E, x0, h, K, jumps,
                                          maps["displacement"][0], limit,
-                                         growth if unstable else 0.0, eig)
+                                         growth if unstable else 0.0, eig, label)
     force_cols = [(c, sys.P[:, c]) for c in range(sys.P.shape[1])]
     src = _LinearSource(traj, E, foh, Acl, Be, maps, Sq, Sqd, sys.w, sys.zeta, sys.V, sys.Vq,
                         h, jumps, force_cols)
