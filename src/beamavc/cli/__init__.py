@@ -24,6 +24,7 @@ from .. import __version__
 COMMANDS = {
     "modes": "modes",
     "frf": "frf",
+    "app": "app",
     "config": "config",
     "convergence": "convergence",
     "placement": "placement",

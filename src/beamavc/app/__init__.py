@@ -1,0 +1,100 @@
+"""Interactive explorer in the browser (``beamavc app``), built on a Bokeh server.
+
+An optional extra: ``pip install "beamavc[app]"`` installs Bokeh (which ships
+BokehJS, so the page works offline). The numeric core never imports this
+package; only ``beamavc.cli.app`` does, when the command runs.
+
+>>> from beamavc.app import make_server          # doctest: +SKIP
+>>> server, url = make_server(port=0)            # doctest: +SKIP
+>>> server.io_loop.start()                       # doctest: +SKIP
+
+The server serves the page and Bokeh's own static files only; it reads and
+writes no other files (downloads are generated in memory and saved by the
+browser).
+"""
+
+from __future__ import annotations
+
+__all__ = ["make_server", "missing_extra_message", "serve"]
+
+
+def missing_extra_message() -> str | None:
+    """None if the app's dependencies import, else a one-line hint to install them."""
+    try:
+        import bokeh  # noqa: F401
+        import tornado  # noqa: F401
+    except ImportError as exc:
+        return (f"the app needs the 'app' extra ({exc.name} is missing): "
+                "pip install \"beamavc[app]\"")
+    return None
+
+
+def make_server(host: str = "127.0.0.1", port: int = 0, study=None):
+    """Create (not start) the Bokeh server of the explorer on the current IOLoop.
+
+    Parameters
+    ----------
+    host : str
+        Address to listen on; default the loopback address only.
+    port : int
+        TCP port; 0 (default) picks a free one.
+    study : beamavc.config.Study, optional
+        The study every new page starts from (default: the paper's
+        configuration at T_D = 5 N s/m).
+
+    Returns
+    -------
+    server : bokeh.server.server.BaseServer
+        Call ``server.start()`` and run ``server.io_loop``.
+    url : str
+        The address of the page.
+    """
+    from bokeh.application import Application
+    from bokeh.application.handlers.function import FunctionHandler
+    from bokeh.server.server import BaseServer
+    from bokeh.server.tornado import BokehTornado
+    from bokeh.server.util import bind_sockets
+    from tornado.httpserver import HTTPServer
+    from tornado.ioloop import IOLoop
+
+    from .._validation import check_int
+    from ._page import build_document
+    from ._study import page_values
+
+    initial = None if study is None else page_values(study)
+    port = check_int("port", port, 0, 65535)
+    if not isinstance(host, str) or not host:
+        raise ValueError(f"host must be a host name or address, got {host!r}")
+    try:
+        sockets, port = bind_sockets(host, port)
+    except OSError as exc:
+        raise ValueError(f"cannot listen on {host}:{port}: {exc.strerror or exc}") from None
+    shown = f"[{host}]" if ":" in host else host
+    origins = {f"{shown}:{port}", f"localhost:{port}", f"127.0.0.1:{port}"}
+    app = Application(FunctionHandler(lambda doc: build_document(doc, initial)))
+    tornado_app = BokehTornado({"/": app}, extra_websocket_origins=sorted(origins),
+                               use_index=False)
+    http = HTTPServer(tornado_app, xheaders=False)
+    http.add_sockets(sockets)
+    server = BaseServer(IOLoop.current(), tornado_app, http)
+    return server, f"http://{shown}:{port}/"
+
+
+def serve(host: str = "127.0.0.1", port: int = 0, open_browser: bool = True,
+          announce=print, study=None) -> None:
+    """Run the explorer until interrupted (Ctrl-C or SIGTERM).
+
+    ``announce`` receives one line with the address once the server listens;
+    ``study`` is the starting study (see :func:`make_server`).
+    """
+    server, url = make_server(host, port, study)
+    server.start()
+    announce(f"beamavc explorer at {url}  (Ctrl-C to stop)")
+    if open_browser:
+        import webbrowser
+
+        server.io_loop.add_callback(lambda: webbrowser.open(url, new=2))
+    try:
+        server.io_loop.start()
+    finally:
+        server.stop()

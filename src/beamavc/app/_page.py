@@ -1,0 +1,618 @@
+"""The Bokeh document of the explorer: widgets, figures and their callbacks.
+
+A thin view on :mod:`beamavc.app._study`: every widget change builds a
+:class:`beamavc.config.Study` (the study-file validation, as on the CLI; a bad value shows its one-line
+message on the page and leaves the plots as they were), computes the
+results and pushes them to the browser in one combined patch. The mode-shape
+animation runs in the browser only (it changes the arrays in place and emits
+``change``, which BokehJS does not send back to the server).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+from bokeh.core.properties import value
+from bokeh.events import DocumentReady
+from bokeh.layouts import column, gridplot, row
+from bokeh.models import (
+    Button,
+    ColumnDataSource,
+    CustomJS,
+    DataTable,
+    Div,
+    FixedTicker,
+    HoverTool,
+    InlineStyleSheet,
+    Legend,
+    LegendItem,
+    NumberFormatter,
+    NumericInput,
+    Select,
+    Slider,
+    Span,
+    Spinner,
+    TableColumn,
+    TabPanel,
+    Tabs,
+    Toggle,
+)
+from bokeh.plotting import figure
+
+from . import _export
+from ._study import (
+    MASS_MODELS,
+    MAX_ELEMENTS,
+    N_SHAPES,
+    PAGE_DEFAULTS,
+    SENSOR_TYPES,
+    compute,
+    structure_key,
+    study_from_page,
+)
+
+__all__ = ["build_document"]
+
+#: colours (Okabe-Ito, colour-blind safe)
+_C = ["#0072B2", "#D55E00", "#009E73", "#CC79A7", "#E69F00", "#56B4E9"]
+_GREY = "#8a8a8a"
+
+_CSS = """
+:host { font-family: system-ui, -apple-system, "Segoe UI", Roboto, sans-serif; }
+"""
+_VERDICT_STYLE = ("font-size:15px; padding:8px 12px; border-radius:6px; margin:0; "
+                  "font-weight:600; width:100%;")
+
+# the browser keeps the mode shapes moving; amplitude is visual only
+_ANIMATE_JS = """
+const t0 = performance.now();
+function frame() {
+  const ph = Math.cos(2 * Math.PI * (performance.now() - t0) / 1600);
+  if (toggle.active) {
+    for (const src of [nodes, fine]) {
+      const d = src.data;
+      for (let k = 1; k <= n; k++) {
+        const v = d['v' + k], y = d['y' + k];
+        if (v === undefined || y === undefined) continue;
+        for (let i = 0; i < v.length; i++) y[i] = v[i] * ph;
+      }
+      src.change.emit();
+    }
+  }
+}
+if (window.__beamavc_anim) clearInterval(window.__beamavc_anim);
+requestAnimationFrame(() => requestAnimationFrame(() => {
+  window.__beamavc_draws = status.tags[0];
+  window.__beamavc_drawn_at = performance.now();
+}));
+window.__beamavc_anim = setInterval(frame, 50);
+"""
+
+# latency probe for the end-to-end test and the status line: the server sets
+# status.tags = [count, server_ms] last in each update; two animation frames
+# later the plots have been painted
+_STAMP_JS = """
+const n = cb_obj.tags[0];
+window.__beamavc_received_at = performance.now();
+requestAnimationFrame(() => requestAnimationFrame(() => {
+  window.__beamavc_draws = n;
+  window.__beamavc_drawn_at = performance.now();
+}));
+"""
+
+_DOWNLOAD_JS = """
+const [nonce, name, mime, text] = cb_obj.tags;
+if (!name) return;
+const blob = new Blob([text], {type: mime});
+const a = document.createElement('a');
+a.href = URL.createObjectURL(blob);
+a.download = name;
+document.body.appendChild(a);
+a.click();
+setTimeout(() => { URL.revokeObjectURL(a.href); a.remove(); }, 1000);
+"""
+
+
+def _fig(title, **kw):
+    kw.setdefault("width", 520)
+    kw.setdefault("height", 290)
+    p = figure(title=title, tools="pan,wheel_zoom,box_zoom,reset,save",
+               active_scroll=None, toolbar_location="right", **kw)
+    p.title.text_font_size = "13px"
+    p.toolbar.logo = None
+    p.min_border_left = 60
+    return p
+
+
+class _App:
+    """Holds the widgets, sources and the last good result of one browser session."""
+
+    def __init__(self, doc, initial: dict | None = None) -> None:
+        self.doc = doc
+        self.initial = {**PAGE_DEFAULTS, **(initial or {})}
+        self.updates = 0
+        self._syncing = False
+        self.study = None
+        self.gain = self.initial["gain"]
+        self.result = None
+        self._widgets()
+        self._figures()
+        self._layout()
+        self.update()
+
+    # ------------------------------------------------------------------ widgets
+    def _widgets(self) -> None:
+        i = _Defaults(self.initial)
+        self.w_gain = Slider(title="Derivative gain T_D [N s/m]", start=0, end=20, step=0.01,
+                             value=i.gain, name="gain", css_classes=["bx-gain"], width=250)
+        self.w_gain_text = NumericInput(title="T_D [N s/m] (type a value)", value=i.gain,
+                                        mode="float", name="gain_text", css_classes=["bx-gain_text"], width=250)
+        self.w_kp = NumericInput(title="Proportional gain k_P [N/m]", value=i.kp, mode="float",
+                                 name="kp", css_classes=["bx-kp"], width=250)
+        self.w_n = Spinner(title="Elements N", low=1, high=MAX_ELEMENTS, step=1,
+                           value=i.n_elements, name="n_elements", css_classes=["bx-n_elements"], width=120)
+        self.w_mass = Select(title="Mass model", options=list(MASS_MODELS), value=i.mass_model,
+                             name="mass_model", css_classes=["bx-mass_model"], width=120)
+        self.w_act = Spinner(title="Actuator node q", low=1, high=i.n_elements, step=1,
+                             value=i.actuator, name="actuator", css_classes=["bx-actuator"], width=120)
+        self.w_sens = Spinner(title="Sensor node r", low=1, high=i.n_elements, step=1,
+                              value=i.sensor, name="sensor", css_classes=["bx-sensor"], width=120)
+        self.w_type = Select(title="Sensor type", options=list(SENSOR_TYPES),
+                             value=i.sensor_type, name="sensor_type", css_classes=["bx-sensor_type"], width=250)
+        self.w_alpha = NumericInput(title="Rayleigh alpha [1/s]", value=i.alpha, mode="float",
+                                    name="alpha", css_classes=["bx-alpha"], width=120)
+        self.w_beta = NumericInput(title="Rayleigh beta [s]", value=i.beta, mode="float",
+                                   name="beta", css_classes=["bx-beta"], width=120)
+        self.w_ts = NumericInput(title="Sample time T_s [ms] (0 = continuous)",
+                                 value=i.sample_time * 1e3,
+                                 mode="float", name="sample_time", css_classes=["bx-sample_time"], width=250)
+        self.w_force = NumericInput(title="Release force [N]", value=i.tip_force, mode="float",
+                                    name="force", css_classes=["bx-force"], width=120)
+        self.w_dur = NumericInput(title="Duration [s]", value=i.duration, mode="float",
+                                  name="duration", css_classes=["bx-duration"], width=120)
+        self.w_anim = Toggle(label="Animate mode shapes", active=True, name="animate",
+                             css_classes=["bx-animate"],
+                             width=250)
+        self.b_toml = Button(label="Study (TOML)", name="download_toml", css_classes=["bx-download_toml"], width=120)
+        self.b_bode = Button(label="Bode (CSV)", name="download_bode", css_classes=["bx-download_bode"], width=120)
+        self.b_decay = Button(label="Release test (CSV)", name="download_release", css_classes=["bx-download_release"], width=120)
+        self.b_modes = Button(label="Modal table (CSV)", name="download_modes", css_classes=["bx-download_modes"], width=120)
+        self.holder = Div(text="", visible=False, name="download_holder",
+                          css_classes=["bx-download_holder"], tags=[0, "", "", ""])
+        self.holder.js_on_change("tags", CustomJS(code=_DOWNLOAD_JS))
+
+        self.verdict = Div(text="", name="verdict", css_classes=["bx-verdict"], width=1060,
+                           height=40)
+        self.error = Div(text="", name="error", css_classes=["bx-error"], width=1060,
+                         height=30)
+        self.status = Div(text="", name="status", css_classes=["bx-status"], tags=[0, 0.0],
+                          visible=False)
+        self.status.js_on_change("tags", CustomJS(code=_STAMP_JS))
+
+        self.w_gain.on_change("value", self._gain_moved)
+        self.w_n.on_change("value", self._n_changed)
+        for w in (self.w_kp, self.w_mass, self.w_act, self.w_sens,
+                  self.w_type, self.w_alpha, self.w_beta, self.w_ts, self.w_force, self.w_dur):
+            w.on_change("value", self._changed)
+        self.w_gain_text.on_change("value", self._gain_typed)
+        self.b_toml.on_click(lambda: self._download("toml"))
+        self.b_bode.on_click(lambda: self._download("bode"))
+        self.b_decay.on_click(lambda: self._download("release"))
+        self.b_modes.on_click(lambda: self._download("modes"))
+
+    # ------------------------------------------------------------------ figures
+    def _figures(self) -> None:
+        self.src_mag = ColumnDataSource({"f": [], "mag": []})
+        self.src_phase = ColumnDataSource({"f": [], "phase": []})
+        self.src_locus = ColumnDataSource({"zeta": [], "f": [], "re": [], "im": [], "gain": []})
+        self.src_poles = ColumnDataSource({"zeta": [], "f": [], "re": [], "im": []})
+        self.src_open = ColumnDataSource({"zeta": [], "f": [], "re": [], "im": []})
+        self.src_decay = ColumnDataSource({"t": [], "closed": [], "open": []})
+        self.src_nodes = ColumnDataSource({"x": []})
+        self.src_fine = ColumnDataSource({"x": []})
+        self.src_marks = ColumnDataSource({"x": [], "y": [], "kind": [], "colour": [], "label": []})
+        self.src_table = ColumnDataSource({"mode": []})
+
+        # Bode plot of the loop L(jw) = s^k R(s) G(jw)
+        self.f_mag = _fig("", x_axis_type="log",
+                          height=200, name="bode_mag")
+        self.f_mag.line("f", "mag", source=self.src_mag, color=_C[0], line_width=1.6)
+        self.f_mag.add_layout(Span(location=0, dimension="width", line_color=_GREY,
+                                   line_dash="dashed"))
+        self.f_mag.yaxis.axis_label = "magnitude [dB]"
+        self.f_mag.xaxis.major_label_text_color = None
+        self.f_phase = _fig("", x_axis_type="log", x_range=self.f_mag.x_range, height=170,
+                            name="bode_phase")
+        self.f_phase.line("f", "phase", source=self.src_phase, color=_C[1], line_width=1.6)
+        self.f_phase.yaxis.axis_label = "phase [deg]"
+        self.f_phase.xaxis.axis_label = "frequency [Hz]"
+        self.f_phase.yaxis.ticker = [-720, -540, -360, -180, 0, 180, 360, 540, 720]
+        self.f_phase.add_layout(Span(location=-180, dimension="width", line_color=_GREY,
+                                     line_dash="dashed"))
+        self.f_mag.add_tools(HoverTool(tooltips=[("f [Hz]", "@f{0.000}"),
+                                                 ("|L| [dB]", "@mag{0.0}")], mode="vline"))
+        self.f_phase.add_tools(HoverTool(tooltips=[("f [Hz]", "@f{0.000}"),
+                                                   ("phase [deg]", "@phase{0.0}")], mode="vline"))
+
+        # root locus as damping ratio vs frequency (readable across decades) and s-plane
+        self.f_zeta = _fig("Closed-loop poles: damping ratio vs frequency (locus over T_D)",
+                           y_axis_type="log", width=520, height=330, name="locus_zeta")
+        self.f_splane = _fig("Root locus in the s-plane", width=520, height=330,
+                             name="locus_s")
+        tips = [("f [Hz]", "@f{0.00}"), ("ζ", "@zeta{0.0000}"), ("T_D", "@gain{0.00}")]
+        for p, x, y in ((self.f_zeta, "zeta", "f"), (self.f_splane, "re", "im")):
+            r = p.scatter(x, y, source=self.src_locus, size=3, color=_C[5], alpha=0.6)
+            p.add_tools(HoverTool(renderers=[r], tooltips=tips))
+            o = p.scatter(x, y, source=self.src_open, marker="x", size=9, color="black")
+            c = p.scatter(x, y, source=self.src_poles, size=9, color=_C[1], line_color="white")
+            p.add_layout(Span(location=0, dimension="height", line_color="#c00000",
+                              line_dash="dashed", line_width=1.2))
+            _legend_above(p, [("locus, T_D from 0 up", [r]), ("open loop (T_D = 0)", [o]),
+                              ("current T_D", [c])])
+        self.f_zeta.yaxis.ticker = FixedTicker(
+            ticks=[m * 10.0 ** e for e in range(-1, 7) for m in (1, 2, 5)])
+        self.f_zeta.xaxis.axis_label = "damping ratio ζ [-] (left of the red line: unstable)"
+        self.f_zeta.yaxis.axis_label = "frequency |s|/2π [Hz]"
+        self.f_splane.xaxis.axis_label = "Re s [1/s]"
+        self.f_splane.yaxis.axis_label = "Im s / 2π [Hz]"
+        self.tabs = Tabs(tabs=[TabPanel(child=self.f_zeta, title="ζ vs f"),
+                               TabPanel(child=self.f_splane, title="s-plane")], width=530)
+
+        # release test (eq. 26)
+        self.f_decay = _fig("", width=520,
+                            height=330, name="release")
+        lo = self.f_decay.line("t", "open", source=self.src_decay, color=_GREY, line_width=1)
+        lc = self.f_decay.line("t", "closed", source=self.src_decay, color=_C[0],
+                               line_width=1.5)
+        _legend_above(self.f_decay, [("AVC off (T_D = 0)", [lo]), ("AVC on (current T_D)", [lc])])
+        self.f_decay.xaxis.axis_label = "time [s]"
+        self.f_decay.yaxis.axis_label = "tip displacement y_N [mm]"
+
+        # mode shapes (animated in the browser)
+        self.f_shapes = _fig("Mode shapes (lumped nodes, continuum dashed)", width=520,
+                             height=330, name="shapes", y_range=(-1.35, 1.35))
+        self._shape_items = []
+        for k in range(1, N_SHAPES + 1):
+            c = _C[(k - 1) % len(_C)]
+            self.f_shapes.line("x", f"y{k}", source=self.src_fine, color=c, line_dash="dashed",
+                               line_width=1, alpha=0.7)
+            ln = self.f_shapes.line("x", f"y{k}", source=self.src_nodes, color=c, line_width=2,
+                                    name=f"shape{k}")
+            sc = self.f_shapes.scatter("x", f"y{k}", source=self.src_nodes, color=c, size=6)
+            self._shape_items.append(LegendItem(label=value(f"mode {k}"), renderers=[ln, sc]))
+        self._shape_legend = Legend(items=self._shape_items, orientation="horizontal",
+                                    label_text_font_size="11px", margin=2, padding=4,
+                                    spacing=8)
+        self.f_shapes.add_layout(self._shape_legend, "above")
+        marks = self.f_shapes.scatter("x", "y", source=self.src_marks, size=12, marker="kind",
+                                      color="colour")
+        self._mark_items = [LegendItem(label=value("actuator"), renderers=[marks], index=0),
+                            LegendItem(label=value("sensor"), renderers=[marks], index=1)]
+        self._shape_items_all = self._shape_items + self._mark_items
+        self.f_shapes.xaxis.axis_label = "distance from the clamp [m]"
+        self.f_shapes.yaxis.axis_label = "normalised shape [-]"
+        self._shape_legend.items = self._shape_items_all
+
+        cols = [TableColumn(field="mode", title="mode", width=45),
+                TableColumn(field="f", title="f lumped [Hz]", formatter=NumberFormatter(
+                    format="0.00")),
+                TableColumn(field="fc", title="f continuum [Hz]", formatter=NumberFormatter(
+                    format="0.00")),
+                TableColumn(field="dev", title="deviation [%]", formatter=NumberFormatter(
+                    format="+0.00")),
+                TableColumn(field="part", title="participation [%]",
+                            formatter=NumberFormatter(format="0.000")),
+                TableColumn(field="z_open", title="ζ open loop",
+                            formatter=NumberFormatter(format="0.00000")),
+                TableColumn(field="f_closed", title="f closed [Hz]",
+                            formatter=NumberFormatter(format="0.00")),
+                TableColumn(field="z_closed", title="ζ closed loop",
+                            formatter=NumberFormatter(format="0.00000"))]
+        for c in cols[1:]:
+            c.width = 140
+        self.table = DataTable(source=self.src_table, columns=cols, width=1060, height=180,
+                               autosize_mode="none",
+                               index_position=None, name="modal_table",
+                               css_classes=["bx-modal_table"])
+
+    def _layout(self) -> None:
+        head = Div(text="<b style='font-size:18px'>beamavc explorer</b>"
+                        "<span style='color:#555'> &nbsp; non-collocated active vibration "
+                        "control of a cantilever (lumped-parameter model)</span>",
+                   width=1340)
+        controls = column(
+            Div(text="<b>Controller</b>"), self.w_gain, self.w_gain_text, self.w_kp,
+            self.w_type, self.w_ts,
+            Div(text="<b>Beam model</b>"), row(self.w_n, self.w_mass),
+            row(self.w_act, self.w_sens), row(self.w_alpha, self.w_beta),
+            Div(text="<b>Release test</b>"), row(self.w_force, self.w_dur),
+            self.w_anim,
+            Div(text="<b>Download</b>"), row(self.b_toml, self.b_bode),
+            row(self.b_decay, self.b_modes), self.holder,
+            width=270, stylesheets=[InlineStyleSheet(css=_CSS)])
+        bode = column(self.f_mag, self.f_phase)
+        plots = gridplot([[bode, self.tabs], [self.f_decay, self.f_shapes]],
+                         toolbar_location=None, merge_tools=False)
+        right = column(self.verdict, self.error, plots, self.table, self.status)
+        self.doc.add_root(column(head, row(controls, right)))
+        self.doc.title = "beamavc explorer"
+        self.doc.js_on_event(DocumentReady, CustomJS(
+            args={"nodes": self.src_nodes, "fine": self.src_fine, "toggle": self.w_anim,
+                      "n": N_SHAPES, "status": self.status}, code=_ANIMATE_JS))
+
+    # ---------------------------------------------------------------- callbacks
+    def _gain_typed(self, attr, old, new) -> None:
+        """The typed T_D: move the slider (extending its range) unless the value is bad."""
+        if self._syncing:
+            return
+        self.gain = new
+        if isinstance(new, (int, float)) and math.isfinite(new) and new >= 0:
+            self._syncing = True
+            try:
+                if new > self.w_gain.end:
+                    self.w_gain.end = float(f"{1.5 * new:.3g}")
+                self.w_gain.value = float(new)
+            finally:
+                self._syncing = False
+        self.update()
+
+    def _gain_moved(self, attr, old, new) -> None:
+        if self._syncing:
+            return
+        self.gain = new
+        self._syncing = True
+        try:
+            self.w_gain_text.value = new
+        finally:
+            self._syncing = False
+        self.update()
+
+    def _n_changed(self, attr, old, new) -> None:
+        """A sensor (or actuator) at the old tip follows the tip to the new N.
+
+        Other nodes are left as they are: out of range, they show the
+        validation message until fixed.
+        """
+        if isinstance(old, int) and isinstance(new, int) and new >= 1:
+            self._syncing = True
+            try:
+                for w in (self.w_sens, self.w_act):
+                    if w.value == old:
+                        w.value = new
+            finally:
+                self._syncing = False
+        self.update()
+
+    def _changed(self, attr, old, new) -> None:
+        if self._syncing:
+            return
+        self.update()
+
+    def read_inputs(self) -> dict:
+        """The widget values in the units of :func:`study_from_page` (T_s in s)."""
+        ts_ms = self.w_ts.value
+        return {
+            "gain": self.gain, "kp": self.w_kp.value, "n_elements": self.w_n.value,
+            "mass_model": self.w_mass.value, "actuator": self.w_act.value,
+            "sensor": self.w_sens.value, "sensor_type": self.w_type.value,
+            "alpha": self.w_alpha.value, "beta": self.w_beta.value,
+            "sample_time": ts_ms * 1e-3 if isinstance(ts_ms, (int, float)) else ts_ms,
+            "tip_force": self.w_force.value, "duration": self.w_dur.value}
+
+    def update(self) -> None:
+        """Recompute from the widgets and redraw; a bad input only shows its message."""
+        t0 = time.perf_counter()
+        try:
+            study = study_from_page(self.read_inputs())
+            result = compute(study)
+        except ValueError as exc:
+            self._message("error-msg", "#a00000", "#fdecea", f"Input error: {exc}")
+            return
+        self.doc.hold("combine")
+        try:
+            if result.notes:
+                self._message("note-msg", "#6b4e00", "#fff4d6",
+                              "Note: " + " · ".join(result.notes))
+            elif self.error.text:
+                self.error.text = ""
+            self._show(study, result)
+            self.updates += 1
+            ms = (time.perf_counter() - t0) * 1e3
+            self._show_verdict(study, result, ms)
+            self.status.tags = [self.updates, ms]
+        finally:
+            self.doc.unhold()
+
+    def _message(self, ident: str, colour: str, background: str, text: str) -> None:
+        html = (f"<div id='{ident}' style='color:{colour}; background:{background}; "
+                f"padding:5px 10px; border-radius:6px; white-space:nowrap; overflow:hidden; "
+                f"text-overflow:ellipsis; width:1040px' title='{_escape(text)}'>"
+                f"{_escape(text)}</div>")
+        if self.error.text != html:
+            self.error.text = html
+
+    # --------------------------------------------------------------------- view
+    def _show(self, study, r) -> None:
+        prev, first = self.study, self.result is None
+        self.study, self.result = study, r
+        structure = first or structure_key(prev) != structure_key(study)
+        g0, g1 = (0.0 if first else prev.controller.gain), study.controller.gain
+        phase = structure or study.controller.kp != 0 or (g0 == 0) != (g1 == 0)
+        self._show_bode(r, phase)
+        self._show_poles(r, structure)
+        self._show_release(r, structure)
+        self._show_table(r, structure)
+        if structure:
+            self._show_widgets(study, r)
+            self._show_shapes(study, r)
+
+    def _show_widgets(self, study, r) -> None:
+        self._syncing = True
+        try:
+            self.w_act.high = self.w_sens.high = study.model.n_elements
+            crit = r.critical_gain
+            end = max(20.0, 2.0 * crit) if crit else 20.0
+            end = float(f"{max(end, study.controller.gain):.3g}")
+            if end != self.w_gain.end:
+                self.w_gain.end = end
+                self.w_gain.step = float(f"{end / 2000:.2g}")
+        finally:
+            self._syncing = False
+
+    def _show_verdict(self, study, r, ms: float) -> None:
+        ok = r.stable
+        colour, bg = ("#0b6b2b", "#e3f4e8") if ok else ("#9c0006", "#fde2e1")
+        c = r.critical
+        if c.gain is None:
+            crit_txt = "<span id='critical'>stable for every T_D</span>"
+        elif c.gain == 0:
+            crit_txt = "<span id='critical'>unstable for every T_D &gt; 0</span>"
+        else:
+            crit_txt = (f"critical T_D = <span id='critical'>{c.gain:.6g}</span> N s/m"
+                        f" (mode {c.unstable_mode}, {c.crossover_hz:.4g} Hz)")
+        ts = study.sampling.sample_time
+        ts = "continuous" if ts is None else f"T_s = {ts * 1e3:g} ms"
+        loop = (f"{ts}, q = {study.loop.actuator} → r = {study.sensor}, "
+                f"{study.loop.quantity} sensor")
+        grow = "" if ok else f" — growth rate {r.growth_rate:.3g} 1/s"
+        self.verdict.text = (
+            f"<div style='{_VERDICT_STYLE} color:{colour}; background:{bg}'>"
+            f"<span id='state'>{'STABLE' if ok else 'UNSTABLE'}</span> at T_D = "
+            f"<span id='gain'>{study.controller.gain:.6g}</span> N s/m{grow} &nbsp;·&nbsp; "
+            f"{crit_txt}"
+            f"<span style='font-weight:400; color:#444'> &nbsp;·&nbsp; {loop}</span>"
+            f"<span style='font-weight:400; color:#888; font-size:11px; float:right'>"
+            f"update {self.updates}, {ms:.0f} ms</span></div>")
+
+    def _show_bode(self, r, phase: bool) -> None:
+        # the phase of (k_P + j w T_D) H does not depend on T_D when k_P = 0: keep it
+        self.src_mag.data = {"f": r.bode_frequency_hz, "mag": r.bode_magnitude_db}
+        title = ("Loop gain |T_D L0(jω)| (0 dB and -180°: Nyquist point -1)"
+                 if r.gain > 0 else "Loop gain shown for T_D = 1 N s/m (T_D = 0: loop open)")
+        if self.f_mag.title.text != title:
+            self.f_mag.title.text = title
+        if phase:
+            self.src_phase.data = {"f": r.bode_frequency_hz, "phase": r.bode_phase_deg}
+
+    def _show_poles(self, r, structure: bool) -> None:
+        self.src_poles.data = _pole_columns(r.poles)
+        if structure:
+            g = np.broadcast_to(r.locus_gains[:, None], r.locus_poles.shape)
+            self.src_locus.data = _pole_columns(r.locus_poles, g)
+            self.src_open.data = _pole_columns(r.locus_poles[0])
+
+    def _show_release(self, r, structure: bool) -> None:
+        # in mm; an unstable response is clipped to a view around the initial deflection,
+        # and ends where the simulator stopped it (|y| > L), padded with gaps
+        t_open, y_open = r.release_open.time_s, r.tip_open
+        y0 = abs(y_open[0]) if y_open.size and y_open[0] != 0 else 1e-3
+        lim = 50 * y0
+        closed = np.full(t_open.size, np.nan)
+        n = min(t_open.size, r.tip_closed.size)
+        closed[:n] = np.clip(r.tip_closed[:n], -lim, lim) * 1e3
+        if structure:
+            self.src_decay.data = {"t": t_open, "closed": closed,
+                                   "open": np.clip(y_open, -lim, lim) * 1e3}
+            self.f_decay.y_range.start = -1.3 * y0 * 1e3
+            self.f_decay.y_range.end = 1.3 * y0 * 1e3
+        else:
+            self.src_decay.data["closed"] = closed
+        title = "Release test (eq. 26): tip displacement after release"
+        if r.release.diverged:
+            title += f" — unstable, stopped at {r.release.stop_time_s:.3g} s"
+        if self.f_decay.title.text != title:
+            self.f_decay.title.text = title
+
+    def _show_shapes(self, study, r) -> None:
+        ns = r.shapes.shape[1]
+        nodes = {"x": r.x_nodes}
+        fine = {"x": r.x_fine}
+        for k in range(1, N_SHAPES + 1):
+            if k <= ns:
+                nodes[f"v{k}"] = r.shapes[:, k - 1].copy()
+                nodes[f"y{k}"] = r.shapes[:, k - 1].copy()
+                fine[f"v{k}"] = r.shapes_continuum[:, k - 1].copy()
+                fine[f"y{k}"] = r.shapes_continuum[:, k - 1].copy()
+            else:
+                nodes[f"v{k}"] = nodes[f"y{k}"] = np.full(r.x_nodes.size, np.nan)
+                fine[f"v{k}"] = fine[f"y{k}"] = np.full(r.x_fine.size, np.nan)
+        self.src_nodes.data = nodes
+        self.src_fine.data = fine
+        xs = study.model.node_positions
+        q, rr = study.loop.actuator, study.sensor
+        self.src_marks.data = {"x": [xs[q - 1], xs[rr - 1]], "y": [-1.2, 1.2],
+                               "kind": ["triangle", "square"], "colour": [_C[1], _C[0]]}
+        self._mark_items[0].label = value(f"actuator q = {q}")
+        self._mark_items[1].label = value(f"sensor r = {rr}")
+        for k, item in enumerate(self._shape_items, start=1):
+            item.label = value(f"{k}: {r.frequencies_hz[k - 1]:.4g} Hz" if k <= ns else f"{k}: –")
+            item.visible = k <= ns
+
+    def _show_table(self, r, structure: bool) -> None:
+        if structure:
+            self._table_data(r)
+        else:
+            self.src_table.data.update(f_closed=r.closed_frequencies_hz,
+                                       z_closed=r.closed_damping)
+        # BokehJS 3.x does not always redraw the grid when only its source changes:
+        # a change of the table model itself makes it re-render
+        self.table.tags = [self.updates]
+
+    def _table_data(self, r) -> None:
+        self.src_table.data = {
+            "mode": np.arange(1, r.frequencies_hz.size + 1), "f": r.frequencies_hz,
+            "fc": r.continuum_hz,
+            "dev": 100 * (r.frequencies_hz - r.continuum_hz) / r.continuum_hz,
+            "part": r.participation_percent, "z_open": r.open_damping,
+            "f_closed": r.closed_frequencies_hz, "z_closed": r.closed_damping}
+
+    # ---------------------------------------------------------------- downloads
+    def _download(self, what: str) -> None:
+        r = self.result
+        if r is None:
+            return
+        name, mime, text = _export.export(what, r)
+        nonce = int(self.holder.tags[0]) + 1
+        self.holder.tags = [nonce, name, mime, text]
+
+
+def _pole_columns(p, gain=None) -> dict:
+    """Columns for the pole plots: upper half-plane only (the lower one mirrors it)."""
+    p = np.asarray(p).ravel()
+    keep = p.imag >= 0
+    p = p[keep]
+    wn = np.abs(p)
+    zeta = np.where(wn > 0, -p.real / np.where(wn > 0, wn, 1), 1.0)
+    d = {"zeta": zeta, "f": np.maximum(wn / (2 * math.pi), 1e-3), "re": p.real,
+         "im": p.imag / (2 * math.pi)}
+    if gain is not None:
+        d["gain"] = np.asarray(gain).ravel()[keep]
+    return d
+
+
+class _Defaults:
+    """Attribute access to :data:`PAGE_DEFAULTS` for the widget constructors."""
+
+    def __init__(self, values: dict) -> None:
+        self.__dict__.update(values)
+
+
+def _legend_above(p, entries) -> None:
+    items = [LegendItem(label=value(label), renderers=rs) for label, rs in entries]
+    p.add_layout(Legend(items=items, orientation="horizontal", label_text_font_size="11px",
+                        margin=2, padding=4, spacing=8), "above")
+
+
+def _escape(text: str) -> str:
+    return (text.replace("&", "&amp;").replace("<", "&lt;").replace(">", "&gt;")
+            .replace("'", "&#39;"))
+
+
+def build_document(doc, initial: dict | None = None) -> None:
+    """Populate a Bokeh document with the explorer (one call per browser session).
+
+    ``initial`` holds page values (see :data:`PAGE_DEFAULTS`) to start from.
+    """
+    _App(doc, initial)

@@ -1,0 +1,360 @@
+"""What the explorer shows, computed without any GUI: page values -> study -> results.
+
+This module imports numpy and the library only (no Bokeh), so it is tested on
+its own and the page module stays a thin view. Every number comes from the
+library:
+
+* the inputs are validated by the study-file schema (:mod:`beamavc.config`),
+  exactly as ``beamavc COMMAND --config study.toml`` does, so the messages
+  are the CLI's (``controller.gain must be a finite number >= 0 N s/m, ...``);
+* the loop, its poles and per-mode damping are :class:`beamavc.control.FeedbackLoop`
+  and its :meth:`~beamavc.control.FeedbackLoop.analysis`;
+* the critical gain and the root locus are :func:`beamavc.control.root_locus`
+  (which carries :func:`beamavc.control.critical_gain`);
+* the Bode plot is :meth:`~beamavc.control.FeedbackLoop.loop_response` on the
+  resonance-resolving grid of :func:`beamavc.frf.frequency_grid`;
+* the release test (eq. 26) is :func:`beamavc.simulation.simulate`, its modal
+  participation (eq. 27) :func:`beamavc.simulation.participation`;
+* the mode shapes are the model's, beside :func:`beamavc.continuum.mode_shape`.
+
+Caching: what does not depend on the gain T_D (model, critical gain, root
+locus, unit-gain loop response, open-loop release test) is cached per
+structural configuration, so moving the gain slider only computes the
+closed-loop poles and the closed-loop release test.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from collections import OrderedDict
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+__all__ = [
+    "MASS_MODELS",
+    "MAX_ELEMENTS",
+    "N_SHAPES",
+    "N_TIME",
+    "PAGE_DEFAULTS",
+    "SENSOR_TYPES",
+    "StudyResult",
+    "compute",
+    "page_values",
+    "structure_key",
+    "study_from_page",
+]
+
+SENSOR_TYPES = ("displacement", "velocity", "acceleration")
+MASS_MODELS = ("uniform", "concentrated")
+#: the page offers N up to this (the latency target is for N <= 50)
+MAX_ELEMENTS = 200
+#: number of animated mode shapes
+N_SHAPES = 4
+#: about this many samples in the release test
+N_TIME = 2000
+#: points of the Bode plot
+N_FREQUENCIES = 1500
+
+#: what the page shows first: the paper's configuration (section 4), T_D = 5 N s/m
+PAGE_DEFAULTS = {
+    "gain": 5.0, "kp": 0.0, "n_elements": 5, "mass_model": "uniform", "actuator": 1,
+    "sensor": 5, "sensor_type": "velocity", "alpha": 0.159, "beta": 4.11e-5,
+    "sample_time": 0.0, "tip_force": 10.0, "duration": 0.5,
+}
+
+
+def _sample_rate(duration: float, sample_time: float | None) -> float:
+    """Output rate of the release test: ~N_TIME samples, a multiple of 1/Ts if sampled."""
+    fs = N_TIME / duration
+    if sample_time:
+        fs = max(1, round(fs * sample_time)) / sample_time
+    return fs
+
+
+def study_from_page(values: dict):
+    """The :class:`beamavc.config.Study` described by the page's widgets.
+
+    Parameters
+    ----------
+    values : dict
+        Keys of :data:`PAGE_DEFAULTS` (missing ones take the default).
+        ``sample_time`` is in seconds, 0 for a continuous controller.
+
+    Raises
+    ------
+    ValueError
+        The study schema's one-line message for the first bad value.
+    """
+    from ..config import study_from_dict
+
+    v = {**PAGE_DEFAULTS, **values}
+    unknown = sorted(set(v) - set(PAGE_DEFAULTS))
+    if unknown:
+        raise ValueError(f"unknown page input {unknown[0]!r}")
+    ts = v["sample_time"]
+    continuous = isinstance(ts, (int, float)) and not isinstance(ts, bool) and ts == 0
+    data = {
+        "model": {"n_elements": v["n_elements"], "mass_model": v["mass_model"]},
+        "damping": {"kind": "rayleigh", "alpha": v["alpha"], "beta": v["beta"]},
+        "loop": {"actuator": v["actuator"], "sensor": v["sensor"],
+                 "quantity": v["sensor_type"]},
+        "controller": {"gain": v["gain"], "kp": v["kp"]},
+        "simulation": {"duration": v["duration"], "tip_force": v["tip_force"]},
+    }
+    if not continuous:
+        data["sampling"] = {"sample_time": ts}
+    study = study_from_dict(data)           # validates every value (and the nodes vs N)
+    fs = _sample_rate(study.simulation.duration, study.sampling.sample_time)
+    data["simulation"]["sample_rate"] = fs
+    return study_from_dict(data)
+
+
+def page_values(study) -> dict:
+    """The page's widget values for a :class:`beamavc.config.Study` (inverse of
+    :func:`study_from_page`), e.g. to open the explorer on a saved study file.
+
+    Raises
+    ------
+    ValueError
+        For what the page cannot show: another beam than the paper's specimen,
+        the FE model, a user stiffness factor, modal damping, a computation delay.
+    """
+    from ..beam import Beam
+    from ..damping import RayleighDamping
+    from ..lumped import LumpedBeam
+
+    m = study.model
+    if not isinstance(m, LumpedBeam):
+        raise ValueError("the explorer shows the lumped model only (model.kind = 'lumped')")  # noqa: TRY004
+    if m.beam != Beam():
+        raise ValueError("the explorer shows the paper's beam only ([beam] at its defaults)")
+    if m.stiffness_factor is not None:
+        raise ValueError("the explorer uses model.stiffness_factor = 'auto' only")
+    if not isinstance(m.damping, RayleighDamping):
+        raise ValueError("the explorer shows Rayleigh damping only (damping.kind = "  # noqa: TRY004
+                         "'rayleigh' or 'none')")
+    if study.sampling.delay_samples:
+        raise ValueError("the explorer has no computation delay (sampling.delay_samples = 0)")
+    if m.n_elements > MAX_ELEMENTS:
+        raise ValueError(f"model.n_elements must be an integer in 1..{MAX_ELEMENTS} in the "
+                         f"explorer, got {m.n_elements}")
+    return {"gain": study.controller.gain, "kp": study.controller.kp,
+            "n_elements": m.n_elements, "mass_model": m.mass_model,
+            "actuator": study.loop.actuator, "sensor": study.sensor,
+            "sensor_type": study.loop.quantity, "alpha": m.damping.alpha,
+            "beta": m.damping.beta, "sample_time": study.sampling.sample_time or 0.0,
+            "tip_force": study.simulation.tip_force, "duration": study.simulation.duration}
+
+
+@dataclass(frozen=True, eq=False)
+class StudyResult:
+    """The numbers behind every view of the page (SI units; Hz where named)."""
+
+    study: object
+    loop: object
+    # modal table (one row per mode)
+    frequencies_hz: np.ndarray
+    continuum_hz: np.ndarray
+    open_damping: np.ndarray
+    closed_frequencies_hz: np.ndarray
+    closed_damping: np.ndarray
+    participation_percent: np.ndarray
+    # loop
+    bode_frequency_hz: np.ndarray
+    bode_magnitude_db: np.ndarray
+    bode_phase_deg: np.ndarray
+    bode_gain: float
+    poles: np.ndarray
+    stable: bool
+    growth_rate: float
+    critical: object
+    locus_gains: np.ndarray
+    locus_poles: np.ndarray
+    # release test
+    release: object
+    release_open: object
+    # the library's validity warnings (guards), one line each
+    notes: tuple
+    # mode shapes, normalised to a unit maximum, clamp (x = 0) included
+    x_nodes: np.ndarray
+    shapes: np.ndarray
+    x_fine: np.ndarray
+    shapes_continuum: np.ndarray
+
+    @property
+    def gain(self) -> float:
+        return self.study.controller.gain
+
+    @property
+    def critical_gain(self) -> float | None:
+        return self.critical.gain
+
+    @property
+    def time(self) -> np.ndarray:
+        return self.release.time_s
+
+    @property
+    def tip_closed(self) -> np.ndarray:
+        return self.release.tip_displacement
+
+    @property
+    def tip_open(self) -> np.ndarray:
+        return self.release_open.tip_displacement
+
+    def verdict(self) -> str:
+        """One line: stable or not, and the critical gain."""
+        c = self.critical
+        if c.gain is None:
+            margin = "stable for every T_D >= 0"
+        elif c.gain == 0:
+            margin = "unstable for every T_D > 0"
+        else:
+            margin = (f"critical T_D = {c.gain:.6g} N s/m (mode {c.unstable_mode} at "
+                      f"{c.crossover_hz:.4g} Hz)")
+        state = "STABLE" if self.stable else "UNSTABLE"
+        return f"{state} at T_D = {self.gain:.6g} N s/m; {margin}"
+
+
+# ---------------------------------------------------------------- library calls
+def structure_key(study) -> tuple:
+    """Everything but the gain T_D (and the study's output switches)."""
+    d = study.to_dict()
+    d["controller"] = {k: v for k, v in d["controller"].items() if k != "gain"}
+    d.pop("output", None)
+    return tuple((s, tuple(sorted(t.items()))) for s, t in sorted(d.items()))
+
+
+def _loop(study, gain: float):
+    from ..control import FeedbackLoop, PDController, VelocityFeedback
+
+    kp = study.controller.kp
+    controller = PDController(kp, gain) if kp != 0 else VelocityFeedback(gain)
+    return FeedbackLoop(study.model, controller, study.loop.actuator, study.sensor,
+                        study.loop.quantity, study.sampling.sample_time,
+                        study.sampling.delay_samples)
+
+
+def _to_s(poles: np.ndarray, sample_time: float | None) -> np.ndarray:
+    """Continuous-time equivalents s = ln(z) / Ts of sampled-loop poles [rad/s]."""
+    poles = np.asarray(poles, dtype=complex)
+    if sample_time is None:
+        return poles
+    with np.errstate(divide="ignore"):
+        return np.log(poles) / sample_time
+
+
+#: gain-independent results of the last few structural configurations
+_CACHE: OrderedDict = OrderedDict()
+_CACHE_SIZE = 8
+
+
+def _structure(study) -> dict:
+    key = structure_key(study)
+    if key in _CACHE:
+        _CACHE.move_to_end(key)
+        return _CACHE[key]
+    result = _CACHE[key] = _compute_structure(study)
+    while len(_CACHE) > _CACHE_SIZE:
+        _CACHE.popitem(last=False)
+    return result
+
+
+def _compute_structure(study) -> dict:
+    from ..continuum import mode_shape, natural_frequencies_hz
+    from ..control import root_locus
+    from ..frf import frequency_grid
+    from ..simulation import participation, release_state, simulate
+
+    model = study.model
+    modes = model.modes()
+    ts = study.sampling.sample_time
+    unit = _loop(study, 1.0)
+    # root locus over T_D (adaptive, tracked) with the critical gain of two methods
+    locus = root_locus(unit)
+    # loop response at T_D = 1 on a grid that resolves every resonance (Nyquist-limited)
+    w = modes.omega
+    wmax = w[-1] * 3.0 if ts is None else min(w[-1] * 3.0, 0.999 * math.pi / ts)
+    grid = frequency_grid(w[0] / 10.0, wmax, N_FREQUENCIES, model=model)
+    f_hz = grid / (2 * math.pi)
+    L1 = unit.loop_response(f_hz)
+    # release test (eq. 26): initial state, its modal participation (eq. 27), open loop
+    ic = release_state(model, study.simulation.tip_force)
+    sim = {"duration": study.simulation.duration,
+           "sample_rate": study.simulation.sample_rate, "initial": ic}
+    release_open = simulate(model, **sim)
+    n_show = min(N_SHAPES, modes.count)
+    V = modes.shapes[:, :n_show]
+    x_nodes = np.concatenate([[0.0], model.node_positions])
+    shapes = np.vstack([np.zeros(n_show), V / np.abs(V).max(axis=0)])
+    x_fine = np.linspace(0.0, model.beam.length, 201)
+    cont = np.column_stack([mode_shape(model.beam, n + 1, x_fine) for n in range(n_show)])
+    return {
+        "locus": locus, "f_hz": f_hz, "L1": L1, "ic": ic, "sim": sim,
+        "release_open": release_open,
+        "participation": participation(model, ic.displacement),
+        "continuum_hz": natural_frequencies_hz(model.beam, modes.count),
+        "x_nodes": x_nodes, "shapes": shapes, "x_fine": x_fine,
+        "shapes_continuum": cont / np.abs(cont).max(axis=0),
+    }
+
+
+def compute(study) -> StudyResult:
+    """All results for the page from a validated study.
+
+    The library's validity warnings (e.g. a sample time that aliases kept
+    modes) are returned in ``notes`` for the page to show; numerical
+    RuntimeWarnings of intermediate steps (log of z = 0 poles of a sampled
+    loop, overflow while a diverging response is stopped) are not shown.
+    """
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        result = _compute(study)
+    notes = []
+    for w in caught:
+        if issubclass(w.category, RuntimeWarning) and not _is_library_warning(w.category):
+            continue
+        text = str(w.message).splitlines()[0]
+        if text not in notes:
+            notes.append(text)
+    return replace(result, notes=tuple(notes))
+
+
+def _is_library_warning(category) -> bool:
+    return category.__module__.startswith("beamavc")
+
+
+def _compute(study) -> StudyResult:
+    from ..simulation import simulate
+
+    st = _structure(study)
+    gain = study.controller.gain
+    loop = _loop(study, gain)
+    analysis = loop.analysis()
+    ts = study.sampling.sample_time
+    # Bode of the loop gain T_D L0(jw); at T_D = 0 the shape is shown for T_D = 1
+    shown = gain if gain > 0 else 1.0
+    L = shown * st["L1"]
+    with np.errstate(divide="ignore"):
+        mag = 20 * np.log10(np.abs(L))
+    phase = np.degrees(np.unwrap(np.angle(L)))
+    rows = analysis.modes
+    release = simulate(study.model, controller=loop, **st["sim"])
+    locus = st["locus"]
+    return StudyResult(
+        study=study, loop=loop,
+        frequencies_hz=np.array([r.open_hz for r in rows]),
+        continuum_hz=st["continuum_hz"],
+        open_damping=np.array([r.open_damping for r in rows]),
+        closed_frequencies_hz=np.array([r.closed_hz for r in rows]),
+        closed_damping=np.array([r.closed_damping for r in rows]),
+        participation_percent=np.asarray(st["participation"]),
+        bode_frequency_hz=st["f_hz"], bode_magnitude_db=mag, bode_phase_deg=phase,
+        bode_gain=shown,
+        poles=_to_s(loop.poles(), ts), stable=analysis.stable,
+        growth_rate=analysis.growth_rate, critical=locus.critical,
+        locus_gains=locus.gains, locus_poles=locus.s_poles,
+        release=release, release_open=st["release_open"], notes=(),
+        x_nodes=st["x_nodes"], shapes=st["shapes"], x_fine=st["x_fine"],
+        shapes_continuum=st["shapes_continuum"])

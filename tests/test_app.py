@@ -1,0 +1,265 @@
+"""The explorer's numbers, inputs and downloads, without a browser.
+
+``beamavc.app._study`` needs no Bokeh: its results are checked against
+independent references computed here (eigenvalues of the closed loop
+A - T_D B C of the velocity plant, the exact static tip deflection, a
+matrix-exponential free decay). The page itself (a Bokeh document driven
+from Python) and the CLI need the 'app' extra and are skipped without it.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import math
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import scipy.linalg as sla
+import tomllib
+
+from beamavc import LumpedBeam
+from beamavc.app._export import EXPORTS, export
+from beamavc.app._study import PAGE_DEFAULTS, compute, page_values, structure_key, study_from_page
+from beamavc.statespace import plant
+
+HAS_BOKEH = importlib.util.find_spec("bokeh") is not None
+
+
+def _velocity_loop(n=5, gain=5.0, actuator=1, sensor=None):
+    sys_ = plant(LumpedBeam(n_elements=n), actuator, n if sensor is None else sensor,
+                 "velocity")
+    return sys_, sys_.A - gain * sys_.B @ sys_.C
+
+
+def _mode_damping(poles):
+    up = poles[poles.imag > 0]
+    up = up[np.argsort(np.abs(up))]
+    return np.abs(up) / (2 * math.pi), -up.real / np.abs(up)
+
+
+@pytest.fixture(scope="module")
+def paper():
+    return compute(study_from_page({}))
+
+
+# ------------------------------------------------------------------ numbers
+def test_closed_loop_damping_matches_eigenvalues(paper):
+    _, A = _velocity_loop(5, PAGE_DEFAULTS["gain"])
+    f, z = _mode_damping(np.linalg.eigvals(A))
+    np.testing.assert_allclose(paper.closed_damping, z, rtol=1e-8, atol=1e-12)
+    np.testing.assert_allclose(paper.closed_frequencies_hz, f, rtol=1e-10)
+    assert paper.stable
+
+
+def test_critical_gain_is_the_stability_boundary(paper):
+    g = paper.critical_gain
+    # the paper says "slightly greater than 7" (section 4); the model gives ~8.11
+    assert 7.0 < g < 9.0
+    for factor, stable in ((1 - 1e-6, True), (1 + 1e-6, False)):
+        _, A = _velocity_loop(5, g * factor)
+        assert bool(np.linalg.eigvals(A).real.max() < 0) is stable
+    assert paper.critical.unstable_mode == 2
+    assert paper.critical.crossover_hz == pytest.approx(103.0, rel=0.01)   # Paper, Table 2
+
+
+def test_verdict_turns_unstable_past_the_critical_gain(paper):
+    r = compute(study_from_page({"gain": 1.01 * paper.critical_gain}))
+    assert not r.stable and r.growth_rate > 0
+    assert r.closed_damping[1] < 0 < r.closed_damping[0]
+    assert r.verdict().startswith("UNSTABLE")
+
+
+def test_modal_table_against_the_model_and_continuum(paper):
+    # Paper, Table 2 (N = 5): 16.1, 103, 291, 564, 839 Hz; N -> inf: 16.9, 106, 296, 580, 951
+    np.testing.assert_allclose(paper.frequencies_hz, LumpedBeam().modes().frequencies_hz,
+                               rtol=1e-12)
+    # (the paper's 291 Hz is the model's 291.9 Hz cut to three digits)
+    np.testing.assert_allclose(paper.frequencies_hz, [16.1, 103, 291, 564, 839], rtol=4e-3)
+    np.testing.assert_allclose(paper.continuum_hz[:4], [16.9, 105.7, 296.0, 580.0], rtol=3e-3)
+    # eq. 27 participation (amplitude share): Paper 97.2 / 2.4 / 0.3 %
+    np.testing.assert_allclose(paper.participation_percent[:3], [97.2, 2.4, 0.3], atol=0.06)
+    assert paper.participation_percent.sum() == pytest.approx(100.0)
+
+
+def test_bode_is_the_velocity_loop(paper):
+    f = paper.bode_frequency_hz
+    w = 2 * np.pi * f
+    sys_, _ = _velocity_loop()
+    G = sys_.frequency_response(w[::50])[:, 0, 0]
+    np.testing.assert_allclose(paper.bode_magnitude_db[::50], 20 * np.log10(5.0 * np.abs(G)),
+                               atol=1e-9)
+    # the grid resolves the first resonance: its peak is within 0.1 dB of the true maximum
+    model = LumpedBeam()
+    m = model.modes()
+    z = model.damping_ratios(m)
+    wr = m.omega[0] * math.sqrt(1 - z[0] ** 2)
+    peak = 20 * np.log10(5.0 * np.abs(sys_.frequency_response([wr])[0, 0, 0]))
+    near = (f > 0.8 * m.frequencies_hz[0]) & (f < 1.2 * m.frequencies_hz[0])
+    assert paper.bode_magnitude_db[near].max() == pytest.approx(peak, abs=0.1)
+
+
+def test_release_test_starts_at_the_static_deflection_and_decays(paper):
+    beam = LumpedBeam().beam
+    # eq. 26 with the exact eta: y_N(0) = -F L^3 / (3 E I)
+    assert paper.tip_open[0] == pytest.approx(beam.tip_deflection(-10.0), rel=1e-12)
+    assert paper.tip_closed[0] == pytest.approx(paper.tip_open[0], rel=1e-12)
+    # open loop vs matrix exponential of the modal plant
+    sys_, A = _velocity_loop(gain=0.0)
+    model = LumpedBeam()
+    y0 = model.static_deflection(model.point_load(5, -10.0))
+    q0 = sys_.modes.shapes.T @ (model.mass_matrix @ y0)
+    x0 = np.concatenate([q0, np.zeros(5)])
+    c = np.concatenate([sys_.modes.shapes[model.tip_dof], np.zeros(5)])
+    t = paper.release_open.time_s
+    for k in (100, 777, t.size - 1):
+        ref = c @ sla.expm(A * t[k]) @ x0
+        assert paper.tip_open[k] == pytest.approx(ref, rel=1e-9, abs=1e-12 * abs(y0[-1]))
+    # velocity feedback at T_D = 5 removes energy faster: smaller late amplitude
+    late = t > 0.4
+    assert np.abs(paper.tip_closed[late]).max() < np.abs(paper.tip_open[late]).max()
+
+
+def test_root_locus_starts_open_loop_and_marks_the_crossing(paper):
+    assert paper.locus_gains[0] == 0.0
+    sys_, _ = _velocity_loop()
+    ol = np.sort_complex(np.linalg.eigvals(sys_.A))
+    np.testing.assert_allclose(np.sort_complex(paper.locus_poles[0]), ol, rtol=1e-9)
+    assert paper.locus_gains[-1] > paper.critical_gain
+
+
+def test_mode_shapes_are_normalised_and_clamped(paper):
+    assert paper.shapes.shape == (6, 4)
+    np.testing.assert_array_equal(paper.shapes[0], 0.0)                 # the clamp
+    np.testing.assert_allclose(np.abs(paper.shapes).max(axis=0), 1.0)
+    assert np.all(paper.shapes[-1] > 0)                                  # tip positive
+    np.testing.assert_allclose(np.abs(paper.shapes_continuum).max(axis=0), 1.0)
+
+
+def test_sampled_loop_has_its_own_critical_gain():
+    r = compute(study_from_page({"sample_time": 1e-3}))
+    assert r.loop.is_sampled and r.critical_gain != pytest.approx(8.1107, rel=1e-3)
+    assert r.bode_frequency_hz[-1] < 500.0                               # below Nyquist
+    ts = r.study.sampling.sample_time
+    assert round(r.study.simulation.sample_rate * ts) == r.study.simulation.sample_rate * ts
+
+
+def test_gain_change_reuses_the_gain_independent_results(paper):
+    s = study_from_page({"gain": 6.0})
+    assert structure_key(s) == structure_key(paper.study)
+    r = compute(s)
+    assert r.locus_poles is paper.locus_poles and r.release_open is paper.release_open
+    assert structure_key(study_from_page({"kp": 1.0})) != structure_key(paper.study)
+
+
+# ------------------------------------------------------------------- inputs
+@pytest.mark.parametrize("values, message", [
+    ({"gain": -1}, "controller.gain must be a finite number >= 0 N s/m, got -1"),
+    ({"sensor": 7}, "loop.sensor must be an integer in 1..5 (model.n_elements = 5), got 7"),
+    ({"sensor_type": "vel"}, "loop.quantity must be one of"),
+    ({"alpha": None}, "damping.alpha must be a finite number >= 0 1/s, got None"),
+    ({"sample_time": -1e-3}, "sampling.sample_time must be a finite number > 0 s"),
+    ({"n_elements": 0}, "model.n_elements must be an integer >= 1, got 0"),
+    ({"duration": float("nan")}, "simulation.duration must be a finite number > 0 s"),
+    ({"typo": 1}, "unknown page input 'typo'"),
+])
+def test_bad_inputs_get_the_study_file_messages(values, message):
+    with pytest.raises(ValueError, match=message.replace("(", r"\(").replace(")", r"\)")
+                       .replace(".", r"\.").replace("+", r"\+")):
+        study_from_page(values)
+
+
+def test_page_values_round_trip_and_limits(paper):
+    values = page_values(paper.study)
+    assert values == {**PAGE_DEFAULTS, "sample_time": 0.0}
+    from beamavc.config import study_from_dict
+
+    with pytest.raises(ValueError, match="lumped model only"):
+        page_values(study_from_dict({"model": {"kind": "fe"}}))
+    with pytest.raises(ValueError, match="Rayleigh damping only"):
+        page_values(study_from_dict({"damping": {"ratios": 0.01}}))
+
+
+# ---------------------------------------------------------------- downloads
+def test_toml_download_loads_back_to_the_same_study(paper, tmp_path):
+    from beamavc.config import load_study
+
+    name, mime, text = export("toml", paper)
+    assert name.endswith(".toml") and mime == "application/toml"
+    data = tomllib.loads(text)
+    assert data["controller"]["gain"] == 5.0 and data["loop"]["sensor"] == 5
+    f = tmp_path / name
+    f.write_text(text)
+    assert page_values(load_study(f)) == page_values(paper.study)
+
+
+def test_csv_downloads(paper):
+    import csv
+    import io
+
+    for what in EXPORTS[1:]:
+        _name, mime, text = export(what, paper)
+        rows = list(csv.reader(io.StringIO(text)))
+        assert mime == "text/csv" and len(rows) > 2
+        assert all(len(r) == len(rows[0]) for r in rows)
+    rel = list(csv.reader(io.StringIO(export("release", paper)[2])))
+    assert rel[0][:2] == ["time_s", "y1_m"] and "force_N" in rel[0]
+    assert float(rel[1][rel[0].index("y5_m")]) == pytest.approx(paper.tip_closed[0])
+    with pytest.raises(ValueError, match="download must be one of"):
+        export("pdf", paper)
+
+
+# ------------------------------------------------------- page without browser
+@pytest.mark.skipif(not HAS_BOKEH, reason="needs the 'app' extra (bokeh)")
+def test_document_updates_and_shows_errors():
+    from bokeh.document import Document
+
+    from beamavc.app._page import _App
+
+    app = _App(Document())
+    assert app.updates == 1 and "STABLE" in app.verdict.text
+    app.w_gain_text.value = 9.0                      # typed past the critical gain
+    assert app.w_gain.value == 9.0 and "UNSTABLE" in app.verdict.text
+    app.w_n.value = 8                                # the tip sensor follows the tip
+    assert app.study.sensor == 8 and app.w_sens.value == 8
+    before = app.updates
+    app.w_beta.value = -1.0
+    assert "damping.beta must be a finite number &gt;= 0 s" in app.error.text
+    assert app.updates == before                     # last good plots kept
+    app.w_beta.value = 4.11e-5
+    assert app.error.text == "" and app.updates == before + 1
+    app._download("toml")
+    assert app.holder.tags[1] == "beamavc-study.toml"
+    assert tomllib.loads(app.holder.tags[3])["model"]["n_elements"] == 8
+
+
+# ---------------------------------------------------------------- isolation
+def test_core_never_imports_the_app_or_bokeh():
+    code = ("import sys, beamavc, beamavc.lumped, beamavc.control, beamavc.simulation, "
+            "beamavc.frf, beamavc.config, beamavc.cli; beamavc.cli.build_parser(); "
+            "assert 'bokeh' not in sys.modules and 'beamavc.app' not in sys.modules, "
+            "sorted(m for m in sys.modules if 'bokeh' in m or 'app' in m)")
+    subprocess.run([sys.executable, "-c", code], check=True)
+
+
+def test_cli_says_how_to_install_the_extra_when_bokeh_is_missing():
+    code = ("import sys; sys.modules['bokeh'] = None; from beamavc.cli import main; "
+            "sys.exit(main(['app', '--no-browser']))")
+    p = subprocess.run([sys.executable, "-c", code], check=False, capture_output=True, text=True,
+                       env={**os.environ, "PYTHONWARNINGS": "ignore"}, timeout=60)
+    assert p.returncode == 2
+    assert p.stderr.strip().startswith("beamavc app: error: the app needs the 'app' extra")
+    assert 'pip install "beamavc[app]"' in p.stderr
+
+
+@pytest.mark.skipif(not HAS_BOKEH, reason="needs the 'app' extra (bokeh)")
+@pytest.mark.parametrize("args, message", [
+    (["--port", "70000"], "port must be an integer in 0..65535, got 70000"),
+])
+def test_cli_rejects_bad_server_options(args, message, capsys):
+    from beamavc.cli import main
+
+    assert main(["app", "--no-browser", *args]) == 2
+    assert message in capsys.readouterr().err
