@@ -107,8 +107,9 @@ def _frf_case(N: int, quick: bool) -> Result:
     def peer():
         return np.asarray(control.frequency_response(sys, w).complex).ravel()
 
-    t_ours, h_ours = best_time(ours, repeat=5 if quick else 10)
-    t_cached, _ = best_time(ours_cached, repeat=5 if quick else 10)
+    # ours is cheap: sample it for a while, the best run is the least disturbed one
+    t_ours, h_ours = best_time(ours, repeat=5 if quick else 10, min_time=0.5 if quick else 2.0)
+    t_cached, _ = best_time(ours_cached, repeat=5 if quick else 10, min_time=0.5)
     t_peer, h_peer = best_time(peer, repeat=1 if quick else 2, min_time=0.0, max_time=60.0)
     # 40-digit check on a subset (regular points, every peak and notch of the response)
     idx = _check_points(ref)
