@@ -475,3 +475,29 @@ def test_open_loop_is_the_closed_form_modal_solution_at_n100():
     lam = -w[over] * (z[over] - np.sqrt(z[over] ** 2 - 1))
     assert np.all(np.exp(lam * t) < 1e-30)
     assert np.max(np.abs(r.displacements[-1] - V @ q)) < 1e-11 * abs(y0[-1])
+
+
+@pytest.mark.parametrize("leak", [None, 30.0])
+def test_acceleration_sensor_with_feedthrough_and_dynamic_controller(leak):
+    """F = -K(s) a_N with K = g (algebraic loop through D) or g / (s + a) (Table 3, T_D / s)."""
+    from beamavc.control import LTIController
+
+    m = _model()
+    g = 2e-3
+    if leak is None:
+        ctrl = LTIController.from_tf([g], [1.0])
+    else:
+        ctrl = LTIController.from_tf([g], [1.0, leak])
+    r = simulate(m, 0.1, 10e3, controller=FeedbackLoop(m, ctrl, 1, 5, "acceleration"))
+    P = plant(m, 1, 5, "acceleration", form="physical")
+    if leak is None:
+        A = P.A - g * P.B @ P.C / (1.0 + g * P.D[0, 0])
+        x0 = _x0(release_state(m))
+    else:
+        A = np.block([[P.A, -g * P.B], [P.C, np.array([[-leak - g * P.D[0, 0]]])]])
+        x0 = np.concatenate([_x0(release_state(m)), [0.0]])
+    for k in (100, 1000):
+        ref = sla.expm(A * k / 10e3) @ x0
+        assert np.max(np.abs(r.displacements[k] - ref[:5])) < 1e-9 * abs(x0[4])
+    scale = max(float(np.max(r.energy)), float(np.max(np.abs(r.supplied_energy))))
+    assert np.max(np.abs(r.energy_balance_error)) < 1e-9 * scale
