@@ -235,3 +235,29 @@ def test_plant_poles_and_static_gain(model):
     g0 = sys.frequency_response([0.0])[0, 0, 0].real
     flex = model.flexibility(model.point_load(1, 1.0))[-1]
     assert g0 == pytest.approx(flex, rel=1e-8)
+
+
+@SETTINGS
+@given(models(), st.floats(1.0, 20.0))
+def test_gravity_load_is_the_virtual_work_of_the_weight(model, g):
+    # each element's weight dm g acts at its centre Y_n = (y_n + y_{n-1})/2 (eq. 3)
+    f = model.gravity_load(g)
+    rng = np.random.default_rng(model.n_elements)
+    y = rng.standard_normal(model.n_dof)
+    yy = np.concatenate([[0.0], y])
+    work = -model.element_mass * g * np.sum((yy[1:] + yy[:-1]) / 2)
+    assert f @ y == pytest.approx(work, rel=1e-10, abs=1e-14 * abs(model.element_mass * g))
+
+
+@settings(max_examples=6, deadline=None)
+@given(beams(), st.integers(401, 500), st.integers(1, 4), mass_models)
+def test_sparse_and_dense_modes_agree(beam, n, count, mass_model):
+    model = LumpedBeam(beam, n_elements=n, mass_model=mass_model)
+    sparse = model.modes(count, method="sparse")
+    dense = model.modes(method="dense")[:count]
+    # the dense SVD solver is accurate to ~ eps N^2 (lumped.py); with concentrated mass
+    # (M itself ill-conditioned) it was seen 1.8e-10 off at N = 401 while the sparse
+    # solver matched the mpmath reference to 1e-16, hence the N^2 tolerance
+    assert np.allclose(sparse.omega, dense.omega, rtol=5e-15 * n ** 2)
+    # same mass-normalised shapes (same sign convention: tip positive)
+    assert np.allclose(sparse.shapes, dense.shapes, atol=1e-7 * np.abs(dense.shapes).max())
