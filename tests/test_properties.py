@@ -261,3 +261,17 @@ def test_sparse_and_dense_modes_agree(beam, n, count, mass_model):
     assert np.allclose(sparse.omega, dense.omega, rtol=5e-15 * n ** 2)
     # same mass-normalised shapes (same sign convention: tip positive)
     assert np.allclose(sparse.shapes, dense.shapes, atol=1e-7 * np.abs(dense.shapes).max())
+
+
+@SETTINGS
+@given(beams(), st.floats(-1e3, 1e3))
+def test_beam_derived_quantities(beam, force):
+    assert Beam(**beam.as_dict()) == beam
+    assert beam.second_moment_of_area == pytest.approx(beam.width * beam.thickness ** 3 / 12)
+    assert beam.mass == pytest.approx(beam.density * beam.width * beam.thickness * beam.length)
+    # eq. 12: y = P L^3 / (3 E I), linear in P, and the continuum's static shape ends there
+    assert beam.tip_deflection(force) == pytest.approx(
+        force * beam.length ** 3 / (3 * beam.flexural_rigidity), rel=1e-14, abs=0.0)
+    tip = continuum.static_deflection(beam, force, np.array([0.0, beam.length]))
+    assert tip[0] == 0.0
+    assert tip[1] == pytest.approx(beam.tip_deflection(force), rel=1e-12, abs=1e-300)
