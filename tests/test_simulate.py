@@ -501,3 +501,31 @@ def test_acceleration_sensor_with_feedthrough_and_dynamic_controller(leak):
         assert np.max(np.abs(r.displacements[k] - ref[:5])) < 1e-9 * abs(x0[4])
     scale = max(float(np.max(r.energy)), float(np.max(np.abs(r.supplied_energy))))
     assert np.max(np.abs(r.energy_balance_error)) < 1e-9 * scale
+
+
+@pytest.mark.parametrize("d", [0, 1, 2])
+def test_sampled_acceleration_loop_matches_the_discrete_closed_loop(d):
+    """Feedthrough at the sample instants as in FeedbackLoop.discrete_closed_loop (ZOH plant).
+
+    The tip displacement at the controller instants is compared with the
+    control module's own discrete closed loop started from the release state.
+    """
+    from beamavc.control import LTIController
+
+    m = _model()
+    Ts = 1e-4
+    loop = FeedbackLoop(m, LTIController.from_tf([0.05], [1.0]), 1, 5, "acceleration",
+                        sample_time=Ts, delay_samples=d)
+    r = simulate(m, 0.02, 1 / Ts, controller=loop)
+    assert r.growth_rate_per_s == pytest.approx(
+        math.log(np.max(np.abs(loop.poles()))) / Ts, rel=1e-8)
+    D = loop.discrete_closed_loop()
+    V = m.modes().shapes
+    ic = release_state(m)
+    x = np.zeros(D.n_states)
+    x[:5] = V.T @ (m.mass_matrix @ ic.displacement)
+    tip = []
+    for _ in range(r.n_samples):
+        tip.append(V[4] @ x[:5])
+        x = D.A @ x
+    np.testing.assert_allclose(r.tip_displacement, tip, rtol=0, atol=1e-12 * abs(tip[0]))

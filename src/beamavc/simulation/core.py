@@ -673,22 +673,32 @@ def _solve_sampled(sys, loop, t, h, sigma, seed, limit):
     Ac, Bc = Ac.reshape(nc, nc), Bc.reshape(nc, p)
     Cc = np.asarray(ctrl.C, dtype=float).reshape(1, nc)
     Dc = np.asarray(ctrl.D, dtype=float).reshape(1, p)
-    feed = bool(np.any(sys.Dsu))
-    L = d + (1 if feed else 0)
+    # The sensor sample s_k = Cs x_k + Dsu F_k + r_k sees the force held from t_k on
+    # (the ZOH-equivalent plant's feedthrough, as in FeedbackLoop.discrete_closed_loop):
+    # with d = 0 an algebraic loop, solved once; with d > 0, F_k = v_{k-d} is a state.
+    L = d
     nzeta = nx + nc + L
-    ix, ic_, _ib = slice(0, nx), slice(nx, nx + nc), slice(nx + nc, nzeta)
-    S = np.zeros((p, nzeta))
-    S[:, ix] = sys.Cs
-    if feed:
-        S[:, nx + nc + d] = sys.Dsu[:, 0]          # previous applied force b[d]
-    Vz = Dc @ S
-    Vz[:, ic_] += Cc                               # v_k = Vz zeta + Dc r_k
+    ix, ic_ = slice(0, nx), slice(nx, nx + nc)
+    S0 = np.zeros((p, nzeta))
+    S0[:, ix] = sys.Cs
     if d == 0:
-        Fz, Fr = Vz, Dc
+        den = 1.0 - float((Dc @ sys.Dsu)[0, 0])
+        if abs(den) < 1e-12:
+            raise ValueError("the sampled loop has a singular algebraic loop "
+                             "(1 - D_ctrl D_plant = 0)")
+        Vz = (Dc @ S0) / den
+        Vz[:, ic_] += Cc / den
+        Vr = Dc / den
+        Fz, Fr = Vz, Vr
+        S, Sr = S0 + sys.Dsu @ Vz, np.eye(p) + sys.Dsu @ Vr
     else:
         Fz = np.zeros((1, nzeta))
         Fz[0, nx + nc + d - 1] = 1.0
         Fr = np.zeros((1, p))
+        S, Sr = S0 + sys.Dsu @ Fz, np.eye(p)
+        Vz = Dc @ S
+        Vz[:, ic_] += Cc
+        Vr = Dc @ Sr
     Psi = np.zeros((nzeta, nzeta))
     Om = np.zeros((nzeta, p))
     Psi[ix, ix] = Phi
@@ -696,10 +706,10 @@ def _solve_sampled(sys, loop, t, h, sigma, seed, limit):
     Om[ix] += Gu @ Fr
     Psi[ic_, ic_] = Ac
     Psi[ic_] += Bc @ S
-    Om[ic_] += Bc
+    Om[ic_] += Bc @ Sr
     if L:
         Psi[nx + nc] += Vz[0]
-        Om[nx + nc] += Dc[0]
+        Om[nx + nc] += Vr[0]
         for i in range(1, L):
             Psi[nx + nc + i, nx + nc + i - 1] = 1.0
     lz, X, Y, weight, cond = eng.eigen_split(Psi)
