@@ -268,3 +268,13 @@ def test_config_mapping_rules(tmp_path, monkeypatch, capsys):
     assert seen["gain"] == [3.0]                                   # wrapped for nargs="+"
     assert main(["cfg-cmd", "--config", str(f), "--gain", "1", "2"]) == 0
     assert seen["gain"] == [1.0, 2.0]
+
+
+def test_command_line_damping_replaces_the_files(tmp_path, capsys):
+    f = tmp_path / "s.toml"
+    f.write_text("[damping]\nkind = 'none'\n")
+    assert main(["modes", "--config", str(f), "--json"]) == 0
+    assert _json(capsys)["damping_ratios"] == [0.0] * 5
+    assert main(["modes", "--config", str(f), "--alpha", "0.5", "--beta", "0", "--json"]) == 0
+    z = _json(capsys)["damping_ratios"]
+    assert z[0] > 0 and z == sorted(z, reverse=True)      # alpha/(2 omega): falls with omega

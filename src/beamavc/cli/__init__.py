@@ -99,6 +99,12 @@ def _apply_config(parser: argparse.ArgumentParser, argv: list[str]) -> str | Non
     actions = {a.dest: a for a in p._actions}
     mapping = dict(p._defaults.get("config_keys") or {})
     defaults: dict[str, object] = {}
+    # damping given on the command line replaces the file's damping as a whole (the
+    # file's kind = "none" must not outlive an explicit --alpha, say)
+    damping_flags = [f for d in ("alpha", "beta", "damping_ratio", "undamped")
+                     if d in actions for f in actions[d].option_strings]
+    if any(a == f or a.startswith(f + "=") for a in argv for f in damping_flags):
+        values = {k: v for k, v in values.items() if not k.startswith("damping.")}
     for path, value in values.items():
         if path == "damping.kind":
             if value == "none" and "undamped" in actions:
