@@ -18,6 +18,7 @@ from bokeh.core.properties import value
 from bokeh.events import DocumentReady
 from bokeh.layouts import column, gridplot, row
 from bokeh.models import (
+    BasicTickFormatter,
     Button,
     ColumnDataSource,
     CustomJS,
@@ -68,18 +69,27 @@ _VERDICT_STYLE = ("font-size:15px; padding:8px 12px; border-radius:6px; margin:0
 # the browser keeps the mode shapes moving; amplitude is visual only
 _ANIMATE_JS = """
 const t0 = performance.now();
+let still = false;   // paused: the shapes are drawn once at full amplitude
 function frame() {
-  const ph = Math.cos(2 * Math.PI * (performance.now() - t0) / 1600);
+  // leave the main thread to the redraw while an update is on its way
+  if (window.__beamavc_busy && performance.now() - window.__beamavc_busy < 1000) return;
+  let ph = 1.0;
   if (toggle.active) {
-    for (const src of [nodes, fine]) {
-      const d = src.data;
-      for (let k = 1; k <= n; k++) {
-        const v = d['v' + k], y = d['y' + k];
-        if (v === undefined || y === undefined) continue;
-        for (let i = 0; i < v.length; i++) y[i] = v[i] * ph;
-      }
-      src.change.emit();
+    ph = Math.cos(2 * Math.PI * (performance.now() - t0) / 1600);
+    still = false;
+  } else if (still) {
+    return;
+  } else {
+    still = true;
+  }
+  for (const src of [nodes, fine]) {
+    const d = src.data;
+    for (let k = 1; k <= n; k++) {
+      const v = d['v' + k], y = d['y' + k];
+      if (v === undefined || y === undefined) continue;
+      for (let i = 0; i < v.length; i++) y[i] = v[i] * ph;
     }
+    src.change.emit();
   }
 }
 if (window.__beamavc_anim) clearInterval(window.__beamavc_anim);
@@ -96,6 +106,7 @@ window.__beamavc_anim = setInterval(frame, 50);
 _STAMP_JS = """
 const n = cb_obj.tags[0];
 window.__beamavc_received_at = performance.now();
+window.__beamavc_busy = 0;
 requestAnimationFrame(() => requestAnimationFrame(() => {
   window.__beamavc_draws = n;
   window.__beamavc_drawn_at = performance.now();
@@ -151,13 +162,15 @@ class _App:
                                         mode="float", name="gain_text", css_classes=["bx-gain_text"], width=250)
         self.w_kp = NumericInput(title="Proportional gain k_P [N/m]", value=i.kp, mode="float",
                                  name="kp", css_classes=["bx-kp"], width=250)
-        self.w_n = Spinner(title="Elements N", low=1, high=MAX_ELEMENTS, step=1,
+        # no low/high on the spinners: an out-of-range value reaches the validation and
+        # gets its message, instead of being silently clamped by the browser
+        self.w_n = Spinner(title=f"Elements N (1..{MAX_ELEMENTS})", step=1,
                            value=i.n_elements, name="n_elements", css_classes=["bx-n_elements"], width=120)
         self.w_mass = Select(title="Mass model", options=list(MASS_MODELS), value=i.mass_model,
                              name="mass_model", css_classes=["bx-mass_model"], width=120)
-        self.w_act = Spinner(title="Actuator node q", low=1, high=i.n_elements, step=1,
+        self.w_act = Spinner(title="Actuator node q", step=1,
                              value=i.actuator, name="actuator", css_classes=["bx-actuator"], width=120)
-        self.w_sens = Spinner(title="Sensor node r", low=1, high=i.n_elements, step=1,
+        self.w_sens = Spinner(title="Sensor node r", step=1,
                               value=i.sensor, name="sensor", css_classes=["bx-sensor"], width=120)
         self.w_type = Select(title="Sensor type", options=list(SENSOR_TYPES),
                              value=i.sensor_type, name="sensor_type", css_classes=["bx-sensor_type"], width=250)
@@ -191,6 +204,11 @@ class _App:
                           visible=False)
         self.status.js_on_change("tags", CustomJS(code=_STAMP_JS))
 
+        busy = CustomJS(code="window.__beamavc_busy = performance.now();")
+        for w in (self.w_gain, self.w_gain_text, self.w_kp, self.w_n, self.w_mass, self.w_act,
+                  self.w_sens, self.w_type, self.w_alpha, self.w_beta, self.w_ts, self.w_force,
+                  self.w_dur):
+            w.js_on_change("value", busy)
         self.w_gain.on_change("value", self._gain_moved)
         self.w_n.on_change("value", self._n_changed)
         for w in (self.w_kp, self.w_mass, self.w_act, self.w_sens,
@@ -208,6 +226,7 @@ class _App:
         self.src_phase = ColumnDataSource({"f": [], "phase": []})
         self.src_locus = ColumnDataSource({"zeta": [], "f": [], "re": [], "im": [], "gain": []})
         self.src_poles = ColumnDataSource({"zeta": [], "f": [], "re": [], "im": []})
+        self.src_poles_s = ColumnDataSource({"zeta": [], "f": [], "re": [], "im": []})
         self.src_open = ColumnDataSource({"zeta": [], "f": [], "re": [], "im": []})
         self.src_decay = ColumnDataSource({"t": [], "closed": [], "open": []})
         self.src_nodes = ColumnDataSource({"x": []})
@@ -228,7 +247,7 @@ class _App:
         self.f_phase.line("f", "phase", source=self.src_phase, color=_C[1], line_width=1.6)
         self.f_phase.yaxis.axis_label = "phase [deg]"
         self.f_phase.xaxis.axis_label = "frequency [Hz]"
-        self.f_phase.yaxis.ticker = [-720, -540, -360, -180, 0, 180, 360, 540, 720]
+        self.f_phase.yaxis.ticker = FixedTicker(ticks=_phase_ticks(-720.0, 0.0))
         self.f_phase.add_layout(Span(location=-180, dimension="width", line_color=_GREY,
                                      line_dash="dashed"))
         self.f_mag.add_tools(HoverTool(tooltips=[("f [Hz]", "@f{0.000}"),
@@ -242,15 +261,17 @@ class _App:
         self.f_splane = _fig("Root locus in the s-plane", width=520, height=330,
                              name="locus_s")
         tips = [("f [Hz]", "@f{0.00}"), ("ζ", "@zeta{0.0000}"), ("T_D", "@gain{0.00}")]
-        for p, x, y in ((self.f_zeta, "zeta", "f"), (self.f_splane, "re", "im")):
+        for p, x, y, now in ((self.f_zeta, "zeta", "f", self.src_poles),
+                             (self.f_splane, "re", "im", self.src_poles_s)):
             r = p.scatter(x, y, source=self.src_locus, size=3, color=_C[5], alpha=0.6)
             p.add_tools(HoverTool(renderers=[r], tooltips=tips))
             o = p.scatter(x, y, source=self.src_open, marker="x", size=9, color="black")
-            c = p.scatter(x, y, source=self.src_poles, size=9, color=_C[1], line_color="white")
+            c = p.scatter(x, y, source=now, size=9, color=_C[1], line_color="white")
             p.add_layout(Span(location=0, dimension="height", line_color="#c00000",
                               line_dash="dashed", line_width=1.2))
             _legend_above(p, [("locus, T_D from 0 up", [r]), ("open loop (T_D = 0)", [o]),
                               ("current T_D", [c])])
+        self.f_zeta.yaxis.formatter = BasicTickFormatter(use_scientific=False)
         self.f_zeta.yaxis.ticker = FixedTicker(
             ticks=[m * 10.0 ** e for e in range(-1, 7) for m in (1, 2, 5)])
         self.f_zeta.xaxis.axis_label = "damping ratio ζ [-] (left of the red line: unstable)"
@@ -259,6 +280,7 @@ class _App:
         self.f_splane.yaxis.axis_label = "Im s / 2π [Hz]"
         self.tabs = Tabs(tabs=[TabPanel(child=self.f_zeta, title="ζ vs f"),
                                TabPanel(child=self.f_splane, title="s-plane")], width=530)
+        self.tabs.on_change("active", self._tab_changed)
 
         # release test (eq. 26)
         self.f_decay = _fig("", width=520,
@@ -266,7 +288,11 @@ class _App:
         lo = self.f_decay.line("t", "open", source=self.src_decay, color=_GREY, line_width=1)
         lc = self.f_decay.line("t", "closed", source=self.src_decay, color=_C[0],
                                line_width=1.5)
-        _legend_above(self.f_decay, [("AVC off (T_D = 0)", [lo]), ("AVC on (current T_D)", [lc])])
+        self.f_decay.add_layout(Legend(
+            items=[LegendItem(label=value("AVC off (T_D = 0)"), renderers=[lo]),
+                   LegendItem(label=value("AVC on (current T_D)"), renderers=[lc])],
+            orientation="horizontal", location="top_right", label_text_font_size="11px",
+            margin=4, padding=3, spacing=8, background_fill_alpha=0.85))
         self.f_decay.xaxis.axis_label = "time [s]"
         self.f_decay.yaxis.axis_label = "tip displacement y_N [mm]"
 
@@ -282,7 +308,7 @@ class _App:
                                     name=f"shape{k}")
             sc = self.f_shapes.scatter("x", f"y{k}", source=self.src_nodes, color=c, size=6)
             self._shape_items.append(LegendItem(label=value(f"mode {k}"), renderers=[ln, sc]))
-        self._shape_legend = Legend(items=self._shape_items, orientation="horizontal",
+        self._shape_legend = Legend(items=self._shape_items, orientation="horizontal", ncols=3,
                                     label_text_font_size="11px", margin=2, padding=4,
                                     spacing=8)
         self.f_shapes.add_layout(self._shape_legend, "above")
@@ -451,7 +477,6 @@ class _App:
     def _show_widgets(self, study, r) -> None:
         self._syncing = True
         try:
-            self.w_act.high = self.w_sens.high = study.model.n_elements
             crit = r.critical_gain
             end = max(20.0, 2.0 * crit) if crit else 20.0
             end = float(f"{max(end, study.controller.gain):.3g}")
@@ -483,8 +508,8 @@ class _App:
             f"<span id='gain'>{study.controller.gain:.6g}</span> N s/m{grow} &nbsp;·&nbsp; "
             f"{crit_txt}"
             f"<span style='font-weight:400; color:#444'> &nbsp;·&nbsp; {loop}</span>"
-            f"<span style='font-weight:400; color:#888; font-size:11px; float:right'>"
-            f"update {self.updates}, {ms:.0f} ms</span></div>")
+            f"<span style='font-weight:400; color:#888; font-size:11px; margin-left:14px'>"
+            f"(update {self.updates}: {ms:.0f} ms)</span></div>")
 
     def _show_bode(self, r, phase: bool) -> None:
         # the phase of (k_P + j w T_D) H does not depend on T_D when k_P = 0: keep it
@@ -495,9 +520,20 @@ class _App:
             self.f_mag.title.text = title
         if phase:
             self.src_phase.data = {"f": r.bode_frequency_hz, "phase": r.bode_phase_deg}
+            p = r.bode_phase_deg[np.isfinite(r.bode_phase_deg)]
+            if p.size:
+                self.f_phase.yaxis.ticker.ticks = _phase_ticks(float(p.min()), float(p.max()))
+
+    def _tab_changed(self, attr, old, new) -> None:
+        if new == 1 and self.result is not None:
+            self.src_poles_s.data = _pole_columns(self.result.poles)
 
     def _show_poles(self, r, structure: bool) -> None:
-        self.src_poles.data = _pole_columns(r.poles)
+        # the hidden tab is not redrawn on every gain step; it catches up when shown
+        cols = _pole_columns(r.poles)
+        self.src_poles.data = cols
+        if self.tabs.active == 1 or structure:
+            self.src_poles_s.data = dict(cols)
         if structure:
             g = np.broadcast_to(r.locus_gains[:, None], r.locus_poles.shape)
             self.src_locus.data = _pole_columns(r.locus_poles, g)
@@ -556,9 +592,9 @@ class _App:
         else:
             self.src_table.data.update(f_closed=r.closed_frequencies_hz,
                                        z_closed=r.closed_damping)
-        # BokehJS 3.x does not always redraw the grid when only its source changes:
-        # a change of the table model itself makes it re-render
-        self.table.tags = [self.updates]
+        # BokehJS 3.x redraws the grid when its CDSView changes, not when only the
+        # source does: touch the view (a cheap grid refresh, not a re-render)
+        self.table.view.tags = [self.updates]
 
     def _table_data(self, r) -> None:
         self.src_table.data = {
@@ -576,6 +612,14 @@ class _App:
         name, mime, text = _export.export(what, r)
         nonce = int(self.holder.tags[0]) + 1
         self.holder.tags = [nonce, name, mime, text]
+
+
+def _phase_ticks(lo: float, hi: float) -> list[float]:
+    """Multiples of 180 deg (or of a multiple of it), at most about 6 over [lo, hi]."""
+    step = 180.0
+    while (hi - lo) / step > 6:
+        step *= 2
+    return [k * step for k in range(math.floor(lo / step), math.ceil(hi / step) + 1)]
 
 
 def _pole_columns(p, gain=None) -> dict:

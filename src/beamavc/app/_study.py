@@ -32,6 +32,8 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from .._validation import check_int
+
 __all__ = [
     "MASS_MODELS",
     "MAX_ELEMENTS",
@@ -106,6 +108,7 @@ def study_from_page(values: dict):
     if not continuous:
         data["sampling"] = {"sample_time": ts}
     study = study_from_dict(data)           # validates every value (and the nodes vs N)
+    check_int("model.n_elements", study.model.n_elements, 1, MAX_ELEMENTS)
     fs = _sample_rate(study.simulation.duration, study.sampling.sample_time)
     data["simulation"]["sample_rate"] = fs
     return study_from_dict(data)
