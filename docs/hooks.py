@@ -161,7 +161,10 @@ _INLINE = re.compile(r"(?<![\\$\w])\$(?=\S)([^$\n]+?)(?<=\S)\$(?![\w$])")
 def _mathml(tex: str, display: bool) -> str:
     from latex2mathml.converter import convert
 
-    return convert(tex.strip(), display="block" if display else "inline")
+    try:
+        return convert(tex.strip(), display="block" if display else "inline")
+    except Exception:  # noqa: BLE001 - not TeX after all (a price, a variable): keep it
+        return f"$${tex}$$" if display else f"${tex}$"
 
 
 def math_to_mathml(markdown: str) -> str:
