@@ -48,8 +48,18 @@ def _tutorial_title(path: Path) -> str:
     return doc.splitlines()[0].lstrip("# ").strip()
 
 
-def tutorial_markdown(path: Path) -> str:
-    """A tutorial script as a page: docstring, then cells of prose and code."""
+def tutorial_markdown(path: Path, run: bool = True) -> str:
+    """A tutorial script as a page: docstring, then cells of prose, code and output.
+
+    With ``run`` the cells are executed in order in one namespace (as the script
+    runs) and what each prints is shown below it; figures and files go to a
+    temporary folder (``BEAMAVC_TUTORIAL_OUT``). An error fails the build.
+    """
+    import contextlib
+    import io
+    import os
+    import tempfile
+
     text = path.read_text(encoding="utf-8")
     tree = ast.parse(text)
     doc = ast.get_docstring(tree) or ""
@@ -60,16 +70,28 @@ def tutorial_markdown(path: Path) -> str:
     out = [doc.strip(), "",
            (f"!!! note \"Run it\"\n    `python docs/tutorials/{path.name}` (tested in CI by "
             "`tests/test_tutorials.py`)"), ""]
-    for cell in re.split(r"^# %%.*$", body, flags=re.MULTILINE):
-        lines = cell.strip("\n").splitlines()
-        prose = []
-        while lines and (lines[0].startswith("# ") or lines[0] == "#"):
-            prose.append(lines.pop(0)[2:])
-        code = "\n".join(lines).strip("\n")
-        if prose:
-            out += ["\n".join(prose), ""]
-        if code.strip():
-            out += ["```python", code, "```", ""]
+    namespace = {"__name__": "__main__", "__file__": str(path)}
+    with tempfile.TemporaryDirectory() as tmp, contextlib.ExitStack() as stack:
+        old_env = os.environ.get("BEAMAVC_TUTORIAL_OUT")
+        os.environ["BEAMAVC_TUTORIAL_OUT"] = tmp
+        stack.callback(lambda: os.environ.pop("BEAMAVC_TUTORIAL_OUT", None)
+                       if old_env is None else os.environ.update(BEAMAVC_TUTORIAL_OUT=old_env))
+        for cell in re.split(r"^# %%.*$", body, flags=re.MULTILINE):
+            lines = cell.strip("\n").splitlines()
+            prose = []
+            while lines and (lines[0].startswith("# ") or lines[0] == "#"):
+                prose.append(lines.pop(0)[2:])
+            code = "\n".join(lines).strip("\n")
+            if prose:
+                out += ["\n".join(prose), ""]
+            if code.strip():
+                out += ["```python", code, "```", ""]
+                if run:
+                    buf = io.StringIO()
+                    with contextlib.redirect_stdout(buf):
+                        exec(compile(code, str(path), "exec"), namespace)  # noqa: S102
+                    if buf.getvalue().strip():
+                        out += ["```text", buf.getvalue().rstrip(), "```", ""]
     return "\n".join(out)
 
 

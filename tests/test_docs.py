@@ -39,6 +39,7 @@ def test_tutorial_pages_keep_prose_and_code():
     assert "## Table 1: the stiffness factor eta(N)" in page       # a cell's prose
     assert "```python\nfor n in (1, 2, 5, 10, 20, 50, 100, 200):" in page
     assert "# %%" not in page
+    assert "```text\nmass 0.7850 kg, E I = 89.17 N m^2, L/h = 100\n```" in page  # its output
 
 
 def test_math_becomes_mathml_outside_code():
