@@ -22,6 +22,7 @@ from .. import __version__
 
 #: command name -> module (in the order shown by --help)
 COMMANDS = {
+    "reproduce": "reproduce",
     "modes": "modes",
     "frf": "frf",
     "app": "app",
