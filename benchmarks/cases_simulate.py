@@ -11,9 +11,11 @@ same well-conditioned modal coordinates, and compute the same output:
 
 Errors (max over the compared samples of |y_N - y_ref| / |y_N(0)| or
 / max|y_N|) are against references computed here: ``scipy.linalg.expm(A t) x0``
-at 200 sample times for free decays; for the forced case an independent
-step-by-step FOH recurrence (Van Loan matrices by ``expm``, accumulated in
-extended precision).
+at 200 sample times for the N = 5 free decay; for N = 100, where float64
+expm is itself off by ~1e-9 (|lambda| up to 9e7 rad/s), a 30-digit mpmath
+solution of the secular equation of the rank-one closed loop; for the
+forced case an independent step-by-step FOH recurrence (Van Loan matrices
+by ``expm``, accumulated in extended precision).
 """
 
 from __future__ import annotations
@@ -51,7 +53,7 @@ def _err(y, ref, idx, scale):
 
 @cache
 def _free_decay(n_elements: int, td: float, duration: float, fs: float, peers: tuple,
-                quick: bool) -> dict:
+                quick: bool, reference: str = "expm") -> dict:
     """Time and error of ours and of each peer on one release test (cached per run)."""
     import control
     from scipy.integrate import solve_ivp
@@ -62,9 +64,14 @@ def _free_decay(n_elements: int, td: float, duration: float, fs: float, peers: t
     A, B, c, x0 = _closed_loop(model, td)
     K = round(duration * fs) + 1
     t = np.arange(K) / fs
-    idx = np.unique(np.linspace(0, K - 1, 200).astype(int))
-    ref = _expm_reference(A, x0, c, t, idx)
-    scale = abs(ref[0])
+    if reference == "mp":
+        idx = np.unique(np.linspace(K // 20, K - 1, 20).astype(int))
+        ref = mp_release_tip_response(model, td, t[idx])
+        scale = abs(float(c @ x0))
+    else:
+        idx = np.unique(np.linspace(0, K - 1, 200).astype(int))
+        ref = _expm_reference(A, x0, c, t, idx)
+        scale = abs(ref[0])
 
     def ours():
         return simulate(model, duration, fs, controller=loop).tip_displacement
@@ -91,6 +98,66 @@ def _free_decay(n_elements: int, td: float, duration: float, fs: float, peers: t
         tp, yp = best_time(fns[name], repeat=1 if quick else 3, min_time=0.0)
         out[name] = (tp, _err(yp, ref, idx, scale))
     return out
+
+
+def mp_release_tip_response(model, td, times, dps=30):
+    """Tip displacement of the release test under F_1 = -T_D v_N, in extended precision.
+
+    Closed-loop poles mu solve the secular equation 1 = sum_i u_i v_i / (mu -
+    lambda_i) in the open-loop eigenbasis (closed form per mode); eigenvectors
+    (mu - Lambda)^-1 u and v^T (mu - Lambda)^-1. Only the modal data (omega_n,
+    zeta_n, v_n) come from beamavc. At time t the poles with Re(mu) t < -40
+    are left out (their terms are below e^-40). A copy of the test's
+    reference (tests/test_simulate.py): the bench extra has no pytest.
+    """
+    import mpmath as mp
+
+    modes = model.modes()
+    w, z, V = modes.omega, model.damping.ratios(modes.omega), modes.shapes
+    N = model.n_nodes
+    y0 = release_state(model).displacement
+    q0 = V.T @ (model.mass_matrix @ y0)
+    out = []
+    with mp.workdps(dps):
+        lam, uu, vv, cc, x0t = [], [], [], [], []
+        for n in range(N):
+            wn, zn = mp.mpf(float(w[n])), mp.mpf(float(z[n]))
+            if zn < 1:
+                wd = wn * mp.sqrt(1 - zn ** 2)
+                roots = [mp.mpc(-zn * wn, wd), mp.mpc(-zn * wn, -wd)]
+            else:
+                sq = wn * mp.sqrt(zn ** 2 - 1)
+                roots = [-zn * wn + sq, -zn * wn - sq]
+            for a, b in (roots, roots[::-1]):
+                # eigvec e_q + a e_q'; reciprocal row (b e_q - e_q') / (b - a)
+                uu.append(-mp.mpf(float(V[0, n])) / (b - a))          # Y_i B, B = V_1n e_q'
+                vv.append(-td * mp.mpf(float(V[N - 1, n])) * a)       # K C X_i, C = V_Nn e_q'
+                cc.append(mp.mpf(float(V[N - 1, n])))                 # tip row X_i
+                x0t.append(b * mp.mpf(float(q0[n])) / (b - a))        # Y_i x0 (q'(0) = 0)
+                lam.append(a)
+
+        def h(mu):
+            return 1 - mp.fsum(u * v / (mu - la) for u, v, la in zip(uu, vv, lam))
+
+        M = np.diag(np.array(lam, dtype=complex)) + np.outer(np.array(uu, dtype=complex),
+                                                             np.array(vv, dtype=complex))
+        guesses = np.linalg.eigvals(M)
+        tmax = max(float(t) for t in times if t > 0) if any(t > 0 for t in times) else 1.0
+        tmin = min([float(t) for t in times if t > 0] or [tmax])
+        terms = []
+        for g in guesses[guesses.real * tmin > -40]:
+            mu = mp.findroot(h, mp.mpc(g.real, g.imag))
+            rr = [u / (mu - la) for u, la in zip(uu, lam)]
+            ll = [v / (mu - la) for v, la in zip(vv, lam)]
+            nrm = mp.fsum(a * b for a, b in zip(ll, rr))
+            amp = (mp.fsum(c * a for c, a in zip(cc, rr))
+                   * mp.fsum(a * b for a, b in zip(ll, x0t)) / nrm)
+            terms.append((mu, amp))
+        for t in times:
+            tt = mp.mpf(float(t))
+            out.append(float(mp.fsum((amp * mp.exp(mu * tt)).real for mu, amp in terms
+                                     if float(mp.re(mu)) * float(t) > -40 or t == 0)))
+    return np.array(out)
 
 
 _PEERS_N5 = ("python-control initial_response", "scipy.signal.lsim",
@@ -140,10 +207,11 @@ def free_decay_n100(quick: bool) -> Result:
     modes make the problem stiff.)
     """
     data = _free_decay(100, 5.0, 1.0, 10e3, ("python-control initial_response",
-                                             "scipy.signal.lsim"), quick)
+                                             "scipy.signal.lsim"), quick, "mp")
     return _record(data, "python-control initial_response",
-                   "N = 100 closed loop T_D = 5, release test, 1 s at 10 kHz, error vs expm "
-                   "at 200 times")
+                   "N = 100 closed loop T_D = 5, release test, 1 s at 10 kHz; error vs a "
+                   "30-digit secular-equation modal reference at 20 times in [0.05, 1] s "
+                   "(float64 expm itself is off by ~1e-9 here)")
 
 
 def _foh_reference(A, B, c, x0, u, h):

@@ -508,7 +508,7 @@ def _close_continuous(sys, ctrl, noise_cols):
             De[:, nw:] += np.eye(nn)
         maps[name] = (Cz, De)
     pad = np.zeros((sys.Sq.shape[0], nc))
-    return Acl, Be, maps, np.hstack([sys.Sq, pad]), np.hstack([sys.Sqd, pad]), nc
+    return Acl, Be, maps, np.hstack([sys.Sq, pad]), np.hstack([sys.Sqd, pad]), nc, (Bu, Kz)
 
 
 def _open_loop_eig(w, zeta):
@@ -547,6 +547,65 @@ def _open_loop_eig(w, zeta):
     if cond > eng.EIG_COND_LIMIT:
         return np.array(lam), None, None, None, cond
     return (np.array(lam), np.column_stack(cols), np.vstack(rows), np.array(weight), cond)
+
+
+def _rank_one_eig(w, zeta, b, k):
+    """Eigen-data of ``A_ol + b k^T`` with eigenvalues refined on the secular
+    equation; None when not well conditioned.
+
+    In the open-loop eigenbasis (closed form) ``A_cl = X (Lambda + u v^T) Y``.
+    The eigenvalues mu of ``Lambda + u v^T`` solve
+    ``h(mu) = 1 - sum_i u_i v_i / (mu - lambda_i) = 0``; a few Newton steps on
+    h from the dense eigenvalues remove the eps ||A|| absolute error of a dense
+    solver (which is ~1e-8 rad/s at N = 100, where |lambda| reaches 1e8 rad/s).
+    Eigenvectors are ``(mu - Lambda)^-1 u`` (right) and ``v^T (mu - Lambda)^-1``
+    (left), exact for the refined roots.
+    """
+    lam0, X0, Y0, _, _ = _open_loop_eig(w, zeta)
+    if X0 is None:
+        return None
+    cplx = lam0.imag > 0
+    lam = np.concatenate([lam0, np.conj(lam0[cplx])])
+    X = np.hstack([X0, np.conj(X0[:, cplx])])
+    Y = np.vstack([Y0, np.conj(Y0[cplx])])
+    u = Y @ b
+    v = k @ X
+    uv = u * v
+    mu = np.linalg.eigvals(np.diag(lam) + np.outer(u, v))
+    for _ in range(3):                                   # Newton on h(mu)
+        d = mu[:, None] - lam[None, :]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            hval = 1.0 - np.sum(uv[None, :] / d, axis=1)
+            dh = np.sum(uv[None, :] / (d * d), axis=1)
+            step = hval / dh
+        ok = np.isfinite(step) & (np.abs(step) < 1e-6 * np.maximum(np.abs(mu), 1.0))
+        mu = np.where(ok, mu - step, mu)
+    d = mu[:, None] - lam[None, :]
+    if np.any(np.abs(d) == 0):
+        return None
+    R = (u[None, :] / d).T                               # columns (mu_j - Lambda)^-1 u
+    L = v[None, :] / d                                   # rows v^T (mu_j - Lambda)^-1
+    nrm = np.einsum("ji,ij->j", L, R)                    # l_j r_j = h'(mu_j)
+    if np.any(nrm == 0) or not np.all(np.isfinite(nrm)):
+        return None
+    L = L / nrm[:, None]
+    # condition of the eigenbasis (unit columns), as for the dense route
+    cn = np.linalg.norm(R, axis=0)
+    cond = float(np.linalg.norm(R / cn, 1) * np.linalg.norm(L * cn[:, None], 1))
+    if not np.isfinite(cond) or cond > eng.EIG_COND_LIMIT:
+        return None
+    # keep one eigenvalue of each conjugate pair (and the real ones)
+    tol = 1e-12 * np.maximum(np.abs(mu), 1.0)
+    real = np.abs(mu.imag) <= tol
+    upper = mu.imag > tol
+    if 2 * int(np.sum(upper)) + int(np.sum(real)) != mu.size:
+        return None
+    keep = real | upper
+    Xc = X @ R[:, keep]
+    Yc = L[keep] @ Y
+    mu_k = np.where(real[keep], mu[keep].real + 0j, mu[keep])
+    weight = np.where(upper[keep], 2.0, 1.0)
+    return mu_k, Xc, Yc, weight, cond
 
 
 def _growth(lam, dt=None):
@@ -616,16 +675,21 @@ def _finish(t, traj, method, stable, growth, diverged, loop, ic, src, meta):
 def _solve_continuous(sys, loop, t, h, sigma, seed, limit):
     K = t.size
     p = sys.p if (loop.ctrl is not None and sigma > 0) else 0
-    Acl, Be, maps, Sq, Sqd, nc = _close_continuous(sys, loop.ctrl, p)
+    Acl, Be, maps, Sq, Sqd, nc, (Bfb, Kfb) = _close_continuous(sys, loop.ctrl, p)
     E = sys.W
     foh = sys.w_foh
     if p:
         E = np.hstack([E, _noise(K, p, sigma, seed)])
         foh = np.concatenate([foh, np.zeros(p, bool)])
+    eig = None
     if loop.ctrl is None and sys.nx == 2 * sys.m:
         eig = _open_loop_eig(sys.w, sys.zeta)   # closed form per mode (block-diagonal)
         label = "closed form per mode"
-    else:
+    elif nc == 0 and sys.nx == 2 * sys.m:
+        # static SISO feedback: A_cl = A + b k^T, a rank-one update of the modal plant
+        eig = _rank_one_eig(sys.w, sys.zeta, Bfb[:, 0], Kfb[0])
+        label = "rank-one update of the modal plant, secular-equation refined"
+    if eig is None or eig[1] is None:
         eig = eng.eigen_split(Acl)
         label = "eigen-decomposition of the closed loop"
     lam = eig[0]
