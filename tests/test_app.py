@@ -229,7 +229,7 @@ def test_document_updates_and_shows_errors():
     assert "damping.beta must be a finite number &gt;= 0 s" in app.error.text
     assert app.updates == before                     # last good plots kept
     app.w_beta.value = 4.11e-5
-    assert app.error.text == "" and app.updates == before + 1
+    assert "error-msg" not in app.error.text and app.updates == before + 1
     app._download("toml")
     assert app.holder.tags[1] == "beamavc-study.toml"
     assert tomllib.loads(app.holder.tags[3])["model"]["n_elements"] == 8

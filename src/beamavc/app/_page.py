@@ -113,6 +113,9 @@ requestAnimationFrame(() => requestAnimationFrame(() => {
 }));
 """
 
+_HINT = ("Type a T_D past the critical value, or step the slider with the arrow keys · "
+         "hover the plots for values · a saved study reopens with beamavc app --config FILE")
+
 _DOWNLOAD_JS = """
 const [nonce, name, mime, text] = cb_obj.tags;
 if (!name) return;
@@ -441,8 +444,8 @@ class _App:
             if result.notes:
                 self._message("note-msg", "#6b4e00", "#fff4d6",
                               "Note: " + " · ".join(result.notes))
-            elif self.error.text:
-                self.error.text = ""
+            else:
+                self._message("hint-msg", "#4a5560", "#f3f5f7", _HINT)
             self._show(study, result)
             self.updates += 1
             ms = (time.perf_counter() - t0) * 1e3
