@@ -244,7 +244,7 @@ def test_fundamental_against_high_precision_reference(N):
     ref = math.sqrt(float(lumped_fundamental_mp(N)))
     for method in ("dense", "sparse"):
         w = LumpedBeam(n_elements=N).modes(3, method=method).omega[0]
-        assert abs(w - ref) / ref < 1e-11, (method, w, ref)
+        assert abs(w - ref) / ref < 1e-13, (method, w, ref)
 
 
 def test_fundamental_to_1e9_at_N_10000():

@@ -307,8 +307,10 @@ class LumpedBeam:
         count : int, optional
             Number of lowest modes; default all N.
         method : {'auto', 'dense', 'sparse'}
-            'dense' computes all modes from the SVD of D L^-T (M = L L^T):
-            every eigenvalue to relative accuracy ~ eps N^2. 'sparse' computes
+            'dense' computes all modes from the SVD of D L^-T (M = L L^T)
+            (relative accuracy ~ eps N^2), the lower half of the spectrum
+            refined by Rayleigh quotients with the exact flexibility (~ eps).
+            'sparse' computes
             the lowest ``count`` by Lanczos (ARPACK) in shift-invert mode about
             0 with the exact flexibility operator: O(N) per iteration and the
             lowest modes to ~ eps. 'auto' picks 'sparse' when a few modes of a
@@ -350,6 +352,15 @@ class LumpedBeam:
                            check_finite=False)
         lam = self._stiffness_scale * s ** 2
         V = sla.solve_triangular(L.T, Wt.T, lower=False)       # v = L^-T w
+        # The singular values carry an absolute error ~ eps s_max, i.e. a relative
+        # error ~ eps N^2 in the lowest modes. Their Rayleigh quotients with the exact
+        # flexibility, 1/lambda = v^T M K^-1 M v / v^T M v, are accurate to ~ eps
+        # (the quotient's error is quadratic in the eigenvector's); use them for the
+        # lower part of the spectrum, where K^-1 M v does not cancel.
+        MV = self.mass_matrix @ V
+        rq = np.einsum("ij,ij->j", V, MV) / np.einsum("ij,ij->j", MV, self.flexibility(MV))
+        low = lam < np.sqrt(lam.min() * lam.max())
+        lam = np.where(low, rq, lam)
         return finalise_modes(lam, V, self.mass_matrix, self.tip_dof)
 
     def _sparse_modes(self, count: int) -> Modes:
