@@ -33,22 +33,22 @@ def _describe(value: object) -> str:
     return f"{value!r}"
 
 
-def _as_real(name: str, value: object) -> float:
+def _as_real(name: str, value: object, expected: str = "a real number") -> float:
     if isinstance(value, bool) or not isinstance(value, numbers.Real):
         try:
             import numpy as np
 
             if isinstance(value, np.ndarray) and value.shape == ():
-                return _as_real(name, value.item())
+                return _as_real(name, value.item(), expected)
         except ImportError:  # pragma: no cover - numpy is a core dependency
             pass
-        raise ValueError(f"{name} must be a real number, got {_describe(value)}")
+        raise ValueError(f"{name} must be {expected}, got {_describe(value)}")
     return float(value)
 
 
 def check_finite(name: str, value: object) -> float:
     """Return ``value`` as float; raise if it is not a finite real number."""
-    x = _as_real(name, value)
+    x = _as_real(name, value, "a finite number")
     if not math.isfinite(x):
         raise ValueError(f"{name} must be a finite number, got {_describe(value)}")
     return x
@@ -56,19 +56,19 @@ def check_finite(name: str, value: object) -> float:
 
 def check_positive(name: str, value: object, unit: str = "") -> float:
     """Return ``value`` as float; raise unless finite and > 0."""
-    x = _as_real(name, value)
+    expected = f"a finite number > 0{' ' + unit if unit else ''}"
+    x = _as_real(name, value, expected)
     if not (math.isfinite(x) and x > 0):
-        u = f" {unit}" if unit else ""
-        raise ValueError(f"{name} must be a finite number > 0{u}, got {_describe(value)}")
+        raise ValueError(f"{name} must be {expected}, got {_describe(value)}")
     return x
 
 
 def check_nonnegative(name: str, value: object, unit: str = "") -> float:
     """Return ``value`` as float; raise unless finite and >= 0."""
-    x = _as_real(name, value)
+    expected = f"a finite number >= 0{' ' + unit if unit else ''}"
+    x = _as_real(name, value, expected)
     if not (math.isfinite(x) and x >= 0):
-        u = f" {unit}" if unit else ""
-        raise ValueError(f"{name} must be a finite number >= 0{u}, got {_describe(value)}")
+        raise ValueError(f"{name} must be {expected}, got {_describe(value)}")
     return x
 
 
