@@ -64,6 +64,35 @@ def discretise(A, Bz, Bf, h):
     return Phi, Gz, Ef - Ev, Ev
 
 
+def hold_weights(lam, h):
+    """Exact ZOH / FOH input weights of the scalar mode x' = lambda x + u.
+
+    ``phi1 = int_0^h e^{lambda s} ds = (e^{lambda h} - 1) / lambda`` and
+    ``phi2 = int_0^h e^{lambda (h - s)} s / h ds = (e^{lambda h} - 1 - lambda h) /
+    (lambda^2 h)``, so that over one step
+    ``x+ = e^{lambda h} x + phi1 u_zoh + (phi1 - phi2) u_k + phi2 u_{k+1}``
+    (FOH). Power series for |lambda h| < 0.5 (no cancellation), expm1 beyond.
+    """
+    x = np.asarray(lam, dtype=complex) * h
+    small = np.abs(x) < 0.5
+    xs = np.where(small, x, 0.0)
+    # series: e1 = sum x^k/(k+1)!, e2 = sum x^k/(k+2)!
+    e1 = np.zeros_like(x)
+    e2 = np.zeros_like(x)
+    term1 = np.ones_like(x)          # x^k / (k+1)!
+    term2 = 0.5 * np.ones_like(x)    # x^k / (k+2)!
+    for k in range(20):
+        e1 = e1 + term1
+        e2 = e2 + term2
+        term1 = term1 * xs / (k + 2)
+        term2 = term2 * xs / (k + 3)
+    xb = np.where(small, 1.0, x)
+    em1 = np.expm1(xb)
+    e1 = np.where(small, e1, em1 / xb)
+    e2 = np.where(small, e2, (em1 - xb) / (xb * xb))
+    return h * e1, h * e2
+
+
 def augmented_generator(A, Bz, Bf):
     """F of the augmented state ``a = [x; uz; uf; v]`` (uf' = v, v = slope)."""
     n, mz, mf = A.shape[0], Bz.shape[1], Bf.shape[1]
@@ -222,8 +251,10 @@ def propagate(Phi, x0, inputs, jumps, n_samples, eig=None):
     Phi : ndarray (n, n) or None
         Needed for the stepping method only.
     x0 : ndarray (n,)
-    inputs : list of (U, G)
-        ``U`` (K-1, m) input samples and ``G`` (n, m) their matrix.
+    inputs : list of (U, G) or (U, G, scale)
+        ``U`` (K-1, m) input samples and ``G`` (n, m) their matrix; on the
+        modal path an optional ``scale`` (r,) multiplies each eigen-component
+        (the exact hold weights of :func:`hold_weights`, with G = B).
     jumps : dict
         ``{k: dx}`` state jumps (impulses) added to ``x_k`` (k >= 1; a jump
         at k = 0 must be added to ``x0``).
@@ -238,7 +269,8 @@ def propagate(Phi, x0, inputs, jumps, n_samples, eig=None):
     Trajectory
     """
     K = int(n_samples)
-    inputs = [(U[:K - 1], G) for U, G in inputs if U.shape[1] and np.any(U[:K - 1])]
+    inputs = [(U[:K - 1], G, *rest) for U, G, *rest in inputs
+              if U.shape[1] and np.any(U[:K - 1])]
     jumps = {k: dx for k, dx in jumps.items() if 0 < k < K}
     if eig is not None:
         z, X, Y, weight = eig
@@ -249,8 +281,11 @@ def propagate(Phi, x0, inputs, jumps, n_samples, eig=None):
 
         E = np.zeros((z.size, K), complex)
         E[:, 0] = c
-        for U, G in inputs:                       # project the inputs first (r x m)
-            E[:, 1:] += np.einsum("ra,ka->rk", Y @ G, U)
+        for U, G, *scale in inputs:               # project the inputs first (r x m)
+            YG = Y @ G
+            if scale and scale[0] is not None:
+                YG = YG * scale[0][:, None]
+            E[:, 1:] += np.einsum("ra,ka->rk", YG, U)
         for k, dx in jumps.items():
             E[:, k] += Y @ dx
         xi = np.empty_like(E)
@@ -260,7 +295,7 @@ def propagate(Phi, x0, inputs, jumps, n_samples, eig=None):
     x = np.empty((K, x0.size))
     x[0] = x0
     forcing = np.zeros((K - 1, x0.size))
-    for U, G in inputs:
+    for U, G, *_ in inputs:
         forcing += U @ G.T
     for k, dx in jumps.items():
         forcing[k - 1] += dx

@@ -637,14 +637,20 @@ def _run_linear(A, Be, foh, E, x0, h, K, jumps, monitor, limit, growth, eig=None
     forced = bool(jumps) or (E.shape[1] > 0 and bool(np.any(E[:K_run])))
     inputs = []
     Phi = None
-    if forced or X is None:
-        zoh = ~foh
+    zoh = ~foh
+    if forced and 0 in jumps:
+        x0 = x0 + jumps[0]
+    if X is not None:
+        if forced:   # exact hold weights per eigenvalue (closed form, no expm)
+            phi1, phi2 = eng.hold_weights(lam, h)
+            Ez, Ef = E[:K_run, zoh], E[:K_run, foh]
+            inputs = [(Ez[:-1], Be[:, zoh], phi1), (Ef[:-1], Be[:, foh], phi1 - phi2),
+                      (Ef[1:], Be[:, foh], phi2)]
+    else:
         Phi, Gz, Gf0, Gf1 = eng.discretise(A, Be[:, zoh], Be[:, foh], h)
         if forced:
             Ez, Ef = E[:K_run, zoh], E[:K_run, foh]
             inputs = [(Ez[:-1], Gz), (Ef[:-1], Gf0), (Ef[1:], Gf1)]
-            if 0 in jumps:
-                x0 = x0 + jumps[0]
     if X is not None:
         traj = eng.propagate(None, x0, inputs, jumps, K_run, eig=(np.exp(lam * h), X, Y, weight))
         method = f"modal ({label}, eigenvector condition {cond:.2g})"
