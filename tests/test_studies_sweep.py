@@ -72,7 +72,7 @@ def test_spec_points_and_draws(modes_file):
 
 def test_modes_outputs_match_direct_models(modes_file):
     s = load_sweep(modes_file)
-    res = run_sweep(s, workers=1)
+    res = run_sweep(s, workers=0)
     assert res.failed == 0 and len(res.rows) == 12
     for r in res.rows[::5]:
         beam = Beam(youngs_modulus=r["beam.youngs_modulus"], density=r["beam.density"])
@@ -86,7 +86,7 @@ def test_modes_outputs_match_direct_models(modes_file):
 
 def test_stability_matches_closed_loop_eigenvalues(stability_file):
     pytest.importorskip("beamavc.control")
-    res = run_sweep(load_sweep(stability_file), workers=1)
+    res = run_sweep(load_sweep(stability_file), workers=0)
     model = LumpedBeam()
     for r in res.rows:
         P = plant(model, r["loop.actuator"], 5, "velocity", form="physical")
@@ -100,7 +100,7 @@ def test_stability_matches_closed_loop_eigenvalues(stability_file):
 
 def test_parallel_equals_serial_and_resume(tmp_path, modes_file):
     s = load_sweep(modes_file)
-    serial = run_sweep(s, workers=1)
+    serial = run_sweep(s, workers=0)
     out = tmp_path / "out.csv"
     par = run_sweep(s, out, workers=2, chunk_size=2)
     assert par.workers == 2
@@ -116,17 +116,17 @@ def test_parallel_equals_serial_and_resume(tmp_path, modes_file):
     assert sorted(int(r["point"]) for r in rows) == list(range(12))
     np.testing.assert_allclose([float(r["f1_hz"]) for r in sorted(rows, key=lambda r: int(
         r["point"]))], [r["f1_hz"] for r in serial.rows], rtol=1e-15)
-    assert run_sweep(s, out, workers=1).computed == 0      # all done: nothing to compute
+    assert run_sweep(s, out, workers=0).computed == 0      # all done: nothing to compute
     other = sweep_from_dict({"sweep": {"study": "modes", "grid": {"model.n_elements": [2]}}})
     with pytest.raises(ValueError, match="different sweep"):
         run_sweep(other, out)
-    assert run_sweep(s, out, workers=1, restart=True).computed == 12
+    assert run_sweep(s, out, workers=0, restart=True).computed == 12
 
 
 def test_bad_points_are_recorded_not_fatal():
     s = sweep_from_dict({"sweep": {"study": "modes", "samples": 40, "seed": 1,
                                    "random": {"beam.density": {"mean": 100.0, "std": 200.0}}}})
-    res = run_sweep(s, workers=1)
+    res = run_sweep(s, workers=0)
     bad = [r for r in res.rows if r["status"] != "ok"]
     assert bad and all("beam.density" in r["status"] for r in bad)
     assert all(r["f1_hz"] is None for r in bad) and res.failed == len(bad) < 40
@@ -160,11 +160,11 @@ def test_cli(tmp_path, stability_file, capsys):
     pytest.importorskip("beamavc.control")
     out, png = tmp_path / "r.csv", tmp_path / "r.png"
     assert main(["sweep", str(stability_file), "--csv", str(out), "--plot", str(png),
-                 "-j", "1", "--quiet"]) == 0
+                 "-j", "0", "--quiet"]) == 0
     text = capsys.readouterr().out
     assert "20 points (0 resumed, 20 computed" in text and "min_damping" in text
     assert png.stat().st_size > 1000
-    assert main(["sweep", str(stability_file), "--csv", str(out), "--json", "-j", "1"]) == 0
+    assert main(["sweep", str(stability_file), "--csv", str(out), "--json", "-j", "0"]) == 0
     cap = capsys.readouterr()
     assert '"computed": 0' in cap.out and "20/20 points" in cap.err
     bad = tmp_path / "bad.toml"
@@ -179,7 +179,7 @@ def test_cli(tmp_path, stability_file, capsys):
 def test_parquet(tmp_path, modes_file):
     pq = pytest.importorskip("pyarrow.parquet")
     s = load_sweep(modes_file)
-    res = run_sweep(s, workers=1)
+    res = run_sweep(s, workers=0)
     path = write_parquet(res.rows, tmp_path / "r.parquet", columns=s.columns)
     table = pq.read_table(path)
     assert table.column_names == list(s.columns) and table.num_rows == 12
@@ -189,7 +189,7 @@ def test_parquet(tmp_path, modes_file):
 def test_dask_local_cluster(tmp_path, modes_file):
     distributed = pytest.importorskip("distributed")
     s = load_sweep(modes_file)
-    serial = run_sweep(s, workers=1)
+    serial = run_sweep(s, workers=0)
     with distributed.LocalCluster(n_workers=1, threads_per_worker=2, processes=False,
                                   dashboard_address=None) as cluster:
         with distributed.Client(cluster) as client:

@@ -17,7 +17,8 @@ def register(sub) -> None:
                    help="study file with a [sweep] table (study, grid, random, samples, seed)")
     r = p.add_argument_group("execution")
     r.add_argument("--workers", "-j", type=int, default=None, metavar="N",
-                   help="local worker processes (default: every core; 1 = serial)")
+                   help="local worker processes (default: every core; 0 = serially in "
+                        "this process)")
     r.add_argument("--scheduler", default=None, metavar="ADDRESS",
                    help="run on a Dask cluster, e.g. tcp://host:8786 (needs beamavc[dask])")
     r.add_argument("--chunk-size", type=int, default=None, metavar="K",
@@ -79,7 +80,7 @@ def run(args) -> int:
 
     spec = load_sweep(args.study)
     if args.workers is not None:
-        check_int("--workers", args.workers, 1)
+        check_int("--workers", args.workers, 0)
     if args.chunk_size is not None:
         check_int("--chunk-size", args.chunk_size, 1)
     if args.parquet:
@@ -114,9 +115,11 @@ def run(args) -> int:
         print_json(result.as_dict())
         return 0
     resumed = spec.n_points - result.computed
+    where = (f"on {result.workers} worker{'s' if result.workers != 1 else ''}"
+             if result.workers else "in this process")
     print(f"Sweep {spec.sweep_id}: study '{spec.study}', {spec.n_points} points ({resumed} "
-          f"resumed, {result.computed} computed in {result.elapsed:.2f} s on {result.workers} "
-          f"worker{'s' if result.workers != 1 else ''}), {result.failed} failed")
+          f"resumed, {result.computed} computed in {result.elapsed:.2f} s {where}), "
+          f"{result.failed} failed")
     rows = []
     for name in spec.outputs:
         v = result.column(name)

@@ -26,8 +26,8 @@ so a rerun regenerates the same points). Results are tidy: one row per point
 with its swept parameters, the study's outputs and a ``status`` ('ok' or the
 one-line error of that point). :func:`run_sweep` appends rows to the CSV
 file as chunks finish, and a rerun on the same file skips finished points
-(resume). Execution: serial (``workers=1``), a local process pool
-(``concurrent.futures``; default: every core) or a Dask cluster
+(resume). Execution: a local process pool (``concurrent.futures``; default: every
+core; ``workers=0``: serially in this process) or a Dask cluster
 (``scheduler="tcp://host:8786"`` or a ``distributed.Client``).
 """
 
@@ -571,7 +571,7 @@ class SweepResult:
     elapsed : float
         Wall time of this run [s].
     workers : int
-        Parallel workers used (1 = serial).
+        Worker processes used (0 = serially in this process).
     """
 
     sweep: Sweep
@@ -661,8 +661,10 @@ def run_sweep(sweep: Sweep, output: str | os.PathLike | None = None, workers: in
         finished). If it exists and holds this sweep, finished points are
         skipped (resume); ``restart=True`` starts it over.
     workers : int, optional
-        Local processes (default: every core; 1 = serial, in this process).
-        Workers are fresh interpreters with one BLAS thread each.
+        Local worker processes (default: every core). Workers are fresh
+        interpreters with one BLAS thread each (a multi-threaded BLAS on these
+        small matrices can be 25x slower on a busy machine); 0 runs the points
+        serially in this process instead.
     scheduler : str or distributed.Client, optional
         Run on a Dask cluster instead: a scheduler address
         (``"tcp://host:8786"``) or a client (needs ``beamavc[dask]``).
@@ -686,7 +688,7 @@ def run_sweep(sweep: Sweep, output: str | os.PathLike | None = None, workers: in
     pending = [i for i in range(sweep.n_points) if i not in done]
     if workers is None:
         workers = os.cpu_count() or 1
-    workers = check_int("workers", workers, 1)
+    workers = check_int("workers", workers, 0)
     if chunk_size is None:
         chunk_size = max(1, min(1000, math.ceil(len(pending) / (16 * max(workers, 1)))))
     chunk_size = check_int("chunk_size", chunk_size, 1)
@@ -723,8 +725,8 @@ def run_sweep(sweep: Sweep, output: str | os.PathLike | None = None, workers: in
             progress(n_done, total, 0.0)
         if scheduler is not None:
             used = _run_dask(scheduler, spec, chunks, finish)
-        elif workers == 1 or len(chunks) <= 1:
-            used = 1
+        elif workers == 0 or not chunks:
+            used = 0
             for ch in chunks:
                 finish(_run_chunk(spec, ch))
         else:
@@ -756,6 +758,11 @@ def _run_dask(scheduler, spec: dict, chunks: list, finish) -> int:
     own = not isinstance(scheduler, Client)
     client = Client(scheduler, timeout="10s") if own else scheduler
     try:
+        try:
+            client.wait_for_workers(1, timeout=60)
+        except TimeoutError:
+            raise ValueError(f"the Dask cluster {client.scheduler.address} has no workers "
+                             "(none joined within 60 s)") from None
         n = max(1, len(client.scheduler_info().get("workers", {})))
         futures = client.map(_run_chunk, [spec] * len(chunks), chunks, pure=False)
         for fut in as_completed(futures):
