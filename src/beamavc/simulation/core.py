@@ -541,15 +541,17 @@ def _open_loop_eig(w, zeta):
             cols.append(col)
             rows.append(row)
             weight.append(wt)
-        l1, l2 = pairs[0][0], pairs[0][1]
-        conds.append(np.linalg.cond(np.array([[1.0, 1.0], [l1 / wn, l2 / wn]])))
-    cond = float(max(conds))
+        conds.append((pairs[0][0] / wn, pairs[0][1] / wn))
+    blocks = np.ones((m, 2, 2), complex)
+    blocks[:, 1, 0] = [a for a, _ in conds]
+    blocks[:, 1, 1] = [b for _, b in conds]
+    cond = float(np.max(np.linalg.cond(blocks)))
     if cond > eng.EIG_COND_LIMIT:
         return np.array(lam), None, None, None, cond
     return (np.array(lam), np.column_stack(cols), np.vstack(rows), np.array(weight), cond)
 
 
-def _rank_one_eig(w, zeta, b, k):
+def _rank_one_eig(w, zeta, b, k, guess=None):
     """Eigen-data of ``A_ol + b k^T`` with eigenvalues refined on the secular
     equation; None when not well conditioned.
 
@@ -571,7 +573,9 @@ def _rank_one_eig(w, zeta, b, k):
     u = Y @ b
     v = k @ X
     uv = u * v
-    mu = np.linalg.eigvals(np.diag(lam) + np.outer(u, v))
+    # starting values: a dense solver (the real closed-loop matrix when given)
+    mu = np.linalg.eigvals(np.diag(lam) + np.outer(u, v)) if guess is None else \
+        np.linalg.eigvals(guess).astype(complex)
     for _ in range(3):                                   # Newton on h(mu)
         d = mu[:, None] - lam[None, :]
         with np.errstate(divide="ignore", invalid="ignore"):
@@ -693,7 +697,7 @@ def _solve_continuous(sys, loop, t, h, sigma, seed, limit):
         label = "closed form per mode"
     elif nc == 0 and sys.nx == 2 * sys.m:
         # static SISO feedback: A_cl = A + b k^T, a rank-one update of the modal plant
-        eig = _rank_one_eig(sys.w, sys.zeta, Bfb[:, 0], Kfb[0])
+        eig = _rank_one_eig(sys.w, sys.zeta, Bfb[:, 0], Kfb[0], guess=Acl)
         label = "rank-one update of the modal plant, secular-equation refined"
     if eig is None or eig[1] is None:
         eig = eng.eigen_split(Acl)
