@@ -116,6 +116,10 @@ def compute(args) -> tuple[object, dict]:
     args.quantity = check_choice("--quantity", args.quantity, QUANTITIES)
     args.method = check_choice("--method", args.method, METHODS)
     f = frequencies_hz(args, model)
+    if hasattr(model, "mass_model") and model.mass_model in ("uniform", "concentrated"):
+        from ..guards import check_frequency_range
+
+        check_frequency_range(model, float(np.max(f)))
     resp = frequency_response(model, 2 * math.pi * np.asarray(f), actuator=args.actuator,
                               sensor=args.sensor, quantity=args.quantity, method=args.method,
                               n_modes=args.modes, residual=args.residual)

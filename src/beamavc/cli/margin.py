@@ -89,7 +89,11 @@ def compute(model, args) -> dict:
 def run(args) -> int:
     check_outputs(args, "csv")
     model = model_from_args(args)
-    data = compute(model, args)
+    data = compute(model, args)          # validates the loop options first
+    if args.sample_time is not None:
+        from ..guards import check_sample_time
+
+        check_sample_time(args.sample_time, model.modes())
     header = ["mode", "open_hz", "open_damping", "closed_hz", "closed_damping",
               "added_damping"]
     rows = [[r[h] for h in header] for r in data["modes"]]
