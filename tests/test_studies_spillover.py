@@ -93,3 +93,12 @@ def test_unstable_gain_is_reported():
 def test_position_mismatch_is_refused():
     with pytest.raises(ValueError, match="tolerance"):
         spillover_study(plants={"lumped N=7": LumpedBeam(BEAM, 7)})
+
+
+def test_plots(result, tmp_path):
+    from beamavc.plots import save_figure
+
+    ax = result.plot(fmax_hz=1e4)
+    labels = [t.get_text() for t in ax.get_legend().get_texts()]
+    assert len(labels) == 3 and "critical T_D = 8.11" in labels[0]
+    assert save_figure(ax.figure, tmp_path / "s.svg").stat().st_size > 1000
