@@ -407,7 +407,9 @@ class _App:
         if isinstance(old, int) and isinstance(new, int) and new >= 1:
             self._syncing = True
             try:
-                for w in (self.w_sens, self.w_act):
+                # (an actuator at the tip follows too, unless N was 1 and it is simply
+                # the only node)
+                for w in (self.w_sens, self.w_act) if old > 1 else (self.w_sens,):
                     if w.value == old:
                         w.value = new
             finally:
@@ -516,7 +518,10 @@ class _App:
 
     def _show_bode(self, r, phase: bool) -> None:
         # the phase of (k_P + j w T_D) H does not depend on T_D when k_P = 0: keep it
-        self.src_mag.data = {"f": r.bode_frequency_hz, "mag": r.bode_magnitude_db}
+        if phase:   # (a new grid, or k_P != 0)
+            self.src_mag.data = {"f": r.bode_frequency_hz, "mag": r.bode_magnitude_db}
+        else:       # a gain step moves the magnitude only
+            self.src_mag.data["mag"] = r.bode_magnitude_db
         title = ("Loop gain |T_D L0(jω)| (0 dB and -180°: Nyquist point -1)"
                  if r.gain > 0 else "Loop gain shown for T_D = 1 N s/m (T_D = 0: loop open)")
         if self.f_mag.title.text != title:

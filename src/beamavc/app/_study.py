@@ -221,12 +221,19 @@ class StudyResult:
 
 
 # ---------------------------------------------------------------- library calls
-def structure_key(study) -> tuple:
-    """Everything but the gain T_D (and the study's output switches)."""
+def _key(study, sections) -> tuple:
     d = study.to_dict()
     d["controller"] = {k: v for k, v in d["controller"].items() if k != "gain"}
-    d.pop("output", None)
-    return tuple((s, tuple(sorted(t.items()))) for s, t in sorted(d.items()))
+    return tuple((s, tuple(sorted(d[s].items()))) for s in sections if s in d)
+
+
+_LOOP_SECTIONS = ("beam", "model", "damping", "loop", "controller", "sampling")
+_RELEASE_SECTIONS = ("beam", "model", "damping", "simulation")
+
+
+def structure_key(study) -> tuple:
+    """Everything the gain-independent results depend on (all but T_D and outputs)."""
+    return _key(study, _LOOP_SECTIONS + ("simulation",))
 
 
 def _loop(study, gain: float):
@@ -248,59 +255,70 @@ def _to_s(poles: np.ndarray, sample_time: float | None) -> np.ndarray:
         return np.log(poles) / sample_time
 
 
-#: gain-independent results of the last few structural configurations
+#: gain-independent results of the last few configurations
 _CACHE: OrderedDict = OrderedDict()
-_CACHE_SIZE = 8
+_CACHE_SIZE = 16
 
 
-def _structure(study) -> dict:
-    key = structure_key(study)
+def _cached(kind: str, key: tuple, make):
+    key = (kind, key)
     if key in _CACHE:
         _CACHE.move_to_end(key)
         return _CACHE[key]
-    result = _CACHE[key] = _compute_structure(study)
+    result = _CACHE[key] = make()
     while len(_CACHE) > _CACHE_SIZE:
         _CACHE.popitem(last=False)
     return result
 
 
-def _compute_structure(study) -> dict:
+def _structure(study) -> dict:
+    loop = _cached("loop", _key(study, _LOOP_SECTIONS), lambda: _loop_part(study))
+    release = _cached("release", _key(study, _RELEASE_SECTIONS), lambda: _release_part(study))
+    return {**loop, **release}
+
+
+def _loop_part(study) -> dict:
+    """Root locus, critical gain, unit-gain loop response, mode shapes."""
     from ..continuum import mode_shape, natural_frequencies_hz
     from ..control import root_locus
     from ..frf import frequency_grid
-    from ..simulation import participation, release_state, simulate
 
     model = study.model
     modes = model.modes()
     ts = study.sampling.sample_time
     unit = _loop(study, 1.0)
-    # root locus over T_D (adaptive, tracked) with the critical gain of two methods
-    locus = root_locus(unit)
+    # root locus over T_D (adaptive, tracked) with the critical gain of two methods;
+    # fewer gains for large models (each is a full eigen-solution)
+    small = model.n_dof <= 50
+    locus = root_locus(unit, n_points=60 if small else 25, max_points=300 if small else 80)
     # loop response at T_D = 1 on a grid that resolves every resonance (Nyquist-limited)
     w = modes.omega
     wmax = w[-1] * 3.0 if ts is None else min(w[-1] * 3.0, 0.999 * math.pi / ts)
     grid = frequency_grid(w[0] / 10.0, wmax, N_FREQUENCIES, model=model)
     f_hz = grid / (2 * math.pi)
-    L1 = unit.loop_response(f_hz)
-    # release test (eq. 26): initial state, its modal participation (eq. 27), open loop
-    ic = release_state(model, study.simulation.tip_force)
-    sim = {"duration": study.simulation.duration,
-           "sample_rate": study.simulation.sample_rate, "initial": ic}
-    release_open = simulate(model, **sim)
     n_show = min(N_SHAPES, modes.count)
     V = modes.shapes[:, :n_show]
-    x_nodes = np.concatenate([[0.0], model.node_positions])
-    shapes = np.vstack([np.zeros(n_show), V / np.abs(V).max(axis=0)])
     x_fine = np.linspace(0.0, model.beam.length, 201)
     cont = np.column_stack([mode_shape(model.beam, n + 1, x_fine) for n in range(n_show)])
     return {
-        "locus": locus, "f_hz": f_hz, "L1": L1, "ic": ic, "sim": sim,
-        "release_open": release_open,
-        "participation": participation(model, ic.displacement),
+        "locus": locus, "f_hz": f_hz, "L1": unit.loop_response(f_hz),
         "continuum_hz": natural_frequencies_hz(model.beam, modes.count),
-        "x_nodes": x_nodes, "shapes": shapes, "x_fine": x_fine,
-        "shapes_continuum": cont / np.abs(cont).max(axis=0),
+        "x_nodes": np.concatenate([[0.0], model.node_positions]),
+        "shapes": np.vstack([np.zeros(n_show), V / np.abs(V).max(axis=0)]),
+        "x_fine": x_fine, "shapes_continuum": cont / np.abs(cont).max(axis=0),
     }
+
+
+def _release_part(study) -> dict:
+    """Release state (eq. 26), its modal participation (eq. 27), open-loop decay."""
+    from ..simulation import participation, release_state, simulate
+
+    model = study.model
+    ic = release_state(model, study.simulation.tip_force)
+    sim = {"duration": study.simulation.duration,
+           "sample_rate": study.simulation.sample_rate, "initial": ic}
+    return {"sim": sim, "release_open": simulate(model, **sim),
+            "participation": participation(model, ic.displacement)}
 
 
 def compute(study) -> StudyResult:
