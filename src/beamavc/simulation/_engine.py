@@ -215,7 +215,10 @@ class FreeTrajectory(Trajectory):
         # (only the real part is needed: Re(T2 M2) = [T2r, -T2i] . [M2r, M2i])
         M2 = self.T1[:, None, :] * W[None, :, :]                 # (B, p, r)
         M2s = np.concatenate([M2.real, M2.imag], axis=2)
-        Y = np.einsum("bj,apj->bap", self._T2s, M2s)
+        if p <= 2:   # single-threaded einsum: predictable on a busy machine
+            Y = np.einsum("bj,apj->bap", self._T2s, M2s)
+        else:        # many outputs: one real matrix product
+            Y = self._T2s @ M2s.reshape(self.B * p, -1).T
         return Y.reshape(self.nb * self.B, p)[:self.n_samples]
 
 
@@ -232,7 +235,9 @@ class ModalTrajectory(Trajectory):
         C = np.atleast_2d(np.asarray(C, dtype=float))
         W = (C @ self.X) * self.weight[None, :]                  # (p, r)
         Ws = np.concatenate([W.real, -W.imag], axis=1)
-        return np.einsum("pj,jk->kp", Ws, self.xs)
+        if Ws.shape[0] <= 2:
+            return np.einsum("pj,jk->kp", Ws, self.xs)
+        return (Ws @ self.xs).T
 
 
 class Truncated(Trajectory):

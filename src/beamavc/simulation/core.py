@@ -450,7 +450,7 @@ class _LinearSource:
                 out[name] = np.zeros(K)
                 continue
             Wq = eng.interval_quadratic(F, Q, h)
-            inc = np.einsum("ij,jk,ik->i", a, Wq, a)
+            inc = np.einsum("ij,ij->i", a @ Wq, a)
             out[name] = np.concatenate([[0.0], np.cumsum(inc)])
         if self.jumps:  # impulses: the kinetic-energy jump is work of the disturbance
             qd = Z @ self.Sqd.T
