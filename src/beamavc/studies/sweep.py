@@ -423,6 +423,24 @@ def _model(spec: dict, values: Mapping):
     return model
 
 
+_LOOP_CACHE: dict = {}
+
+
+def _loop(model, kp: float, common: dict):
+    """Loop at unit gain, cached: points that differ only in the gain share its kernel."""
+    key = (id(model), kp, tuple(sorted(common.items())))
+    loop = _LOOP_CACHE.get(key)
+    if loop is None or loop.model is not model:
+        from ..control import FeedbackLoop, PDController, VelocityFeedback
+
+        ctrl = PDController(kp, 1.0) if kp else VelocityFeedback(1.0)
+        loop = FeedbackLoop(model, ctrl, **common)
+        if len(_LOOP_CACHE) > 512:
+            _LOOP_CACHE.clear()
+        _LOOP_CACHE[key] = loop
+    return loop
+
+
 def evaluate_point(spec: dict, overrides: Mapping) -> dict:
     """The study's outputs at one point (``spec`` = :meth:`Sweep.to_dict`).
 
@@ -459,11 +477,8 @@ def evaluate_point(spec: dict, overrides: Mapping) -> dict:
         return {"critical_gain": math.inf if r.gain is None else float(r.gain),
                 "crossover_hz": None if r.crossover_hz is None else float(r.crossover_hz),
                 "unstable_mode": None if r.unstable_mode is None else int(r.unstable_mode)}
-    from ..control import FeedbackLoop, PDController, VelocityFeedback
-
     kp, td = g("controller.kp"), g("controller.gain")
-    ctrl = PDController(kp, td) if kp else VelocityFeedback(td)
-    a = FeedbackLoop(model, ctrl, **common).analysis()
+    a = _loop(model, kp, common).with_gain(td).analysis()
     first = a.modes[0]
     return {"stable": bool(a.stable), "growth_rate": float(a.growth_rate),
             "min_damping": float(min(r.closed_damping for r in a.modes)),
