@@ -212,3 +212,15 @@ def test_positions_map_to_nodes_for_both_models():
             node_at(FEBeam(BEAM, 10), bad)
     with pytest.raises(ValueError, match="tolerance"):
         node_at(LumpedBeam(BEAM, 5), 0.13, tolerance=1e-3)
+
+
+@settings(max_examples=30, deadline=None)
+@given(n=st.integers(1, 60), fe=st.booleans(), frac=st.floats(0.0, 1.0))
+def test_node_at_round_trips_and_is_nearest(n, fe, frac):
+    model = FEBeam(BEAM, n) if fe else LumpedBeam(BEAM, n)
+    node = 1 + int(frac * (n - 1))
+    assert node_at(model, position_of(model, node)) == node
+    x = max(frac * BEAM.length, 1e-6)
+    k = node_at(model, x)
+    d = np.abs(model.node_positions - x)
+    assert d[k - 1] <= d.min() + 1e-12

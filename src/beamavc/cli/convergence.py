@@ -75,10 +75,12 @@ def run(args) -> int:
     orows = []
     for m in sorted({1, result.n_modes}):
         for o in result.orders(m):
-            orows.append([o["variant"], str(m), o["reference"], f"{o['order']:.2f}",
-                          f"{o['order_vs_euler_bernoulli']:.2f}",
+            fitted = o["fit_to"] > 0
+            orows.append([o["variant"], str(m), o["reference"],
+                          f"{o['order']:.2f}" if fitted else "-",
+                          f"{o['order_vs_euler_bernoulli']:.2f}" if fitted else "-",
                           f"{o['plateau_vs_euler_bernoulli']:+.3e}",
-                          f"{o['fit_from']}-{o['fit_to']}"])
+                          f"{o['fit_from']}-{o['fit_to']}" if fitted else "(round-off)"])
     print(format_table(["variant", "mode", "limit", "p vs limit", "p vs EB",
                         "limit - EB", "fit N"], orows))
     return 0
