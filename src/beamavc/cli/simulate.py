@@ -197,6 +197,10 @@ def run(args) -> int:
 
     check_outputs(args, "csv", "plot")
     model, results, data = compute(args)
+    if getattr(args, "sample_time", None) is not None:
+        from ..guards import check_sample_time
+
+        check_sample_time(args.sample_time, model.modes())
     if args.csv:
         from .._io import write_text
 
