@@ -146,13 +146,14 @@ class FEBeam:
 
     def __post_init__(self) -> None:
         if not isinstance(self.beam, Beam):
-            raise ValueError(f"beam must be a Beam, got {type(self.beam).__name__}")
+            # boundary errors are ValueError everywhere (the CLI turns them into exit 2)
+            raise ValueError(f"beam must be a Beam, got {type(self.beam).__name__}")  # noqa: TRY004
         object.__setattr__(self, "n_elements", check_int("n_elements", self.n_elements, 1))
         object.__setattr__(self, "mass_model",
                            check_choice("mass_model", self.mass_model, FE_MASS_MODELS))
         if not isinstance(self.damping, (RayleighDamping, ModalDamping)):
-            raise ValueError("damping must be a RayleighDamping or ModalDamping, got "
-                             f"{type(self.damping).__name__}")
+            raise ValueError("damping must be a RayleighDamping or ModalDamping, "  # noqa: TRY004
+                             f"got {type(self.damping).__name__}")
 
     # ------------------------------------------------------------------ sizes
     @property
