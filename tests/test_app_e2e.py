@@ -198,6 +198,21 @@ def test_bad_input_shows_message_and_recovers(page):
     assert page.text("#state") == "STABLE"
 
 
+def test_mode_shapes_animate_in_the_browser_and_pause_at_full_amplitude(page):
+    tip = ("(() => { const d = Bokeh.documents[0].get_model_by_name('shape1')"
+           ".data_source.data; return [d['y1'][d['y1'].length - 1], d['v1'][d['v1'].length - 1]]; })()")
+    seen = set()
+    for _ in range(6):
+        seen.add(round(page.page.evaluate(tip)[0], 6))
+        time.sleep(0.12)
+    assert len(seen) > 2                                   # it moves
+    page.page.locator(".bx-animate button").click()
+    page.page.wait_for_function(f"(() => {{ const [y, v] = {tip}; return y === v; }})()",
+                                timeout=5000)
+    y, v = page.page.evaluate(tip)
+    assert y == v == pytest.approx(1.0)                    # mode 1, tip, full amplitude
+
+
 def test_downloads_study_and_curves(page):
     with page.page.expect_download() as dl:
         page.page.locator(".bx-download_toml button").click()
@@ -212,7 +227,7 @@ def test_downloads_study_and_curves(page):
     assert len(lines) > 1000
 
 
-def test_update_latency(page, tmp_path):
+def test_update_latency(page, tmp_path, record_property):
     """Slider key press -> server -> repainted plots, N = 5 and N = 50 (target < 200 ms)."""
     report = {}
     for n in (5, 50):
@@ -223,6 +238,7 @@ def test_update_latency(page, tmp_path):
         samples = [page.slider_step("ArrowRight" if i % 2 else "ArrowLeft") for i in range(12)]
         report[f"N={n}"] = {"median_ms": statistics.median(samples), "max_ms": max(samples),
                             "samples_ms": samples}
+    record_property("app_latency", json.dumps(report))
     path = tmp_path / "app_latency.json"
     path.write_text(json.dumps(report, indent=2))
     print("\napp update latency:", json.dumps({k: {"median_ms": round(v["median_ms"], 1),
