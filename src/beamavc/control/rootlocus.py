@@ -45,10 +45,14 @@ class RootLocus:
 
     @property
     def s_poles(self) -> np.ndarray:
-        """Poles as s [rad/s] (ln(z) / Ts for a sampled loop)."""
+        """Poles as s [rad/s] (ln(z) / Ts for a sampled loop; a delay pole z = 0 maps to
+        Re(s) = -inf)."""
         if self.sample_time is None:
             return self.poles
-        return np.log(self.poles.astype(complex)) / self.sample_time
+        z = self.poles.astype(complex)
+        zero = z == 0
+        s = np.log(np.where(zero, 1.0, z)) / self.sample_time
+        return np.where(zero, complex(-np.inf, 0.0), s)
 
     @property
     def damping(self) -> np.ndarray:
