@@ -75,5 +75,6 @@ nav:
   - API reference:
       - api/index.md
   - CLI reference: cli.md
+  - Interactive explorer: app.md
   - Benchmarks: benchmarks.md
   - Reproduction notes: reproduction-notes.md
