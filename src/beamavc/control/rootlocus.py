@@ -59,7 +59,8 @@ class RootLocus:
         """Damping ratio -Re(s)/|s| of every pole [-]."""
         s = self.s_poles
         with np.errstate(invalid="ignore", divide="ignore"):
-            return np.where(np.abs(s) > 0, -s.real / np.abs(s), 0.0)
+            zeta = np.where(np.abs(s) > 0, -s.real / np.abs(s), 0.0)
+        return np.where(np.isinf(s.real), 1.0, zeta)      # delay poles z = 0: s = -inf
 
     def to_dict(self) -> dict:
         s = self.s_poles
