@@ -2,7 +2,7 @@
 
 sweep_throughput: a 10,000-point T_D x Ts stability sweep of the paper's loop
 (N = 5, actuator 1, tip velocity sensor, 100 gains x 100 sampling periods) on
-2 local worker processes (ours, including the workers' start-up) vs the same
+2 local worker processes (ours, including the workers' start-up; best of 2) vs the same
 points in a serial loop in one process with one BLAS thread (peer: the
 same conditions a worker has; ratio = speed-up). A serial loop in this very
 process is timed too (``serial_in_process_s``): with a multi-threaded BLAS on a
@@ -69,14 +69,17 @@ print(json.dumps({{"elapsed": time.perf_counter() - t, "failed": r.failed}}))
 def sweep_throughput(quick: bool = False) -> Result:
     ng, np_ = (30, 30) if quick else (N_GAINS, N_PERIODS)
     spec = _sweep(ng, np_)
-    t = time.perf_counter()
-    par = run_sweep(spec, workers=2)
-    ours_s = time.perf_counter() - t
     env = dict(os.environ, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1", MKL_NUM_THREADS="1")
     here = os.path.dirname(os.path.abspath(__file__))
-    out = subprocess.run([sys.executable, "-c", _SERIAL.format(here=here, ng=ng, np_=np_)],
-                         capture_output=True, text=True, env=env, check=True)
-    serial = json.loads(out.stdout.strip().splitlines()[-1])
+    ours_s, serial = math.inf, {"elapsed": math.inf, "failed": 0}
+    for _ in range(2):  # best of 2, alternating: the 2 cores are shared with other work
+        t = time.perf_counter()
+        par = run_sweep(spec, workers=2)
+        ours_s = min(ours_s, time.perf_counter() - t)
+        out = subprocess.run([sys.executable, "-c", _SERIAL.format(here=here, ng=ng, np_=np_)],
+                             capture_output=True, text=True, env=env, check=True)
+        one = json.loads(out.stdout.strip().splitlines()[-1])
+        serial = one if one["elapsed"] < serial["elapsed"] else serial
     t = time.perf_counter()
     run_sweep(_sweep(max(ng // 10, 2), np_), workers=0)   # a tenth, in this process
     in_process = (time.perf_counter() - t) * spec.n_points / (max(ng // 10, 2) * np_)
