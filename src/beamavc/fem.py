@@ -56,15 +56,12 @@ import numpy as np
 from ._validation import check_choice, check_int, check_node, check_positive
 from .beam import Beam
 from .damping import PAPER_DAMPING, ModalDamping, RayleighDamping
-from .modal import Modes, finalise_modes
+from .modal import Modes, finalise_modes, solve_modes
 
 __all__ = ["FE_MASS_MODELS", "FEBeam", "element_mass", "element_stiffness"]
 
 FE_MASS_MODELS = ("consistent", "lumped")
-EIGEN_METHODS = ("auto", "dense", "sparse")
 STANDARD_GRAVITY = 9.80665  # [m/s^2]
-#: above this number of dofs ``modes(count=k)`` uses the sparse shift-invert solver
-_DENSE_LIMIT = 400
 _G = (0.5 - 0.5 / math.sqrt(3.0), 0.5 + 0.5 / math.sqrt(3.0))  # Gauss points on [0, 1]
 
 
@@ -147,12 +144,12 @@ class FEBeam:
     def __post_init__(self) -> None:
         if not isinstance(self.beam, Beam):
             # boundary errors are ValueError everywhere (the CLI turns them into exit 2)
-            raise ValueError(f"beam must be a Beam, got {type(self.beam).__name__}")  # noqa: TRY004
+            raise ValueError(f"beam must be a Beam, got {type(self.beam).__name__}")
         object.__setattr__(self, "n_elements", check_int("n_elements", self.n_elements, 1))
         object.__setattr__(self, "mass_model",
                            check_choice("mass_model", self.mass_model, FE_MASS_MODELS))
         if not isinstance(self.damping, (RayleighDamping, ModalDamping)):
-            raise ValueError("damping must be a RayleighDamping or ModalDamping, "  # noqa: TRY004
+            raise ValueError("damping must be a RayleighDamping or ModalDamping, "
                              f"got {type(self.damping).__name__}")
 
     # ------------------------------------------------------------------ sizes
@@ -338,25 +335,7 @@ class FEBeam:
             Sorted ascending; ``shapes`` (2N, k) hold w and theta rows, the
             tip deflection is positive in every mode.
         """
-        n = self.n_dof
-        count = n if count is None else check_int("count", count, 1, n)
-        method = check_choice("method", method, EIGEN_METHODS)
-        if method == "auto":
-            method = "sparse" if (n > _DENSE_LIMIT and count < n // 2) else "dense"
-        if method == "sparse" and count >= n - 1:
-            raise ValueError(f"count must be < {n - 1} for method 'sparse' "
-                             f"(2N = {n}), got {count}; use method 'dense'")
-        cache = self.__dict__.setdefault("_modes_cache", {})
-        key = (method, count)
-        if key not in cache:
-            if method == "dense":
-                full = cache.get(("dense", n))
-                if full is None:
-                    full = cache[("dense", n)] = self._dense_modes()
-                cache[key] = full if count == n else full[:count]
-            else:
-                cache[key] = self._sparse_modes(count)
-        return cache[key]
+        return solve_modes(self, count, method)
 
     def _dense_modes(self) -> Modes:
         import scipy.linalg as sla

@@ -58,15 +58,12 @@ import numpy as np
 from ._validation import check_choice, check_int, check_node, check_positive
 from .beam import Beam
 from .damping import PAPER_DAMPING, ModalDamping, RayleighDamping
-from .modal import Modes, finalise_modes
+from .modal import Modes, finalise_modes, solve_modes
 
 __all__ = ["LumpedBeam", "MASS_MODELS", "stiffness_factor", "STANDARD_GRAVITY"]
 
 MASS_MODELS = ("uniform", "concentrated")
-EIGEN_METHODS = ("auto", "dense", "sparse")
 STANDARD_GRAVITY = 9.80665  # [m/s^2]
-#: above this size ``modes(count=k)`` uses the sparse shift-invert solver
-_DENSE_LIMIT = 400
 
 
 def stiffness_factor(n_elements: int) -> float:
@@ -321,25 +318,7 @@ class LumpedBeam:
         Modes
             Sorted ascending; the tip displacement is positive in every mode.
         """
-        N = self.n_dof
-        count = N if count is None else check_int("count", count, 1, N)
-        method = check_choice("method", method, EIGEN_METHODS)
-        if method == "auto":
-            method = "sparse" if (N > _DENSE_LIMIT and count < N // 2) else "dense"
-        if method == "sparse" and count >= N - 1:
-            raise ValueError(f"count must be < {N - 1} for method 'sparse' "
-                             f"(N = {N}), got {count}; use method 'dense'")
-        cache = self.__dict__.setdefault("_modes_cache", {})
-        key = (method, count)
-        if key not in cache:
-            if method == "dense":
-                full = cache.get(("dense", N))
-                if full is None:
-                    full = cache[("dense", N)] = self._dense_modes()
-                cache[key] = full if count == N else full[:count]
-            else:
-                cache[key] = self._sparse_modes(count)
-        return cache[key]
+        return solve_modes(self, count, method)
 
     def _dense_modes(self) -> Modes:
         import scipy.linalg as sla

@@ -13,7 +13,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["Modes", "finalise_modes", "participation_factors"]
+__all__ = ["Modes", "finalise_modes", "participation_factors", "solve_modes", "EIGEN_METHODS"]
+
+EIGEN_METHODS = ("auto", "dense", "sparse")
+#: above this many degrees of freedom ``modes(count=k)`` uses the sparse solver
+DENSE_LIMIT = 400
 
 
 def _readonly(a: np.ndarray) -> np.ndarray:
@@ -106,6 +110,38 @@ def finalise_modes(eigenvalues: np.ndarray, vectors: np.ndarray, mass, tip_dof: 
     V *= np.where(ref < 0, -1.0, 1.0)
     lam = np.maximum(lam, 0.0)
     return Modes(_readonly(np.sqrt(lam)), _readonly(V), int(tip_dof))
+
+
+def solve_modes(model, count: int | None, method: str) -> Modes:
+    """Validate ``count``/``method``, pick the solver and cache its result on ``model``.
+
+    ``model`` provides ``n_dof``, ``_dense_modes()`` (all modes) and
+    ``_sparse_modes(count)`` (the lowest ``count``). 'auto' chooses 'sparse'
+    when fewer than half the modes of a model with more than
+    :data:`DENSE_LIMIT` degrees of freedom are asked for. Results are cached
+    in the (frozen) model's ``__dict__``; a dense solve serves every count.
+    """
+    from ._validation import check_choice, check_int
+
+    n = model.n_dof
+    count = n if count is None else check_int("count", count, 1, n)
+    method = check_choice("method", method, EIGEN_METHODS)
+    if method == "auto":
+        method = "sparse" if (n > DENSE_LIMIT and count < n // 2) else "dense"
+    if method == "sparse" and count >= n - 1:
+        raise ValueError(f"count must be < {n - 1} for method 'sparse' ({n} degrees of "
+                         f"freedom), got {count}; use method 'dense'")
+    cache = model.__dict__.setdefault("_modes_cache", {})
+    key = (method, count)
+    if key not in cache:
+        if method == "dense":
+            full = cache.get(("dense", n))
+            if full is None:
+                full = cache[("dense", n)] = model._dense_modes()
+            cache[key] = full if count == n else full[:count]
+        else:
+            cache[key] = model._sparse_modes(count)
+    return cache[key]
 
 
 def participation_factors(modes: Modes, mass, displacement: np.ndarray) -> np.ndarray:
