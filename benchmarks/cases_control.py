@@ -4,7 +4,8 @@ ours: ``beamavc.control.critical_gain`` on a freshly built model (its modal
 solution included): frequency-response phase crossings + eigenvalue
 confirmation. peer: plain bisection on the largest real part of the
 closed-loop eigenvalues ``A - T_D B C`` (``eigenvalue_critical_gain``, 61
-geometric gains then bisection to 1e-12, 1e-10 for N = 200 in --quick), on the same plant. Errors: ours vs
+geometric gains then bisection to 1e-12, 1e-10 for N = 200 in --quick), on the same plant.
+Errors: ours vs
 the bisection, and the bisection vs our independent frequency-method value.
 
 Extra keys record python-control's ``stability_margins`` on the exported
@@ -37,7 +38,7 @@ def _control_margin(model, n):
             warnings.simplefilter("ignore")
             gm = float(control.stability_margins(sys)[0])
         err = None
-    except Exception as exc:  # noqa: BLE001 - record whatever it raises
+    except Exception as exc:
         gm, err = None, f"{type(exc).__name__}: {exc}"[:120]
     return {"control_margins_gain": gm, "control_margins_s": time.perf_counter() - t,
             "control_margins_error": err}

@@ -7,13 +7,12 @@ import sys
 from pathlib import Path
 
 import numpy as np
-
 from _harness import Result, best_time, case
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
-from reference import lumped_fundamental_mp  # noqa: E402
+from reference import lumped_fundamental_mp
 
-from beamavc import LumpedBeam  # noqa: E402
+from beamavc import LumpedBeam
 
 
 def _fundamental_reference(N: int) -> float:

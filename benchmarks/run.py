@@ -45,7 +45,7 @@ def main(argv: list[str] | None = None) -> int:
     args = p.parse_args(argv)
     _load_cases()
     if args.list:
-        for name, (fn, quick) in CASES.items():
+        for name, (_fn, quick) in CASES.items():
             print(f"{name}{'  (quick)' if quick else ''}")
         return 0
     names = args.case or [n for n, (_, quick) in CASES.items() if quick or not args.quick]

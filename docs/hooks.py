@@ -89,7 +89,7 @@ def tutorial_markdown(path: Path, run: bool = True) -> str:
                 if run:
                     buf = io.StringIO()
                     with contextlib.redirect_stdout(buf):
-                        exec(compile(code, str(path), "exec"), namespace)  # noqa: S102
+                        exec(compile(code, str(path), "exec"), namespace)
                     if buf.getvalue().strip():
                         out += ["```text", buf.getvalue().rstrip(), "```", ""]
     return "\n".join(out)
@@ -185,7 +185,7 @@ def _mathml(tex: str, display: bool) -> str:
 
     try:
         return convert(tex.strip(), display="block" if display else "inline")
-    except Exception:  # noqa: BLE001 - not TeX after all (a price, a variable): keep it
+    except Exception:
         return f"$${tex}$$" if display else f"${tex}$"
 
 

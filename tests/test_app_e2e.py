@@ -200,7 +200,8 @@ def test_bad_input_shows_message_and_recovers(page):
 
 def test_mode_shapes_animate_in_the_browser_and_pause_at_full_amplitude(page):
     tip = ("(() => { const d = Bokeh.documents[0].get_model_by_name('shape1')"
-           ".data_source.data; return [d['y1'][d['y1'].length - 1], d['v1'][d['v1'].length - 1]]; })()")
+           ".data_source.data; "
+           "return [d['y1'][d['y1'].length - 1], d['v1'][d['v1'].length - 1]]; })()")
     seen = set()
     for _ in range(6):
         seen.add(round(page.page.evaluate(tip)[0], 6))

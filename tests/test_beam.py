@@ -12,7 +12,8 @@ def test_paper_specimen_defaults():
         (0.5, 0.04, 0.005, 2.14e11, 7850.0)
     assert b.second_moment_of_area == pytest.approx(0.04 * 0.005 ** 3 / 12)
     assert b.mass == pytest.approx(7850 * 0.04 * 0.005 * 0.5)
-    assert b.tip_deflection(10.0) == pytest.approx(10 * 0.5 ** 3 / (3 * 2.14e11 * b.second_moment_of_area))
+    EI = 2.14e11 * b.second_moment_of_area
+    assert b.tip_deflection(10.0) == pytest.approx(10 * 0.5 ** 3 / (3 * EI))
 
 
 @pytest.mark.parametrize("name", ["length", "width", "thickness", "youngs_modulus", "density"])

@@ -4,9 +4,9 @@ import sys
 
 import pytest
 
+from beamavc import Beam
 from beamavc.cli import main
 from beamavc.continuum import natural_frequencies_hz
-from beamavc import Beam
 
 
 def test_modes_table(capsys):

@@ -10,8 +10,12 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from beamavc import Beam
-from beamavc.continuum import (clamped_free_eigenvalues, mode_shape, natural_frequencies_hz,
-                               static_deflection)
+from beamavc.continuum import (
+    clamped_free_eigenvalues,
+    mode_shape,
+    natural_frequencies_hz,
+    static_deflection,
+)
 
 SPECIMEN = Beam()
 
@@ -61,7 +65,7 @@ def test_mode_shapes_mass_normalised_orthogonal_and_solve_the_ode(n):
     # boundary conditions: w(0) = w'(0) = 0, w''(L) = w'''(L) = 0 (finite differences)
     lam = clamped_free_eigenvalues(n)[-1]
     h = L * 1e-4 / n
-    phi = lambda x: mode_shape(SPECIMEN, n, np.asarray(x))  # noqa: E731
+    phi = lambda x: mode_shape(SPECIMEN, n, np.asarray(x))
     scale = np.abs(phi(np.linspace(0, L, 2001))).max()
     assert abs(phi(0.0)) < 1e-10 * scale
     assert abs(phi(h) - phi(0.0)) / h < 1e-3 * scale * lam / L
@@ -77,7 +81,7 @@ def test_static_deflection_closed_form(x, P):
     y = static_deflection(SPECIMEN, P, x)
     # integrate the moment P (L - s) twice, independently
     from scipy.integrate import quad
-    slope = lambda s: quad(lambda t: P * (L - t) / EI, 0, s)[0]  # noqa: E731
+    slope = lambda s: quad(lambda t: P * (L - t) / EI, 0, s)[0]
     assert y == pytest.approx(quad(slope, 0, x)[0], rel=1e-8, abs=1e-15)
     assert static_deflection(SPECIMEN, P, L) == pytest.approx(SPECIMEN.tip_deflection(P))
 

@@ -257,7 +257,7 @@ def test_frequency_grid_resolves_peaks():
         assert inside >= 10
     # the peak level is sampled to 0.1 % (true peak from a very fine local search)
     r = frequency_response(model, grid, quantity="velocity")
-    for (fp, mp_), w, z in zip(r.peaks(), wn, zn):
+    for (_fp, mp_), w, z in zip(r.peaks(), wn, zn):
         fine = np.linspace(w * (1 - 3 * z), w * (1 + 3 * z), 20001)
         true = np.abs(frequency_response(model, fine, quantity="velocity").response).max()
         assert mp_ == pytest.approx(true, rel=1e-3)

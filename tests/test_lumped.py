@@ -8,11 +8,10 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from reference import lumped_fundamental_mp
 
 from beamavc import Beam, LumpedBeam, stiffness_factor
 from beamavc.continuum import natural_frequencies_hz
-
-from reference import lumped_fundamental_mp
 
 SPECIMEN = Beam()
 

@@ -83,7 +83,6 @@ if TYPE_CHECKING:  # pragma: no cover
     from . import continuum  # noqa: F401
     from .beam import PAPER_SPECIMEN, Beam, SlendernessWarning  # noqa: F401
     from .damping import NO_DAMPING, PAPER_DAMPING, ModalDamping, RayleighDamping  # noqa: F401
-    from .frf import (FrequencyResponse, frequency_grid, frequency_response,  # noqa: F401
-                      receptance_matrix)
+    from .frf import FrequencyResponse, frequency_grid, frequency_response, receptance_matrix  # noqa: F401
     from .lumped import LumpedBeam, stiffness_factor  # noqa: F401
     from .modal import Modes, participation_factors  # noqa: F401

@@ -479,13 +479,13 @@ def validate_values(data: Mapping) -> dict[str, object]:
     """
     if not isinstance(data, Mapping):
         # ValueError, not TypeError: one contract for every bad study (CLI exit code 2)
-        raise ValueError(f"a study must be a table of tables, got {_describe(data)}")  # noqa: TRY004
+        raise ValueError(f"a study must be a table of tables, got {_describe(data)}")
     values: dict[str, object] = {}
     for section, table in data.items():
         if section not in SECTIONS:
             raise _unknown(f"table [{section}]", str(section), SECTIONS)
         if not isinstance(table, Mapping):
-            raise ValueError(f"{section} must be a table ([{section}] with keys), "  # noqa: TRY004
+            raise ValueError(f"{section} must be a table ([{section}] with keys), "
                              f"got {_describe(table)}")
         for name, value in table.items():
             path = f"{section}.{name}"

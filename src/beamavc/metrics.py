@@ -11,7 +11,8 @@ Definitions
   of the largest excursion) against the peak number; least squares over the
   peaks above ``floor`` (default 5 %) of the first one, i.e.
   ``ln(x_i / x_{i+1})`` averaged. Peaks are refined by a parabola through
-  the three samples around each maximum. Equivalent damping ratio ``zeta = delta / sqrt(4 pi^2 + delta^2)``
+  the three samples around each maximum. Equivalent damping ratio
+  ``zeta = delta / sqrt(4 pi^2 + delta^2)``
   (exact for a single damped mode).
 * **Decay envelope**: ``|y + j H[y]|`` (Hilbert transform) or the linear
   interpolation of the absolute peaks (``method='peaks'``).

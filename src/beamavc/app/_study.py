@@ -130,13 +130,13 @@ def page_values(study) -> dict:
 
     m = study.model
     if not isinstance(m, LumpedBeam):
-        raise ValueError("the explorer shows the lumped model only (model.kind = 'lumped')")  # noqa: TRY004
+        raise ValueError("the explorer shows the lumped model only (model.kind = 'lumped')")
     if m.beam != Beam():
         raise ValueError("the explorer shows the paper's beam only ([beam] at its defaults)")
     if m.stiffness_factor is not None:
         raise ValueError("the explorer uses model.stiffness_factor = 'auto' only")
     if not isinstance(m.damping, RayleighDamping):
-        raise ValueError("the explorer shows Rayleigh damping only (damping.kind = "  # noqa: TRY004
+        raise ValueError("the explorer shows Rayleigh damping only (damping.kind = "
                          "'rayleigh' or 'none')")
     if study.sampling.delay_samples:
         raise ValueError("the explorer has no computation delay (sampling.delay_samples = 0)")

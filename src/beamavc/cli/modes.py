@@ -2,8 +2,15 @@
 
 from __future__ import annotations
 
-from ._options import (add_model_options, add_output_options, check_outputs, csv_text,
-                       format_table, model_from_args, print_json)
+from ._options import (
+    add_model_options,
+    add_output_options,
+    check_outputs,
+    csv_text,
+    format_table,
+    model_from_args,
+    print_json,
+)
 
 
 def register(sub) -> None:

@@ -172,7 +172,7 @@ class LTIController:
 
     def __post_init__(self) -> None:
         if not isinstance(self.system, StateSpace):
-            raise ValueError("system must be a beamavc StateSpace; use "  # noqa: TRY004
+            raise ValueError("system must be a beamavc StateSpace; use "
                              "LTIController.from_tf or .from_state_space")
         if self.system.n_inputs != 1 or self.system.n_outputs != 1 or self.system.is_discrete:
             raise ValueError(f"system must be continuous SISO, got {self.system.n_outputs} "

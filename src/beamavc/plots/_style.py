@@ -35,7 +35,7 @@ def _mpl():
 
 def _interactive() -> bool:
     try:
-        from IPython import get_ipython  # noqa: F401
+        from IPython import get_ipython
 
         return get_ipython() is not None
     except ImportError:

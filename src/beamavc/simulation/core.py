@@ -227,7 +227,7 @@ def simulate(model, duration: float = 1.0, sample_rate: float = 10_000.0, *,
     dists = list(disturbances)
     for d in dists:
         if not isinstance(d, Disturbance):
-            raise ValueError(f"disturbances must be Disturbance objects, got {type(d).__name__}")  # noqa: TRY004
+            raise ValueError(f"disturbances must be Disturbance objects, got {type(d).__name__}")
         d.check(model, T, fs)
     if gravity:
         dists.append(GravityLoad())

@@ -121,7 +121,10 @@ class SpilloverResult:
                 "verdict": self.verdict(), "cases": cases}
 
     def plot(self, ax=None, **kw):
-        """Damping vs frequency of the closed-loop poles (:func:`~beamavc.plots.studies.plot_spillover`)."""
+        """Damping vs frequency of the closed-loop poles.
+
+        See :func:`~beamavc.plots.studies.plot_spillover`.
+        """
         from ..plots.studies import plot_spillover
 
         return plot_spillover(self, ax=ax, **kw)

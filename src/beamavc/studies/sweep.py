@@ -715,7 +715,7 @@ def run_sweep(sweep: Sweep, output: str | os.PathLike | None = None, workers: in
     fh = None
     if path is not None:
         new = restart or not path.exists() or path.stat().st_size == 0
-        fh = open(path, "w" if new else "a", newline="", encoding="utf-8")  # noqa: SIM115
+        fh = open(path, "w" if new else "a", newline="", encoding="utf-8")
         writer = csv.writer(fh, lineterminator="\n")
         if new:
             writer.writerow(columns)
