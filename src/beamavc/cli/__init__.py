@@ -25,14 +25,14 @@ COMMANDS = {
     "reproduce": "reproduce",
     "modes": "modes",
     "frf": "frf",
-    "app": "app",
-    "config": "config",
-    "convergence": "convergence",
-    "placement": "placement",
     "margin": "margin",
     "rlocus": "rlocus",
-    "sweep": "sweep",
     "simulate": "simulate",
+    "convergence": "convergence",
+    "placement": "placement",
+    "sweep": "sweep",
+    "config": "config",
+    "app": "app",
 }
 
 
