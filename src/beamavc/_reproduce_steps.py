@@ -216,14 +216,15 @@ def step_figure_7():
     ax = plot_decay(results, title="Fig. 7: release from a 10 N tip load, N = 5")
     fig = np.atleast_1d(ax)[0].figure
     rows = []
-    for td, r in results.items():
-        s = response_summary(r)
+    for td in FIG7_GAINS:       # metrics from a record long enough to settle at T_D = 0
+        s = response_summary(simulate(model, duration=12.0, sample_rate=2000.0,
+                                      controller=float(td)))
         a = _analysis(model, td) if td > 0 else None
         zeta1 = a.modes[0].closed_damping if a else model.damping_ratios()[0]
         rows.append((td, s["initial_tip_displacement_m"], s["settling_time_s"], zeta1,
                      s["peak_force_N"], s["rms_tip_displacement_m"]))
     t = Table("figure_7", "Fig. 7: release test metrics (settling: |y_N| <= 5 % of |y_N(0)| "
-              "until the end of the 2 s record)",
+              "until the end of a 12 s record)",
               ("gain_N_s_per_m", "initial_tip_displacement_m", "settling_time_s",
                "mode1_damping_ratio", "peak_force_N", "rms_tip_displacement_m"), rows)
     text = (f"Release of the beam bent by a {abs(TIP_FORCE):g} N downward tip force (eq. 26: "
