@@ -119,12 +119,14 @@ def published_values() -> tuple[PublishedValue, ...]:
     return tuple(out)
 
 
+@lru_cache(maxsize=1)
+def _published_by_item() -> dict[str, float]:
+    return {p.item: p.value for p in published_values()}
+
+
 def _published(item: str) -> float | None:
     """The printed value of ``item``, or None if the paper prints none."""
-    for p in published_values():
-        if p.item == item:
-            return p.value
-    return None
+    return _published_by_item().get(item)
 
 
 def paper_model(n_elements: int = PAPER_N, mass_model: str = "uniform", **kw) -> LumpedBeam:
@@ -209,14 +211,14 @@ def _computed_values(extra: dict | None = None) -> tuple[dict, dict]:
     """item -> computed value, and item -> note for the known deviations."""
     values: dict[str, float] = {}
     notes: dict[str, str] = {}
-    for N, eta in zip(table_1().column("n_elements"), table_1().column("stiffness_factor")):
+    t1 = table_1()
+    for N, eta in zip(t1.column("n_elements"), t1.column("stiffness_factor")):
         values[f"table1.eta.N{N}"] = eta
     notes["table1.eta.N100"] = ("eta(100) = 20301/20000 = 1.01505 exactly, a rounding tie; "
                                 "printed 1.0150 (round half to even)")
     t2 = table_2()
     for N, mm, n, f, _ in t2.rows:
-        key = f"table2.N{'inf' if N == 'inf' else N}.{mm}.mode{n}"
-        values[key] = f
+        values[f"table2.N{N}.{mm}.mode{n}"] = f
     lam = eigenvalues_eq14(4)
     for n in range(1, 5):
         values[f"eq14.lambda{n}"] = float(lam[n - 1])
@@ -280,7 +282,7 @@ def compare(extra: dict | None = None) -> list[Comparison]:
     for p in published_values():
         c = values.get(p.item)
         status = _status(p, c)
-        note = notes.get(p.item, "") if status == "deviates" else notes.get(p.item, "")
+        note = notes.get(p.item, "")
         if status == "deviates" and not note:
             note = "no explanation recorded"
         out.append(Comparison(p.item, p.reference, p.value, c, p.unit, status, note))

@@ -30,10 +30,6 @@ figcaption{font-size:.9em;color:#444}
 """
 
 
-def _fmt(v, spec: str = ".6g") -> str:
-    return _cell(v, spec)
-
-
 def render_markdown(sections, comparisons, meta: dict) -> str:
     """The report as GitHub-flavoured Markdown (figures as relative links)."""
     n = len(comparisons)
@@ -56,8 +52,8 @@ def render_markdown(sections, comparisons, meta: dict) -> str:
               "| item | reference | published | computed | unit | status | note |",
               "|---|---|---|---|---|---|---|"]
     for c in comparisons:
-        lines.append(f"| {c.item} | {c.reference} | {_fmt(c.published)} | "
-                     f"{_fmt(c.computed)} | {c.unit} | {c.status} | "
+        lines.append(f"| {c.item} | {c.reference} | {_cell(c.published, ".6g")} | "
+                     f"{_cell(c.computed, ".6g")} | {c.unit} | {c.status} | "
                      f"{c.note.replace('|', '/')} |")
     return "\n".join(lines) + "\n"
 
@@ -69,7 +65,7 @@ def _table_html(t, formats: dict) -> str:
         cells = []
         for c, v in zip(t.columns, r):
             cls = ' class="text"' if isinstance(v, str) else ""
-            cells.append(f"<td{cls}>{html.escape(_fmt(v, formats.get(c, '.6g')))}</td>")
+            cells.append(f"<td{cls}>{html.escape(_cell(v, formats.get(c, '.6g')))}</td>")
         rows.append("<tr>" + "".join(cells) + "</tr>")
     return (f"<table><caption>{html.escape(t.caption)} "
             f"(<code>{html.escape(t.name)}.csv</code>)</caption>"
@@ -101,7 +97,7 @@ def render_html(sections, comparisons, meta: dict, folder: Path) -> str:
     for c in comparisons:
         body.append(f"<tr><td class='text'>{html.escape(c.item)}</td>"
                     f"<td class='text'>{html.escape(c.reference)}</td>"
-                    f"<td>{_fmt(c.published)}</td><td>{_fmt(c.computed)}</td>"
+                    f"<td>{_cell(c.published, ".6g")}</td><td>{_cell(c.computed, ".6g")}</td>"
                     f"<td>{html.escape(c.unit)}</td>"
                     f"<td class='{c.status}'>{c.status}</td>"
                     f"<td class='text'>{html.escape(c.note)}</td></tr>")
