@@ -52,8 +52,8 @@ def render_markdown(sections, comparisons, meta: dict) -> str:
               "| item | reference | published | computed | unit | status | note |",
               "|---|---|---|---|---|---|---|"]
     for c in comparisons:
-        lines.append(f"| {c.item} | {c.reference} | {_cell(c.published, ".6g")} | "
-                     f"{_cell(c.computed, ".6g")} | {c.unit} | {c.status} | "
+        lines.append(f"| {c.item} | {c.reference} | {_cell(c.published, '.6g')} | "
+                     f"{_cell(c.computed, '.6g')} | {c.unit} | {c.status} | "
                      f"{c.note.replace('|', '/')} |")
     return "\n".join(lines) + "\n"
 
@@ -97,7 +97,7 @@ def render_html(sections, comparisons, meta: dict, folder: Path) -> str:
     for c in comparisons:
         body.append(f"<tr><td class='text'>{html.escape(c.item)}</td>"
                     f"<td class='text'>{html.escape(c.reference)}</td>"
-                    f"<td>{_cell(c.published, ".6g")}</td><td>{_cell(c.computed, ".6g")}</td>"
+                    f"<td>{_cell(c.published, '.6g')}</td><td>{_cell(c.computed, '.6g')}</td>"
                     f"<td>{html.escape(c.unit)}</td>"
                     f"<td class='{c.status}'>{c.status}</td>"
                     f"<td class='text'>{html.escape(c.note)}</td></tr>")
