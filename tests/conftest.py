@@ -5,7 +5,7 @@ from pathlib import Path
 os.environ.setdefault("MPLBACKEND", "Agg")
 sys.path.insert(0, str(Path(__file__).parent))
 
-from hypothesis import settings  # noqa: E402
+from hypothesis import settings
 
 # CI runs the property tests on a fixed set of examples (reproducible verdicts);
 # locally hypothesis explores new examples on every run.
