@@ -126,3 +126,50 @@ def test_cli_outputs(tmp_path, capsys):
     assert main(["convergence", "--modes", "2", "--elements-max", "20"]) == 0
     out = capsys.readouterr().out
     assert "Observed orders" in out and "fe-consistent" in out
+
+
+def _rayleigh_det_mp(beam: Beam, w):
+    """Independent oracle: free-end determinant from the transfer matrix expm(A L) of the
+    first-order form of EI W'''' + rho I w^2 W'' - rho S w^2 W = 0, in 80-digit arithmetic."""
+    mpmath = pytest.importorskip("mpmath")
+    with mpmath.workdps(80):
+        EI = mpmath.mpf(beam.flexural_rigidity)
+        rA = mpmath.mpf(beam.mass_per_length)
+        rI = mpmath.mpf(beam.density * beam.second_moment_of_area)
+        w = mpmath.mpf(w)
+        A = mpmath.matrix([[0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1],
+                           [rA * w ** 2 / EI, 0, -rI * w ** 2 / EI, 0]])
+        T = mpmath.expm(A * beam.length)
+        # columns 2, 3: W''(0), W'''(0) free; rows: W''(L) and EI W'''(L) + rI w^2 W'(L)
+        r1 = [T[2, 2], T[2, 3]]
+        r2 = [EI * T[3, j] + rI * w ** 2 * T[1, j] for j in (2, 3)]
+        return r1[0] * r2[1] - r1[1] * r2[0]
+
+
+def test_rayleigh_beam_twelve_modes_against_high_precision_oracle():
+    # the old bracket [0.7 w_k, w_k] held two roots from mode 7 on (scipy sign error)
+    wr = rayleigh_beam_frequencies(BEAM, 12)
+    we = continuum.natural_frequencies(BEAM, 12)
+    assert np.all(wr < we) and np.all(np.diff(wr) > 0)
+    for k, w in enumerate(wr):
+        lo, hi = _rayleigh_det_mp(BEAM, w * (1 - 1e-11)), _rayleigh_det_mp(BEAM, w * (1 + 1e-11))
+        assert lo * hi < 0, f"mode {k + 1}: no oracle root within 1e-11 of {w}"
+    # no root missed: the oracle changes sign exactly 12 times between 0.5 w_1 and w_12
+    grid = np.concatenate([np.linspace(0.5 * we[0], we[0] * (1 + 1e-12), 8)]
+                          + [np.linspace(we[k - 1], we[k], 16)[1:] for k in range(1, 12)])
+    vals = [_rayleigh_det_mp(BEAM, g) for g in grid]
+    assert sum(1 for x, y in zip(vals, vals[1:]) if x * y < 0) == 12
+
+
+def test_rayleigh_beam_mode_count_is_capped_with_one_line_error(capsys):
+    # the specimen (L/h = 100) resolves 29 modes; mode 29 still matches the oracle
+    wr = rayleigh_beam_frequencies(BEAM, 29)
+    w = wr[-1]
+    assert _rayleigh_det_mp(BEAM, w * (1 - 1e-10)) * _rayleigh_det_mp(BEAM, w * (1 + 1e-10)) < 0
+    with pytest.raises(ValueError, match=r"count must be <= 29 for this beam.*got 30$"):
+        rayleigh_beam_frequencies(BEAM, 30)
+    assert main(["convergence", "--modes", "12", "--elements-max", "20", "--points", "3"]) == 0
+    capsys.readouterr()
+    assert main(["convergence", "--modes", "40", "--elements-max", "5", "--points", "2"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--modes must be <= 29 for this beam" in err

@@ -41,8 +41,13 @@ def run(args) -> int:
     check_outputs(args, "csv", "plot")
     check_int("--modes", args.modes, 1, 200)
     check_int("--elements-max", args.elements_max, 1, 100_000)
-    result = convergence_study(beam_from_args(args), n_modes=args.modes,
-                               n_elements=default_grid(args.elements_max, args.points))
+    try:
+        result = convergence_study(beam_from_args(args), n_modes=args.modes,
+                                   n_elements=default_grid(args.elements_max, args.points))
+    except ValueError as exc:  # the Rayleigh reference caps the mode count
+        if str(exc).startswith("count must be <="):
+            raise ValueError(f"--modes{str(exc)[len('count'):]}") from None
+        raise
     header = ["variant", "n_elements", "mode", "frequency_hz", "error_euler_bernoulli",
               "error_rayleigh"]
     if args.csv:

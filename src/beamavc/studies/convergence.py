@@ -79,14 +79,24 @@ def rayleigh_beam_frequencies(beam: Beam, count: int) -> np.ndarray:
     ``EI W'''' + rho I omega^2 W'' - rho S omega^2 W = 0`` with
     W(0) = W'(0) = 0, W''(L) = 0 and ``EI W'''(L) + rho I omega^2 W'(L) = 0``.
     With W = A (cosh a x - cos b x) + B (sinh a x - (a/b) sin b x) the free-end
-    conditions give a 2 x 2 determinant in omega, solved by Brent's method
-    just below each Euler-Bernoulli root.
+    conditions give a 2 x 2 determinant in omega, expanded in closed form
+    (cosh^2 - sinh^2 = 1 used exactly, then divided by cosh aL) so that it
+    keeps its accuracy at every mode. Mode k is found by Brent's method
+    between the midpoint of the Euler-Bernoulli frequencies k-1 and k and the
+    k-th Euler-Bernoulli frequency (rotary inertia only lowers them).
 
     Parameters
     ----------
     beam : Beam
     count : int
         Number of lowest modes.
+
+    Raises
+    ------
+    ValueError
+        If ``count`` exceeds the modes this bracket resolves for ``beam``, i.e.
+        once rotary inertia lowers mode k by more than half the Euler-Bernoulli
+        spacing (about k^3 > 24 L^2 / (pi^2 h^2)).
     """
     from scipy.optimize import brentq
 
@@ -95,22 +105,32 @@ def rayleigh_beam_frequencies(beam: Beam, count: int) -> np.ndarray:
     rI = beam.density * beam.second_moment_of_area
 
     def det(w: float) -> float:
-        D = math.sqrt((rI * w * w) ** 2 + 4 * EI * rA * w * w)
-        a = math.sqrt((D - rI * w * w) / (2 * EI))
-        b = math.sqrt((D + rI * w * w) / (2 * EI))
-        aL, bL = a * L, b * L
-        # every entry divided by cosh(aL) (> 0) to avoid overflow
-        sh = math.tanh(aL)
-        ch = 1.0
-        c, s = math.cos(bL) / math.cosh(aL), math.sin(bL) / math.cosh(aL)
-        r1 = (a * a * ch + b * b * c, a * a * sh + a * b * s)                   # W''(L)
-        r2 = (EI * (a ** 3 * sh - b ** 3 * s) + rI * w * w * (a * sh + b * s),    # shear
-              EI * (a ** 3 * ch + a * b * b * c) + rI * w * w * (a * ch - a * c))
-        return r1[0] * r2[1] - r1[1] * r2[0]
+        m = rI * w * w
+        D = math.sqrt(m * m + 4 * EI * rA * w * w)
+        a = math.sqrt((D - m) / (2 * EI))
+        b = math.sqrt((D + m) / (2 * EI))
+        e = math.exp(-a * L)
+        inv_ch = 2 * e / (1 + e * e)           # 1 / cosh(aL), no overflow
+        th = (1 - e * e) / (1 + e * e)         # tanh(aL)
+        c, s = math.cos(b * L), math.sin(b * L)
+        P = EI * a ** 3 + m * a                # shear row: (P sh + Q s, P ch + R c)
+        Q = -EI * b ** 3 + m * b
+        R = EI * a * b * b - m * a
+        # [(a^2 ch + b^2 c)(P ch + R c) - (a^2 sh + a b s)(P sh + Q s)] / ch
+        return (a * a * P * inv_ch + c * (a * a * R + b * b * P)
+                - th * s * (a * a * Q + a * b * P)
+                + (b * b * R * c * c - a * b * Q * s * s) * inv_ch)
 
+    eb = natural_frequencies(beam, count)
     out = []
-    for w in natural_frequencies(beam, count):
-        out.append(brentq(det, 0.7 * w, w * (1 + 1e-12), xtol=1e-15 * w, rtol=1e-15))
+    for k, w in enumerate(eb):
+        lo = 0.5 * (eb[k - 1] + w) if k else 0.5 * w
+        hi = w * (1 + 1e-12)
+        if det(lo) * det(hi) > 0:
+            raise ValueError(f"count must be <= {k} for this beam (beyond, rotary inertia "
+                             f"lowers mode {k + 1} by more than half the Euler-Bernoulli "
+                             f"spacing), got {count}")
+        out.append(brentq(det, lo, hi, xtol=1e-15 * w, rtol=1e-15))
     return np.array(out)
 
 
@@ -260,12 +280,13 @@ def convergence_study(beam: Beam | None = None, n_modes: int = 5, n_elements=Non
         [check_int("n_elements", n, 1, 200_000) for n in np.atleast_1d(n_elements)])
     names = tuple(VARIANTS) if variants is None else tuple(
         check_choice("variant", v, tuple(VARIANTS)) for v in variants)
+    # the references first: a mode count beyond the Rayleigh reference fails before any model
+    ref = {"euler-bernoulli": natural_frequencies(beam, n_modes),
+           "rayleigh": rayleigh_beam_frequencies(beam, n_modes)}
     omega = {}
     for v in names:
         omega[v] = np.array([_lowest_modes(build_variant(v, beam, int(n)), n_modes)
                              for n in grid])
         omega[v].flags.writeable = False
-    ref = {"euler-bernoulli": natural_frequencies(beam, n_modes),
-           "rayleigh": rayleigh_beam_frequencies(beam, n_modes)}
     return ConvergenceResult(beam, np.asarray(grid), names, omega, ref,
                              check_int("fit_min_elements", fit_min_elements, 1))
