@@ -13,7 +13,7 @@ import math
 import numpy as np
 import pytest
 import scipy.linalg as sla
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
 
@@ -443,6 +443,11 @@ def test_large_model_free_decay_n100():
 @settings(max_examples=25, deadline=None)
 @given(td=st.floats(0.0, 8.0), q=st.integers(1, 5), r=st.integers(1, 5),
        quantity=st.sampled_from(["displacement", "velocity"]))
+# a tiny but nonzero gain moves the poles by less than the dense eigensolver's error:
+# the secular refinement must not form mu - lambda by cancellation (was 6.6e-10 off)
+@example(td=7.489335437002638e-22, q=1, r=1, quantity="velocity")
+@example(td=1e-300, q=1, r=5, quantity="velocity")
+@example(td=2.225073858507203e-309, q=1, r=1, quantity="displacement")
 def test_property_any_loop_agrees_with_expm_and_balances_energy(td, q, r, quantity):
     m = _model()
     res = simulate(m, 0.05, 4e3, controller=_gain(td), actuator=q, sensor=r,
@@ -604,3 +609,25 @@ def test_n100_closed_loop_against_an_extended_precision_modal_reference():
     y0 = abs(r.tip_displacement[0])
     assert abs(r.tip_displacement[500] - ref[0]) < 1e-11 * y0
     assert abs(r.tip_displacement[1000] - ref[1]) < 1e-11 * y0
+
+
+def test_fe_model_outputs_are_node_displacements_not_rotations():
+    """FEBeam has (w, theta) per node: the simulator reports w at nodes 1..N only."""
+    import scipy.linalg as sla
+
+    from beamavc import Beam, FEBeam
+    from beamavc.statespace import plant
+
+    fe = FEBeam(Beam(), n_elements=4)
+    r = simulate(fe, duration=0.02, sample_rate=5000.0)
+    assert r.displacements.shape == (r.n_samples, 4)
+    assert r.csv_header()[1:6] == ["y1_m", "y2_m", "y3_m", "y4_m", "force_N"]
+    assert r.tip_displacement[0] == pytest.approx(-Beam().tip_deflection(10.0), rel=1e-12)
+    # independent: expm of the physical first-order form (eq. 25) of the FE matrices
+    P = plant(fe, 1, 4, "displacement", form="physical")
+    y0 = fe.static_deflection(fe.point_load(4, -10.0))
+    x0 = np.concatenate([y0, np.zeros_like(y0)])
+    for k in (0, 37, 100):
+        t = r.time_s[k]
+        ref = (P.C @ sla.expm(P.A * t) @ x0)[0]
+        assert r.tip_displacement[k] == pytest.approx(ref, abs=1e-9 * abs(y0[fe.tip_dof]))

@@ -133,6 +133,7 @@ def simulate_nonlinear(base, t, loop, act: Actuator, sigma, seed, limit, substep
         raise ValueError("a nonlinear actuator needs a controller (closed loop)")
     ic = base.ic
     m, V, w, zeta = base.m, base.V, base.w, base.zeta
+    Vn = base.Vn                                   # rows of V at the nodes' displacements
     Vq = base.Vq
     Cs, Ds = np.asarray(loop.Cs, float), np.asarray(loop.Ds, float).reshape(-1)
     p = Cs.shape[0]
@@ -308,9 +309,9 @@ def simulate_nonlinear(base, t, loop, act: Actuator, sigma, seed, limit, substep
     q, v = out[:, i_q], out[:, i_v]
     F_nodes_acc = (-w2 * q - two_zw * v + np.outer(F_out, Vq) + W[:n_done] @ VtP.T)
     src = _ArraySource({
-        "displacement": q @ V.T, "velocity": v @ V.T, "acceleration": F_nodes_acc @ V.T,
+        "displacement": q @ Vn.T, "velocity": v @ Vn.T, "acceleration": F_nodes_acc @ Vn.T,
         "force": F_out, "command": Fc_out, "sensor": sig_out[:, 0] if p == 1 else sig_out,
-        "tip_displacement": q @ V[-1], "kinetic": 0.5 * np.sum(v * v, axis=1),
+        "tip_displacement": q @ Vn[-1], "kinetic": 0.5 * np.sum(v * v, axis=1),
         "potential": 0.5 * np.sum(w2 * q * q, axis=1), "dissipated": out[:, i_e.start],
         "supplied": out[:, i_e.start + 1],
         "disturbance_work": out[:, i_e.start + 2] + np.cumsum(impulse_work)[:n_done],

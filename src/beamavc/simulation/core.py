@@ -28,6 +28,7 @@ __all__ = ["MAX_SAMPLES", "simulate"]
 
 #: largest number of output samples per run (memory guard)
 MAX_SAMPLES = 20_000_000
+EPS = float(np.finfo(float).eps)
 
 
 @dataclass
@@ -122,7 +123,8 @@ def _resolve_initial(model, initial) -> InitialCondition:
     else:
         ic = InitialCondition.from_state(initial)
     if ic.displacement.size != model.n_dof:
-        raise ValueError(f"initial state must have {model.n_dof} displacements (one per node), "
+        raise ValueError(f"initial state must have {model.n_dof} displacements (one per degree "
+                         "of freedom), "
                          f"got {ic.displacement.size}")
     return ic
 
@@ -259,6 +261,10 @@ class _PlantSystem:
         zeta = model.damping.ratios(w)
         m = w.size
         self.m, self.V, self.w, self.zeta = m, V, w, zeta
+        # physical outputs are the node displacements (rows of V at the nodes' dofs:
+        # all rows for the lumped model, the w rows for the FE model)
+        Vn = V[[model.dof(n) for n in range(1, model.n_nodes + 1)], :]
+        self.Vn = Vn
         self.tau = float(tau)
         lag = self.tau > 0.0
         nx = 2 * m + (1 if lag else 0)
@@ -323,13 +329,13 @@ class _PlantSystem:
         Cacc = np.zeros((m, nx))
         Cacc[:, :m] = -np.diag(w ** 2)
         Cacc[:, m:2 * m] = -np.diag(2 * zeta * w)
-        Cacc = V @ Cacc + np.outer(V @ Vq, Cf[0])
+        Cacc = Vn @ Cacc + np.outer(Vn @ Vq, Cf[0])
+        nn = Vn.shape[0]
         self.maps = {
-            "displacement": (np.hstack([V, Z((V.shape[0], nx - m))]), Z((V.shape[0], 1)),
-                             Z((V.shape[0], nw))),
-            "velocity": (np.hstack([Z((V.shape[0], m)), V, Z((V.shape[0], nx - 2 * m))]),
-                         Z((V.shape[0], 1)), Z((V.shape[0], nw))),
-            "acceleration": (Cacc, np.outer(V @ Vq, Df[0]), V @ V.T @ P),
+            "displacement": (np.hstack([Vn, Z((nn, nx - m))]), Z((nn, 1)), Z((nn, nw))),
+            "velocity": (np.hstack([Z((nn, m)), Vn, Z((nn, nx - 2 * m))]), Z((nn, 1)),
+                         Z((nn, nw))),
+            "acceleration": (Cacc, np.outer(Vn @ Vq, Df[0]), Vn @ V.T @ P),
             "force": (Cf, Df, Z((1, nw))),
             "command": (Z((1, nx)), np.ones((1, 1)), Z((1, nw))),
             "sensor": (self.Cs, self.Dsu, self.Dsw),
@@ -557,13 +563,19 @@ def _rank_one_eig(w, zeta, b, k, guess=None):
 
     In the open-loop eigenbasis (closed form) ``A_cl = X (Lambda + u v^T) Y``.
     The eigenvalues mu of ``Lambda + u v^T`` solve
-    ``h(mu) = 1 - sum_i u_i v_i / (mu - lambda_i) = 0``; a few Newton steps on
-    h from the dense eigenvalues remove the eps ||A|| absolute error of a dense
-    solver (which is ~1e-8 rad/s at N = 100, where |lambda| reaches 1e8 rad/s).
-    Eigenvectors are ``(mu - Lambda)^-1 u`` (right) and ``v^T (mu - Lambda)^-1``
-    (left), exact for the refined roots.
+    ``h(mu) = 1 - sum_i u_i v_i / (mu - lambda_i) = 0``. Each root is written
+    about its nearest pole, ``mu = lambda_i + delta`` (origin shift, as in
+    LAPACK's dlaed4), and delta is refined by Newton on the pole-free form
+    ``f(delta) = delta (1 - sum_{k != i} u_k v_k / (lambda_i - lambda_k + delta))
+    - u_i v_i``, starting from a dense solver. This removes the eps ||A||
+    absolute error of the dense eigenvalues (~1e-8 rad/s at N = 100, where
+    |lambda| reaches 1e8 rad/s) and, because ``mu - lambda_i = delta`` is
+    never formed by cancellation, stays exact when the feedback moves a pole
+    by less than that error (a tiny gain: delta ~ u_i v_i). Eigenvectors are
+    ``(mu - Lambda)^-1 u`` (right) and ``v^T (mu - Lambda)^-1`` (left), exact
+    for the refined roots.
     """
-    lam0, X0, Y0, _, _ = _open_loop_eig(w, zeta)
+    lam0, X0, Y0, wt0, cond0 = _open_loop_eig(w, zeta)
     if X0 is None:
         return None
     cplx = lam0.imag > 0
@@ -573,23 +585,39 @@ def _rank_one_eig(w, zeta, b, k, guess=None):
     u = Y @ b
     v = k @ X
     uv = u * v
+    # negligible feedback (poles move by < 1e-3 eps |lambda|, eigenvectors tilt by
+    # < 1e-3 eps): the open-loop data are the closed loop's to rounding
+    if np.linalg.norm(u) * np.linalg.norm(v) <= 1e-3 * EPS * float(np.min(np.abs(lam))):
+        return lam0, X0, Y0, wt0, cond0
     # starting values: a dense solver (the real closed-loop matrix when given)
     mu = np.linalg.eigvals(np.diag(lam) + np.outer(u, v)) if guess is None else \
         np.linalg.eigvals(guess).astype(complex)
-    for _ in range(3):                                   # Newton on h(mu)
-        d = mu[:, None] - lam[None, :]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            hval = 1.0 - np.sum(uv[None, :] / d, axis=1)
-            dh = np.sum(uv[None, :] / (d * d), axis=1)
-            step = hval / dh
+    n = lam.size
+    near = np.argmin(np.abs(mu[:, None] - lam[None, :]), axis=1)   # origin of each root
+    own = np.arange(n)[None, :] == near[:, None]
+    gap = lam[near][:, None] - lam[None, :]                       # exact 0 on `own`
+    uv_own = uv[near]
+    uv_other = np.where(own, 0.0, uv[None, :])
+    delta = mu - lam[near]
+    for _ in range(4):                                   # Newton on f(delta)
+        d = np.where(own, 1.0, gap + delta[:, None])
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+            s = np.sum(uv_other / d, axis=1)
+            f = delta * (1.0 - s) - uv_own
+            df = 1.0 - s + delta * np.sum(uv_other / (d * d), axis=1)
+            step = f / df
         ok = np.isfinite(step) & (np.abs(step) < 1e-6 * np.maximum(np.abs(mu), 1.0))
-        mu = np.where(ok, mu - step, mu)
-    d = mu[:, None] - lam[None, :]
+        delta = np.where(ok, delta - step, delta)
+    mu = lam[near] + delta
+    d = gap + delta[:, None]                             # mu_j - lambda_i, no cancellation
     if np.any(np.abs(d) == 0):
         return None
-    R = (u[None, :] / d).T                               # columns (mu_j - Lambda)^-1 u
-    L = v[None, :] / d                                   # rows v^T (mu_j - Lambda)^-1
-    nrm = np.einsum("ji,ij->j", L, R)                    # l_j r_j = h'(mu_j)
+    # columns (mu_j - Lambda)^-1 u and rows v^T (mu_j - Lambda)^-1, each scaled by
+    # min_i |mu_j - lambda_i| (no overflow when a pole barely moves)
+    sc = np.min(np.abs(d), axis=1)[:, None] / d
+    R = (u[None, :] * sc).T
+    L = v[None, :] * sc
+    nrm = np.einsum("ji,ij->j", L, R)                    # l_j r_j (~ h'(mu_j))
     if np.any(nrm == 0) or not np.all(np.isfinite(nrm)):
         return None
     L = L / nrm[:, None]

@@ -60,18 +60,22 @@ class InitialCondition:
 
     Attributes
     ----------
-    displacement : ndarray, shape (N,)
-        y(0) [m], nodes 1..N.
-    velocity : ndarray, shape (N,)
-        y'(0) [m/s].
+    displacement : ndarray, shape (n_dof,)
+        Generalised displacements at t = 0: y_1..y_N [m] for the lumped model;
+        (w, theta) per node for the FE model.
+    velocity : ndarray, shape (n_dof,)
+        Their rates [m/s, rad/s].
     label : str
         A short description (for metadata and plots).
+    tip_dof : int
+        Index of the free-end displacement in ``displacement`` (default: the last).
     """
 
     displacement: np.ndarray
     velocity: np.ndarray
     label: str = "given state"
     details: dict = field(default_factory=dict, repr=False)
+    tip_dof: int = -1
 
     def __post_init__(self) -> None:
         y = np.atleast_1d(np.asarray(self.displacement, dtype=float))
@@ -88,7 +92,7 @@ class InitialCondition:
     @property
     def tip_displacement(self) -> float:
         """y_N(0) [m]."""
-        return float(self.displacement[-1])
+        return float(self.displacement[self.tip_dof])
 
     @classmethod
     def from_state(cls, state, label: str = "given state") -> InitialCondition:
@@ -106,7 +110,7 @@ class InitialCondition:
 def rest_state(model) -> InitialCondition:
     """The beam at rest in its undeformed position."""
     z = np.zeros(model.n_dof)
-    return InitialCondition(z, z, "at rest")
+    return InitialCondition(z, z, "at rest", tip_dof=model.tip_dof)
 
 
 def release_state(model, tip_force: float = TIP_FORCE, node: int | None = None
@@ -133,7 +137,8 @@ def release_state(model, tip_force: float = TIP_FORCE, node: int | None = None
     return InitialCondition(y0, np.zeros_like(y0),
                             f"released from the static deflection under {F:g} N "
                             f"(downward) at node {node}",
-                            {"kind": "release", "force_N": F, "node": int(node)})
+                            {"kind": "release", "force_N": F, "node": int(node)},
+                            tip_dof=model.tip_dof)
 
 
 def mode_state(model, mode: int = 1, tip_displacement: float = -1e-3) -> InitialCondition:
@@ -152,7 +157,8 @@ def mode_state(model, mode: int = 1, tip_displacement: float = -1e-3) -> Initial
     v = modes.shapes[:, n - 1]
     y0 = v * (a / v[model.tip_dof])
     return InitialCondition(y0, np.zeros_like(y0), f"mode {n} with tip displacement {a:g} m",
-                            {"kind": "mode", "mode": n, "tip_displacement_m": a})
+                            {"kind": "mode", "mode": n, "tip_displacement_m": a},
+                            tip_dof=model.tip_dof)
 
 
 def participation_candidates(model, displacement) -> dict[str, np.ndarray]:
