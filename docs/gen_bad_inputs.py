@@ -102,7 +102,10 @@ def api_rows():
 
 
 def study_rows():
-    import tomllib
+    try:
+        import tomllib
+    except ImportError:  # Python 3.10
+        import tomli as tomllib
 
     from beamavc.config import study_from_dict
 

@@ -18,7 +18,11 @@ import sys
 import numpy as np
 import pytest
 import scipy.linalg as sla
-import tomllib
+
+try:
+    import tomllib
+except ImportError:  # Python 3.10
+    import tomli as tomllib
 
 from beamavc import LumpedBeam
 from beamavc.app._export import EXPORTS, export

@@ -22,7 +22,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import tomllib
+
+try:
+    import tomllib
+except ImportError:  # Python 3.10
+    import tomli as tomllib
 
 pytest.importorskip("bokeh")
 sync_api = pytest.importorskip("playwright.sync_api")
