@@ -9,7 +9,11 @@ import sys
 from pathlib import Path
 
 import pytest
-import tomllib
+
+try:
+    import tomllib
+except ImportError:  # Python 3.10
+    import tomli as tomllib
 
 from beamavc import Beam, LumpedBeam, ModalDamping, RayleighDamping
 from beamavc.cli import COMMANDS, build_parser, main
