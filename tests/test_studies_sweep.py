@@ -199,3 +199,64 @@ def test_dask_local_cluster(tmp_path, modes_file):
     assert res.computed == 12 and again.computed == 12
     np.testing.assert_allclose(res.column("f1_hz"), serial.column("f1_hz"), rtol=1e-15)
     np.testing.assert_allclose(again.column("f2_hz"), serial.column("f2_hz"), rtol=1e-15)
+
+
+def test_unrelated_csv_with_torn_last_line_is_left_intact(tmp_path, modes_file):
+    # the torn-line truncation of a resume must only touch this sweep's own file
+    s = load_sweep(modes_file)
+    foreign = tmp_path / "mine.csv"
+    foreign.write_bytes(b"name,value\nalpha,1\nbeta,2")  # no final newline
+    with pytest.raises(ValueError, match="different sweep"):
+        run_sweep(s, foreign, workers=0)
+    assert foreign.read_bytes() == b"name,value\nalpha,1\nbeta,2"
+    # same columns, another sweep's id, torn last line: refused and intact as well
+    out = tmp_path / "other.csv"
+    run_sweep(s, out, workers=0)
+    text = out.read_text().replace(s.sweep_id, "0" * len(s.sweep_id))
+    out.write_text(text[:-10])
+    before = out.read_bytes()
+    with pytest.raises(ValueError, match="different sweep"):
+        run_sweep(s, out, workers=0)
+    assert out.read_bytes() == before
+    binary = tmp_path / "bin.csv"
+    binary.write_bytes(b"\xff\xfe\x00junk\nmore")
+    with pytest.raises(ValueError, match="not a UTF-8 CSV file"):
+        run_sweep(s, binary, workers=0)
+    assert binary.read_bytes() == b"\xff\xfe\x00junk\nmore"
+
+
+@pytest.mark.parametrize("kind", ["folder", "binary", "toml"])
+def test_sweep_file_read_errors_are_one_line(tmp_path, capsys, kind):
+    path = tmp_path / "s.toml"
+    if kind == "folder":
+        path.mkdir()
+        expected = "is a folder"
+    elif kind == "binary":
+        path.write_bytes(b"[sweep]\nstudy = \"\xff\"\n")
+        expected = "not a UTF-8 text file"
+    else:
+        path.write_text("[sweep\n")
+        expected = "invalid TOML"
+    assert main(["sweep", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and expected in err and err.startswith("beamavc sweep: error:")
+
+
+def test_cli_restart_is_its_own_flag(tmp_path, modes_file, capsys):
+    out, png = tmp_path / "r.csv", tmp_path / "r.png"
+    assert main(["sweep", str(modes_file), "--csv", str(out), "-j", "0", "-q"]) == 0
+    assert "(0 resumed, 12 computed" in capsys.readouterr().out
+    png.write_bytes(b"old")
+    # --force allows overwriting --plot but resumes the CSV
+    assert main(["sweep", str(modes_file), "--csv", str(out), "--plot", str(png), "--force",
+                 "--x", "beam.density", "-j", "0", "-q"]) == 0
+    assert "(12 resumed, 0 computed" in capsys.readouterr().out
+    assert png.read_bytes() != b"old"
+    assert main(["sweep", str(modes_file), "--csv", str(out), "--restart", "-j", "0",
+                 "-q"]) == 0
+    assert "(0 resumed, 12 computed" in capsys.readouterr().out
+    with open(out) as fh:
+        assert sorted(int(r["point"]) for r in csv.DictReader(fh)) == list(range(12))
+    with pytest.raises(SystemExit):
+        main(["sweep", "--help"])
+    assert "--restart" in capsys.readouterr().out

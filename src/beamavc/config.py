@@ -591,6 +591,30 @@ def study_from_dict(data: Mapping) -> Study:
     return study_from_values(validate_values(data))
 
 
+def _read_toml(path: str | os.PathLike, what: str = "study file") -> dict:
+    """The TOML table of the file ``path``; every failure is one-line ValueError.
+
+    Shared by every reader of a TOML file (study files, sweep files): a missing
+    file, a folder, an unreadable file, non-UTF-8 bytes and invalid TOML each
+    give one line naming the file.
+    """
+    p = Path(path)
+    try:
+        raw = p.read_bytes()
+    except FileNotFoundError:
+        raise ValueError(f"{what} {str(p)!r} does not exist") from None
+    except IsADirectoryError:
+        raise ValueError(f"{what} {str(p)!r} is a folder, expected a TOML file") from None
+    except OSError as exc:
+        raise ValueError(f"{what} {str(p)!r} cannot be read: {exc.strerror}") from None
+    try:
+        return tomllib.loads(raw.decode("utf-8"))
+    except UnicodeDecodeError:
+        raise ValueError(f"{p}: not a UTF-8 text file") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ValueError(f"{p}: invalid TOML: {str(exc).splitlines()[0]}") from None
+
+
 def read_study_values(path: str | os.PathLike) -> dict[str, object]:
     """Read and validate a study file; return the keys it sets (see :func:`validate_values`).
 
@@ -601,20 +625,7 @@ def read_study_values(path: str | os.PathLike) -> dict[str, object]:
         an invalid key.
     """
     p = Path(path)
-    try:
-        raw = p.read_bytes()
-    except FileNotFoundError:
-        raise ValueError(f"study file {str(p)!r} does not exist") from None
-    except IsADirectoryError:
-        raise ValueError(f"study file {str(p)!r} is a folder, expected a TOML file") from None
-    except OSError as exc:
-        raise ValueError(f"study file {str(p)!r} cannot be read: {exc.strerror}") from None
-    try:
-        data = tomllib.loads(raw.decode("utf-8"))
-    except UnicodeDecodeError:
-        raise ValueError(f"{p}: not a UTF-8 text file") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ValueError(f"{p}: invalid TOML: {str(exc).splitlines()[0]}") from None
+    data = _read_toml(p)
     try:
         return validate_values(data)
     except ValueError as exc:

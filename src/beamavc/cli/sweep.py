@@ -12,7 +12,8 @@ def register(sub) -> None:
                     "random samples described by the [sweep] table of a study file, on the "
                     "local cores or a Dask cluster. With --csv the rows are appended as "
                     "they finish, and rerunning the same command resumes: finished points "
-                    "are skipped (--force starts over).")
+                    "are skipped (--restart starts over; --force only allows overwriting "
+                    "--plot and --parquet).")
     p.add_argument("study", metavar="STUDY.toml",
                    help="study file with a [sweep] table (study, grid, random, samples, seed)")
     r = p.add_argument_group("execution")
@@ -28,7 +29,12 @@ def register(sub) -> None:
     g = next(a for a in p._action_groups if a.title == "output")
     g.add_argument("--csv", metavar="FILE", default=None,
                    help="results file (tidy CSV): rows appended as they finish; an existing "
-                        "file of the same sweep is resumed (--force: start over)")
+                        "file of the same sweep is resumed (--restart: start over)")
+    g.add_argument("--restart", action="store_true",
+                   help="start the --csv results file over instead of resuming it (its "
+                        "finished rows are lost); --force does not do this")
+    force = next(a for a in p._actions if a.dest == "force")
+    force.help = "overwrite existing --plot / --parquet files (the --csv file: --restart)"
     output_option(g, "--parquet", help="also write the results as Parquet (needs pyarrow)")
     g.add_argument("--x", default=None, metavar="COLUMN",
                    help="--plot: parameter on the x axis (default: the first swept one)")
@@ -100,7 +106,7 @@ def run(args) -> int:
                              f"({', '.join(spec.parameters + spec.outputs)}), got {col!r}")
     progress = None if args.quiet else _Progress(sys.stderr)
     result = run_sweep(spec, args.csv, workers=args.workers, scheduler=args.scheduler,
-                       chunk_size=args.chunk_size, restart=args.force, progress=progress)
+                       chunk_size=args.chunk_size, restart=args.restart, progress=progress)
     if args.parquet:
         write_parquet(result.rows, args.parquet, columns=spec.columns)
     if args.plot:

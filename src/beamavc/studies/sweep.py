@@ -38,18 +38,12 @@ import hashlib
 import json
 import math
 import os
-import sys
 import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover - Python 3.10
-    import tomli as tomllib
 
 __all__ = ["STUDIES", "Sweep", "SweepResult", "evaluate_point", "load_sweep", "run_sweep",
            "sweep_from_dict", "write_parquet"]
@@ -388,13 +382,10 @@ def sweep_from_dict(data: Mapping, source: str = "sweep") -> Sweep:
 
 def load_sweep(path: str | os.PathLike) -> Sweep:
     """Read and validate a sweep file (TOML)."""
+    from ..config import _read_toml
+
     p = Path(path)
-    try:
-        data = tomllib.loads(p.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise ValueError(f"sweep file {str(p)!r} does not exist") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ValueError(f"sweep file {str(p)!r} is not valid TOML: {exc}") from None
+    data = _read_toml(p, "sweep file")
     return sweep_from_dict(data, source=f"sweep file {p.name}")
 
 
@@ -505,28 +496,43 @@ def _run_chunk(spec: dict, points: list) -> list[dict]:
 
 # ------------------------------------------------------------------ output files
 def _read_done(path: Path, spec: Sweep) -> tuple[list[dict], set[int]]:
-    """Rows already in ``path`` (same sweep); truncates a torn last line."""
+    """Rows already in ``path`` (same sweep); truncates a torn last line.
+
+    The file is checked first, in memory (UTF-8, this sweep's header, this
+    sweep's id on every complete row); only a file that passes is touched, so an
+    unrelated file is refused intact.
+    """
     raw = path.read_bytes()
-    if raw and not raw.endswith(b"\n"):
-        cut = raw.rfind(b"\n") + 1
-        with open(path, "r+b") as fh:
-            fh.truncate(cut)
-        raw = raw[:cut]
+    cut = len(raw) if not raw or raw.endswith(b"\n") else raw.rfind(b"\n") + 1
+    if cut == 0 and raw:  # not even a complete header line
+        raise ValueError(f"output {str(path)!r} has no complete CSV header line; use "
+                         "--restart to start it over")
     if not raw:
         return [], set()
-    lines = raw.decode("utf-8").splitlines()
+    try:
+        lines = raw[:cut].decode("utf-8").splitlines()
+    except UnicodeDecodeError:
+        raise ValueError(f"output {str(path)!r} is not a UTF-8 CSV file; use --restart to "
+                         "start it over") from None
     reader = csv.DictReader(lines)
     if tuple(reader.fieldnames or ()) != spec.columns:
         raise ValueError(f"output {str(path)!r} holds a different sweep (other columns); "
-                         "use --force to start it over")
+                         "use --restart to start it over")
     rows, done = [], set()
     for r in reader:
         if r["sweep_id"] != spec.sweep_id:
             raise ValueError(f"output {str(path)!r} holds a different sweep (sweep_id "
-                             f"{r['sweep_id']}, this one {spec.sweep_id}); use --force to "
+                             f"{r['sweep_id']}, this one {spec.sweep_id}); use --restart to "
                              "start it over")
-        done.add(int(r["point"]))
-        rows.append(_parse_row(r, spec))
+        try:
+            done.add(int(r["point"]))
+            rows.append(_parse_row(r, spec))
+        except (TypeError, ValueError):
+            raise ValueError(f"output {str(path)!r}: unreadable row (point "
+                             f"{r.get('point')!r}); use --restart to start it over") from None
+    if cut < len(raw):  # only now, the file being this sweep's: drop the torn last line
+        with open(path, "r+b") as fh:
+            fh.truncate(cut)
     return rows, done
 
 
