@@ -182,11 +182,53 @@ def test_config_modal_damping_and_auto_eta(tmp_path, capsys):
     assert d["stiffness_factor"] == pytest.approx(1.32)  # Paper, Table 1
 
 
-def test_every_command_accepts_config():
+def test_every_command_but_reproduce_accepts_config():
     subs = next(a for a in build_parser()._actions if hasattr(a, "choices") and a.choices)
     assert set(subs.choices) == set(COMMANDS)
     for name, p in subs.choices.items():
-        assert any("--config" in a.option_strings for a in p._actions), name
+        has = any("--config" in a.option_strings for a in p._actions)
+        assert has == (name != "reproduce"), name
+
+
+def test_reproduce_refuses_config_without_reading_it(tmp_path, capsys):
+    # reproduce always runs the paper's configuration: a --config would be ignored
+    with pytest.raises(SystemExit) as exc:
+        main(["reproduce", "--config", str(tmp_path / "missing.toml"), "--out",
+              str(tmp_path / "r")])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "unrecognized arguments: --config" in err
+    assert not (tmp_path / "r").exists()
+
+
+@pytest.mark.parametrize("argv", [["--alph", "0.5"], ["--conf", "FILE"], ["--json", "--undamp"]])
+def test_abbreviated_options_are_refused(tmp_path, capsys, argv):
+    # an abbreviation escaped the --config pre-parse and the damping override
+    f = tmp_path / "s.toml"
+    f.write_text("[damping]\nkind = 'none'\n")
+    argv = [str(f) if a == "FILE" else a for a in argv]
+    with pytest.raises(SystemExit) as exc:
+        main(["modes", "--config", str(f), *argv])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "unrecognized arguments" in err
+    with pytest.raises(SystemExit) as exc:  # not --version
+        main(["--vers"])
+    assert exc.value.code == 2
+
+
+def test_fe_model_kind_is_ignored_by_commands_without_model_options(tmp_path, capsys):
+    f = tmp_path / "fe.toml"
+    f.write_text("[model]\nkind = 'fe'\n[beam]\nlength = 0.6\n")
+    assert main(["convergence", "--config", str(f), "--modes", "1", "--elements-max", "2",
+                 "--points", "2", "--json"]) == 0
+    assert _json(capsys)["beam"]["length"] == 0.6
+    sweep = tmp_path / "sweep.toml"
+    sweep.write_text("[sweep]\nstudy = 'modes'\n[sweep.grid]\n'model.n_elements' = [2]\n")
+    assert main(["sweep", str(sweep), "--config", str(f), "-j", "0", "-q"]) == 0
+    capsys.readouterr()
+    assert main(["modes", "--config", str(f)]) == 2  # modes builds a lumped model only
+    assert "is not supported by 'beamavc modes'" in capsys.readouterr().err
 
 
 def test_config_show_merges_file_and_options(tmp_path, capsys):

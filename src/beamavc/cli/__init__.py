@@ -36,7 +36,17 @@ COMMANDS = {
 }
 
 
+#: commands that take no study file (reproduce always runs the paper's configuration)
+_NO_CONFIG = frozenset({"reproduce"})
+
+
 class _Parser(argparse.ArgumentParser):
+    # no abbreviations: the --config pre-parse and the damping-flag test see the options
+    # as typed, so '--alph 0.5' or '--conf FILE' must be refused, not half-applied
+    def __init__(self, *args, **kwargs):
+        kwargs.setdefault("allow_abbrev", False)
+        super().__init__(*args, **kwargs)
+
     def error(self, message: str):  # one line, exit 2 (argparse's own convention)
         self.exit(2, f"{self.prog}: error: {message}\n")
 
@@ -46,14 +56,15 @@ def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="beamavc",
                      description="Active vibration control of a cantilever beam: "
                                  "modal analysis, transfer functions, feedback control and "
-                                 "time simulation (lumped-parameter model of the paper).")
+                                 "time simulation (lumped-parameter model of the paper).",
+                     allow_abbrev=False)
     parser.add_argument("--version", action="version", version=f"beamavc {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     sub.required = True
     for module in COMMANDS.values():
         importlib.import_module(f".{module}", __name__).register(sub)
-    for p in sub.choices.values():  # every command reads a study file
-        if not any("--config" in a.option_strings for a in p._actions):
+    for name, p in sub.choices.items():  # every command but reproduce reads a study file
+        if name not in _NO_CONFIG and not any("--config" in a.option_strings for a in p._actions):
             p.add_argument("--config", metavar="FILE", default=None,
                            help="read the study from a TOML file (see 'beamavc config "
                                 "--template'); options given here override it")
@@ -95,9 +106,13 @@ def _apply_config(parser: argparse.ArgumentParser, argv: list[str]) -> str | Non
     from ..config import _BY_PATH, read_study_values
     from ._options import config_dest
 
-    values = read_study_values(known.config)
     p = subs[command]
     actions = {a.dest: a for a in p._actions}
+    if "config" not in actions:  # e.g. reproduce: argparse refuses --config in one line
+        return None
+    values = read_study_values(known.config)
+    # model.kind concerns only commands that build a model from model options
+    has_model_options = "elements" in actions
     mapping = dict(p._defaults.get("config_keys") or {})
     defaults: dict[str, object] = {}
     # damping given on the command line replaces the file's damping as a whole (the
@@ -111,7 +126,8 @@ def _apply_config(parser: argparse.ArgumentParser, argv: list[str]) -> str | Non
             if value == "none" and "undamped" in actions:
                 defaults["undamped"] = True
             continue
-        if path == "model.kind" and value != "lumped" and "model" not in actions:
+        if path == "model.kind" and value != "lumped" and has_model_options \
+                and "model" not in actions:
             raise ValueError(f"{known.config}: model.kind = {value!r} is not supported by "
                              f"'beamavc {command}' (lumped model only)")
         if path == "model.stiffness_factor" and value == "auto":
