@@ -111,6 +111,19 @@ def test_refuses_missing_parent(tmp_path, capsys):
     assert "does not exist" in capsys.readouterr().err
 
 
+@pytest.mark.parametrize("out", [".", "./", "..", "/", "sub/.."])
+def test_refuses_current_folder_and_its_parents(tmp_path, capsys, monkeypatch, out):
+    # '--out .' passed the check and failed after computing (empty folder name)
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "sub").mkdir()
+    for force in ([], ["--force"]):
+        assert main(["reproduce", "--out", out, "-q", *force]) == 2
+        err = capsys.readouterr().err
+        assert "is the current folder or one of its parents" in err
+        assert len(err.strip().splitlines()) == 1
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["sub"]
+
+
 @pytest.fixture
 def core_steps_only(monkeypatch):
     """Skip the slow control/simulation steps where only the file handling is tested."""

@@ -68,6 +68,10 @@ class ReproductionResult:
 def check_output_dir(out_dir: str | os.PathLike, force: bool = False) -> Path:
     """Validate the output folder: writable parent; empty, absent or ``force``."""
     p = Path(out_dir)
+    here = Path.cwd().resolve()
+    if p.resolve() == here or p.resolve() in here.parents:  # '.', '..', '/': never replaced
+        raise ValueError(f"--out {str(p)!r} is the current folder or one of its parents; "
+                         "name a folder of its own, e.g. --out results")
     if p.exists() and not p.is_dir():
         raise ValueError(f"--out {str(p)!r} exists and is not a folder")
     if p.is_dir() and any(p.iterdir()) and not force:
