@@ -224,3 +224,16 @@ def test_node_at_round_trips_and_is_nearest(n, fe, frac):
     k = node_at(model, x)
     d = np.abs(model.node_positions - x)
     assert d[k - 1] <= d.min() + 1e-12
+
+
+def test_shared_constants_and_helpers_come_from_lumped():
+    import beamavc.fem as fem
+    import beamavc.lumped as lumped
+
+    assert fem.STANDARD_GRAVITY is lumped.STANDARD_GRAVITY
+    assert fem._readonly_sparse is lumped._readonly_sparse
+    # consistent mass: kinetic energy 1/2 int rho S (dw/dt)^2 dx, not a slope integral
+    assert "rho S (dw/dt)^2" in fem.__doc__ and "rho S w'^2" not in fem.__doc__
+    m = FEBeam(Beam(), 3).mass_matrix
+    with pytest.raises(ValueError):
+        m.data[0] = 0.0

@@ -97,3 +97,26 @@ def test_is_stable_against_the_papers_loop():
     assert not is_stable(np.linalg.eigvals(A))
     assert is_stable([0.5, -0.5j], dt=1e-3) and not is_stable([1.0], dt=1e-3)
     assert not is_stable([-1e-9 + 1j], margin=1e-3)
+
+
+def test_beam_checks_slenderness_through_the_guard(monkeypatch):
+    # one slenderness test: Beam.__post_init__ calls guards.check_slenderness
+    from beamavc import guards
+    from beamavc.beam import MIN_SLENDERNESS
+
+    seen = []
+    real = guards.check_slenderness
+    monkeypatch.setattr(guards, "check_slenderness",
+                        lambda beam, minimum=None, stacklevel=2: seen.append(minimum)
+                        or real(beam, minimum, stacklevel + 1))
+    with pytest.warns(SlendernessWarning, match="length/thickness = 10 < 20") as rec:
+        Beam(length=0.05)
+    assert seen == [MIN_SLENDERNESS] and MIN_SLENDERNESS == 20.0
+    assert rec[0].filename == __file__  # the warning points at the caller of Beam()
+    monkeypatch.undo()
+    with pytest.warns(SlendernessWarning) as rec:
+        Beam(length=0.05)
+    assert rec[0].filename == __file__
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert check_slenderness(Beam(length=0.2)) == pytest.approx(40.0)  # no warning

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import warnings
 from dataclasses import dataclass, fields
 
 from ._validation import check_positive
@@ -62,11 +61,10 @@ class Beam:
             if f.name in units:
                 object.__setattr__(self, f.name,
                                    check_positive(f.name, getattr(self, f.name), units[f.name]))
-        if self.length / self.thickness < MIN_SLENDERNESS:
-            warnings.warn(
-                f"length/thickness = {self.length / self.thickness:.3g} < {MIN_SLENDERNESS:g}: "
-                "Euler-Bernoulli theory neglects shear and is not accurate for such a thick beam",
-                SlendernessWarning, stacklevel=3)
+        from . import guards
+
+        # the one slenderness test; stacklevel 4: guard <- here <- __init__ <- the caller
+        guards.check_slenderness(self, MIN_SLENDERNESS, stacklevel=4)
 
     @property
     def area(self) -> float:

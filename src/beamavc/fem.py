@@ -15,8 +15,8 @@ Stiffness, from the bending energy ``1/2 int EI w''^2 dx``::
                   [-12,  -6h,   12,  -6h ],
                   [ 6h,  2h^2, -6h,  4h^2]]
 
-Consistent mass, from ``1/2 int rho S w'^2 dx`` with the same shape
-functions::
+Consistent mass, from the kinetic energy ``1/2 int rho S (dw/dt)^2 dx``
+with the same shape functions::
 
     m_e = rho S h / 420 [[156,   22h,   54,  -13h ],
                          [22h,   4h^2,  13h,  -3h^2],
@@ -56,12 +56,12 @@ import numpy as np
 from ._validation import check_choice, check_int, check_node, check_positive
 from .beam import Beam
 from .damping import PAPER_DAMPING, ModalDamping, RayleighDamping
+from .lumped import STANDARD_GRAVITY, _readonly_sparse
 from .modal import Modes, finalise_modes, solve_modes
 
 __all__ = ["FE_MASS_MODELS", "FEBeam", "element_mass", "element_stiffness"]
 
 FE_MASS_MODELS = ("consistent", "lumped")
-STANDARD_GRAVITY = 9.80665  # [m/s^2]
 _G = (0.5 - 0.5 / math.sqrt(3.0), 0.5 + 0.5 / math.sqrt(3.0))  # Gauss points on [0, 1]
 
 
@@ -102,11 +102,6 @@ def element_mass(mass_per_length: float, h: float, lumped: bool = False) -> np.n
         [22 * h, 4 * h * h, 13 * h, -3 * h * h],
         [54.0, 13 * h, 156.0, -22 * h],
         [-13 * h, -3 * h * h, -22 * h, 4 * h * h]])
-
-
-def _readonly_sparse(a):
-    a.data.flags.writeable = False
-    return a
 
 
 @dataclass(frozen=True)

@@ -63,22 +63,29 @@ class ConditioningWarning(ModelValidityWarning, RuntimeWarning):
     """An eigenvector basis is ill-conditioned; results through it lose accuracy."""
 
 
-def check_slenderness(beam, minimum: float = 20.0) -> float:
+def check_slenderness(beam, minimum: float | None = None, stacklevel: int = 2) -> float:
     """Return L/h; warn (:class:`~beamavc.beam.SlendernessWarning`) below ``minimum``.
+
+    :class:`~beamavc.beam.Beam` calls this on construction, so every beam is checked
+    by this one test.
 
     Parameters
     ----------
     beam : Beam
-    minimum : float
-        Smallest L/h for Euler-Bernoulli theory; the paper's 20 (section 2).
+    minimum : float, optional
+        Smallest L/h for Euler-Bernoulli theory; default
+        :data:`beamavc.beam.MIN_SLENDERNESS`, the paper's 20 (section 2).
+    stacklevel : int
+        Passed to :func:`warnings.warn` (2: the caller of this function).
     """
-    from .beam import SlendernessWarning
+    from .beam import MIN_SLENDERNESS, SlendernessWarning
 
+    minimum = MIN_SLENDERNESS if minimum is None else minimum
     ratio = beam.length / beam.thickness
     if ratio < minimum:
         warnings.warn(f"length/thickness = {ratio:.3g} < {minimum:g}: Euler-Bernoulli theory "
                       "neglects shear and is not accurate for such a thick beam",
-                      SlendernessWarning, stacklevel=2)
+                      SlendernessWarning, stacklevel=stacklevel)
     return ratio
 
 
