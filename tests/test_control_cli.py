@@ -51,16 +51,16 @@ def test_margin_text(capsys):
     assert "critical T_D" in out and "zeta closed" in out
 
 
-@pytest.mark.parametrize("argv, msg", [
-    (["margin", "--sensor-type", "speed"], "sensor_type must be one of"),
-    (["margin", "--sample-time", "0"], "sample_time must be a finite number > 0"),
-    (["margin", "--sample-time=-1e-3"], "sample_time must be a finite number > 0"),
-    (["margin", "--sample-time", "1e-3", "--delay-samples=-1"], "delay_samples must be"),
-    (["margin", "--delay-samples", "2"], "needs a sample_time"),
-    (["margin", "--actuator", "0"], "actuator must be an integer in 1..5, got 0"),
-    (["margin", "--sensor", "6"], "sensor must be an integer in 1..5, got 6"),
-    (["rlocus", "--sensor", "9"], "sensor must be an integer in 1..5, got 9"),
-    (["rlocus", "--gains=-1"], "gains must be finite numbers >= 0"),
+@pytest.mark.parametrize("argv, msg", [        # the messages name the option typed
+    (["margin", "--sensor-type", "speed"], "--sensor-type must be one of"),
+    (["margin", "--sample-time", "0"], "--sample-time must be a finite number > 0"),
+    (["margin", "--sample-time=-1e-3"], "--sample-time must be a finite number > 0"),
+    (["margin", "--sample-time", "1e-3", "--delay-samples=-1"], "--delay-samples must be"),
+    (["margin", "--delay-samples", "2"], "--delay-samples 2 needs --sample-time"),
+    (["margin", "--actuator", "0"], "--actuator must be an integer in 1..5, got 0"),
+    (["margin", "--sensor", "6"], "--sensor must be an integer in 1..5, got 6"),
+    (["rlocus", "--sensor", "9"], "--sensor must be an integer in 1..5, got 9"),
+    (["rlocus", "--gains=-1"], "--gains must be a finite number >= 0"),
 ])
 def test_bad_input_one_line_exit_2(capsys, argv, msg):
     assert main(argv) == 2

@@ -461,3 +461,44 @@ def test_cli_non_numeric_option(capsys):
     assert exc.value.code == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "invalid float value: 'abc'" in err
+
+
+# ---------------------------------------------------------------- review fixes
+def test_undamped_model_exactly_at_a_natural_frequency_raises():
+    """No NaN that np.unwrap would spread over the higher frequencies: a one-line error."""
+    model = LumpedBeam(damping=NO_DAMPING)
+    w2 = model.modes().omega[1]
+    with pytest.raises(ValueError, match=r"omega = .* rad/s .* undamped mode 2") as exc:
+        frequency_response(model, [10.0, w2, 2 * w2])
+    assert "\n" not in str(exc.value)
+    # next to it the response is finite and equals eq. 19 (checked elsewhere); phase finite
+    r = frequency_response(model, [10.0, w2 * (1 + 1e-9), 2 * w2])
+    assert np.all(np.isfinite(r.response)) and np.all(np.isfinite(r.phase_deg))
+
+
+def test_method_in_capitals_keeps_n_modes():
+    model = LumpedBeam()
+    w = np.array([100.0, 1000.0])
+    a = frequency_response(model, w, method="MODAL")
+    b = frequency_response(model, w, method="modal")
+    assert a.method == "modal" and a.n_modes == b.n_modes == model.n_dof
+    np.testing.assert_array_equal(a.response, b.response)
+    c = frequency_response(model, w, method="Direct")
+    assert c.method == "direct" and c.n_modes is None
+    assert np.max(np.abs(c.response - b.response) / np.abs(b.response)) < 1e-10
+
+
+def test_resonance_marks_with_a_zero_frequency():
+    """0 Hz in the grid (static point): no divide-by-zero in the log interpolation."""
+    from beamavc.plots.frf import _resonance_peaks
+
+    model = LumpedBeam()
+    w = np.linspace(0.0, TWO_PI * 900.0, 7)        # too coarse for peaks: interpolated marks
+    r = frequency_response(model, w, quantity="velocity")
+    marks = _resonance_peaks(r)
+    assert [m[2] for m in marks] == [1, 2, 3, 4, 5]
+    f1 = model.modes().frequencies_hz[0]
+    # the first mode lies between the grid points 0 and 150 Hz: interpolated at f = 150 Hz
+    # (log interpolation clamps below the first positive frequency)
+    assert marks[0][0] == pytest.approx(f1) and not marks[0][3]
+    assert marks[0][1] == pytest.approx(r.magnitude_db[1])

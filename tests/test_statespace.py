@@ -223,3 +223,57 @@ def test_refinement_removes_the_ill_conditioning_of_k():
     refined = so.frequency_response([0.0])[0, 0, 0].real
     assert abs(refined - flex) < 1e-12 * abs(flex)
     assert abs(refined - flex) < abs(plain - flex) / 100
+
+
+# ---------------------------------------------------------------- review fixes
+def test_frequency_response_without_states_is_d():
+    from beamavc.statespace import StateSpace
+
+    D = np.array([[2.0, -1.0], [0.5, 3.0]])
+    ss = StateSpace(np.zeros((0, 0)), np.zeros((0, 2)), np.zeros((2, 0)), D)
+    G = ss.frequency_response([0.0, 1.0, 1e3])
+    assert G.shape == (3, 2, 2)
+    np.testing.assert_array_equal(G, np.broadcast_to(D, (3, 2, 2)))
+    np.testing.assert_array_equal(ss.evaluate([1j, -2.0])[1], D)
+
+
+def test_evaluate_is_the_one_complex_s_evaluation():
+    """StateSpace.evaluate = C (sI - A)^-1 B + D (dense solve); used by the controllers."""
+    from beamavc.control import LTIController
+    from beamavc.control._kernel import small_response
+
+    sys = plant(LumpedBeam(n_elements=4), 1, 4, "velocity")
+    s = np.array([3.0 + 100j, -5.0 + 700j, 1e3j])
+    ref = np.stack([sys.C @ np.linalg.solve(x * np.eye(sys.n_states) - sys.A, sys.B) + sys.D
+                    for x in s])
+    np.testing.assert_allclose(sys.evaluate(s), ref, rtol=1e-10)
+    np.testing.assert_allclose(sys.frequency_response([100.0, 700.0]),
+                               sys.evaluate([100j, 700j]), rtol=1e-14)
+    K = LTIController.from_tf([1.0, 2.0], [1.0, 4.0, 9.0])
+    np.testing.assert_array_equal(small_response(K.system, s)[:, 0, 0], K.transfer(s))
+
+
+def test_pole_zero_map_origin_scale_is_the_smallest_pole():
+    """G(s) = (s + 0.5) / ((s + 1)(s + 1e8)): the zero -0.5 is not at the origin."""
+    from scipy import signal
+
+    from beamavc.statespace import StateSpace
+
+    A, B, C, D = signal.tf2ss([1.0, 0.5], np.polymul([1.0, 1.0], [1.0, 1e8]))
+    pz = pole_zero_map(StateSpace(A, B, C, D))
+    assert pz.zeros_at_origin == 0
+    np.testing.assert_allclose(pz.zeros, [-0.5], rtol=1e-9)
+    # an s factor: one zero at the origin
+    A, B, C, D = signal.tf2ss([1.0, 0.0], np.polymul([1.0, 1.0], [1.0, 1e8]))
+    assert pole_zero_map(StateSpace(A, B, C, D)).zeros_at_origin == 1
+
+
+@pytest.mark.parametrize("quantity, k", [("displacement", 0), ("velocity", 1),
+                                         ("acceleration", 2)])
+def test_pole_zero_map_second_order_origin_zeros_are_k(quantity, k):
+    """SecondOrderSystem: exactly k zeros at s = 0 for the output s^k y, whatever tol."""
+    model = LumpedBeam(n_elements=30)
+    for tol in (1e-7, 1e-2):
+        pz = pole_zero_map(second_order(model, 1, 30, quantity), tol=tol)
+        assert pz.zeros_at_origin == k
+    assert np.all(pz.zeros[:k] == 0) and np.all(np.abs(pz.zeros[k:]) > 100.0)

@@ -318,6 +318,13 @@ def receptance_matrix(model, omega, actuators=None, sensors=None,
     ndarray, shape (F, p, m), complex
         [m/N], [(m/s)/N] or [(m/s^2)/N].
 
+    Raises
+    ------
+    ValueError
+        ``method='modal'`` with an undamped mode and a frequency exactly equal
+        to its natural frequency (the response is infinite there; no NaN is
+        returned).
+
     Notes
     -----
     Eq. 17, 19 and 24 (with the damping term ``2 j zeta_n omega_n omega``).
@@ -357,11 +364,14 @@ def _modal_receptance(model, w, qi, ri, n_modes, residual) -> np.ndarray:
     # 1 / (x + j y) = (x - j y) / (x^2 + y^2), in real arithmetic (about 3x faster)
     x = (wn ** 2)[None, :] - (w ** 2)[:, None]                    # (F, modes)
     y = (2.0 * zn * wn)[None, :] * w[:, None]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        d = 1.0 / (x * x + y * y)
-        H = (x * d) @ kc - 1j * ((y * d) @ kc)
-        if not np.all(np.isfinite(d)):                            # exactly at an undamped pole
-            H = (1.0 / (x + 1j * y)) @ kc
+    den = x * x + y * y
+    hit = den == 0                                                # exactly at an undamped pole
+    if hit.any():
+        i, j = np.argwhere(hit)[0]
+        raise ValueError(f"omega = {float(w[i])!r} rad/s is exactly the natural frequency of the "
+                         f"undamped mode {j + 1} (infinite response); evaluate next to it")
+    d = 1.0 / den
+    H = (x * d) @ kc - 1j * ((y * d) @ kc)
     H = H.reshape(w.size, len(ri), len(qi))
     if residual and m < N:
         loads = np.zeros((N, len(qi)))
@@ -399,6 +409,12 @@ def frequency_response(model, omega=None, actuator: int = 1, sensor: int | None 
     -------
     FrequencyResponse
 
+    Raises
+    ------
+    ValueError
+        As :func:`receptance_matrix`, e.g. for an undamped model evaluated
+        exactly at a natural frequency.
+
     Examples
     --------
     >>> from beamavc import LumpedBeam
@@ -411,6 +427,7 @@ def frequency_response(model, omega=None, actuator: int = 1, sensor: int | None 
     (q,) = check_nodes("actuator", actuator, n)
     (r,) = check_nodes("sensor", sensor, n)
     k = quantity_order(quantity)
+    method = check_choice("method", method, METHODS)
     modes = model.modes(None if n_modes is None else check_int("n_modes", n_modes, 1,
                                                                model.n_dof))
     if omega is None:
@@ -425,7 +442,7 @@ def frequency_response(model, omega=None, actuator: int = 1, sensor: int | None 
     describe = model.describe() if hasattr(model, "describe") else {}
     return FrequencyResponse(
         omega=w, response=H, quantity=QUANTITIES[k], actuator=q, sensor=r,
-        method=check_choice("method", method, METHODS),
+        method=method,
         n_modes=(modes.count if method == "modal" else None), residual=bool(residual),
         natural_frequencies=modes.omega, damping_ratios=model.damping.ratios(modes.omega),
         label=label, model=describe)

@@ -119,8 +119,7 @@ class StateSpace:
     def frequency_response(self, omega: np.ndarray) -> np.ndarray:
         """G(j omega) = C (j omega I - A)^-1 B + D, shape (len(omega), p, m).
 
-        Solved through an eigen-decomposition of A when it is well
-        conditioned, else by one linear solve per frequency.
+        ``G(e^{j omega dt})`` for a discrete system; see :meth:`evaluate`.
 
         Parameters
         ----------
@@ -128,16 +127,33 @@ class StateSpace:
             Angular frequencies [rad/s].
         """
         w = np.atleast_1d(np.asarray(omega, dtype=float))
-        s = np.exp(1j * w * self.dt) if self.is_discrete else 1j * w
+        return self.evaluate(np.exp(1j * w * self.dt) if self.is_discrete else 1j * w)
+
+    def evaluate(self, s) -> np.ndarray:
+        """G(s) = C (s I - A)^-1 B + D at complex points s, shape (len(s), p, m).
+
+        Solved through an eigen-decomposition of A when it is well
+        conditioned, else by one linear solve per point. A system without
+        states gives D at every point.
+
+        Parameters
+        ----------
+        s : array_like, complex
+            Laplace variable [rad/s] (or z for a discrete system).
+        """
+        s = np.atleast_1d(np.asarray(s, dtype=complex)).ravel()
+        G = np.broadcast_to(self.D, (s.size,) + self.D.shape).astype(complex)
+        n = self.n_states
+        if n == 0:
+            return G
         lam, X = np.linalg.eig(self.A)
         if np.linalg.cond(X) < 1e8:
             Bt = np.linalg.solve(X, self.B)
             Ct = self.C @ X
-            G = np.einsum("pk,fk,km->fpm", Ct, 1.0 / (s[:, None] - lam[None, :]), Bt)
-        else:  # pragma: no cover - defective or near-defective A
-            n = self.n_states
-            G = np.stack([self.C @ np.linalg.solve(si * np.eye(n) - self.A, self.B) for si in s])
-        return G + self.D[None, :, :]
+            return G + np.einsum("pk,fk,km->fpm", Ct, 1.0 / (s[:, None] - lam[None, :]), Bt)
+        # defective or near-defective A
+        return G + np.stack([self.C @ np.linalg.solve(si * np.eye(n) - self.A, self.B)
+                             for si in s])
 
     def to_scipy(self):
         """``scipy.signal.StateSpace`` (``dlti`` when discrete)."""
@@ -601,7 +617,9 @@ def pole_zero_map(system: StateSpace, tol: float = 1e-7) -> PoleZeroMap:
         or, better conditioned for many modes, ``second_order(model, q, r, k)``).
     tol : float
         Relative tolerance: a zero counts as in the right half plane when
-        ``Re z > tol |z|``, as at the origin when ``|z| < tol |p|_max``.
+        ``Re z > tol |z|``, as at the origin when ``|z| < tol |p|_min`` (the
+        smallest nonzero pole; a SecondOrderSystem has exactly k zeros at the
+        origin for output s^k y).
 
     Notes
     -----
@@ -620,8 +638,14 @@ def pole_zero_map(system: StateSpace, tol: float = 1e-7) -> PoleZeroMap:
     z = system.zeros() if isinstance(system, SecondOrderSystem) else transmission_zeros(system)
     p = p[np.argsort(np.abs(p), kind="stable")]
     z = z[np.argsort(np.abs(z), kind="stable")]
-    scale = float(np.abs(p).max()) if p.size else 1.0
-    origin = np.abs(z) < tol * scale
+    if isinstance(system, SecondOrderSystem):
+        # zeros() puts exactly k = quantity_order zeros at the origin (first after sorting)
+        origin = np.arange(z.size) < quantity_order(system.quantity)
+    else:
+        # scale: the smallest nonzero pole (the largest may be a spurious top mode)
+        ap = np.abs(p)[np.abs(p) > 0]
+        scale = float(ap.min()) if ap.size else 1.0
+        origin = np.abs(z) < tol * scale
     rhp = z[(~origin) & (z.real > tol * np.abs(z))]
     zo = z[~origin]
     pu = p[p.imag > tol * np.abs(p)]                   # oscillatory poles

@@ -106,7 +106,7 @@ def compute(args) -> tuple[object, dict]:
 
     model = model_from_args(args)
     # validate the node and quantity options before building a grid
-    from .._validation import check_choice, check_node
+    from .._validation import check_choice, check_int, check_node
     from ..frf import METHODS
     from ..statespace import QUANTITIES
 
@@ -115,6 +115,8 @@ def compute(args) -> tuple[object, dict]:
         check_node("--sensor", args.sensor, model.n_nodes)
     args.quantity = check_choice("--quantity", args.quantity, QUANTITIES)
     args.method = check_choice("--method", args.method, METHODS)
+    if args.modes is not None:
+        check_int("--modes", args.modes, 1, model.n_dof)
     f = frequencies_hz(args, model)
     if hasattr(model, "mass_model") and model.mass_model in ("uniform", "concentrated"):
         from ..guards import check_frequency_range

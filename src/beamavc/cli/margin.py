@@ -35,8 +35,22 @@ def add_loop_options(p) -> None:
 
 
 def loop_from_args(args, model, gain: float):
+    from .._validation import check_choice, check_finite, check_int, check_node, check_positive
     from ..control.loop import make_loop
+    from ..statespace import QUANTITIES
 
+    # validated here so that an error names the option typed (--kp, not kp)
+    n = model.n_nodes
+    check_node("--actuator", args.actuator, n)
+    if args.sensor is not None:
+        check_node("--sensor", args.sensor, n)
+    check_choice("--sensor-type", args.sensor_type, QUANTITIES)
+    check_finite("--kp", args.kp)
+    if args.sample_time is not None:
+        check_positive("--sample-time", args.sample_time, "s")
+    check_int("--delay-samples", args.delay_samples, 0)
+    if args.delay_samples and args.sample_time is None:
+        raise ValueError(f"--delay-samples {args.delay_samples} needs --sample-time")
     return make_loop(model, args.actuator, args.sensor, args.sensor_type, args.kp, None,
                      args.sample_time, args.delay_samples, gain=gain)
 
@@ -65,7 +79,7 @@ def compute(model, args) -> dict:
     loop = loop_from_args(args, model, 1.0)
     crit = critical_gain(loop)
     best = best_damping_gain(loop, critical=crit)
-    gain = best.gain if args.gain is None else check_finite("gain", args.gain)
+    gain = best.gain if args.gain is None else check_finite("--gain", args.gain)
     at = loop.with_gain(gain)
     an = at.analysis()
     data = crit.to_dict()

@@ -37,13 +37,20 @@ def register(sub) -> None:
 
 def run(args) -> int:
     check_outputs(args, "csv", "plot")
-    from .._validation import check_finite
+    from .._validation import check_finite, check_int, check_nonnegative, check_positive
     from ..control.rootlocus import root_locus
 
     model = model_from_args(args)
     loop = loop_from_args(args, model, 1.0)
     if args.gain is not None:
-        check_finite("gain", args.gain)
+        check_finite("--gain", args.gain)
+    check_int("--points", args.points, 2)
+    if args.max_gain is not None:
+        check_positive("--max-gain", args.max_gain, "N s/m")
+    if args.max_hz is not None:
+        check_positive("--max-hz", args.max_hz, "Hz")
+    for x in args.gains or ():
+        check_nonnegative("--gains", x)
     rl = root_locus(loop, gains=args.gains, max_gain=args.max_gain, n_points=args.points,
                     include=() if args.gain is None else (args.gain,))
     s = rl.s_poles

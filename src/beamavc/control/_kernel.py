@@ -155,22 +155,23 @@ def zoh_controller(sys: StateSpace, Ts: float) -> StateSpace:
     return StateSpace(Phi, Gam, sys.C, sys.D, dt=Ts)
 
 
+def z_to_s(z, sample_time: float) -> np.ndarray:
+    """Map z-plane poles to s = ln(z) / Ts [rad/s] (principal branch).
+
+    A pole at z = 0 (a pure delay) maps to s = -inf + 0j, without a
+    divide-by-zero warning.
+    """
+    z = np.asarray(z).astype(complex)
+    zero = z == 0
+    s = np.log(np.where(zero, 1.0, z)) / sample_time
+    return np.where(zero, complex(-np.inf, 0.0), s)
+
+
 def small_response(sys: StateSpace | None, s: np.ndarray) -> np.ndarray | None:
     """Frequency response (F, 1, p) of a small controller at complex points s."""
     if sys is None:
         return None
-    n = sys.n_states
-    out = np.broadcast_to(sys.D, (s.size,) + sys.D.shape).astype(complex)
-    if n:
-        lam, X = np.linalg.eig(sys.A)
-        if np.linalg.cond(X) < 1e10:
-            Bt = np.linalg.solve(X, sys.B)
-            Ct = sys.C @ X
-            out = out + np.einsum("pk,fk,km->fpm", Ct, 1.0 / (s[:, None] - lam[None, :]), Bt)
-        else:
-            out = out + np.stack([sys.C @ np.linalg.solve(si * np.eye(n) - sys.A, sys.B)
-                                  for si in s])
-    return out
+    return sys.evaluate(s)
 
 
 class Kernel:
@@ -388,7 +389,8 @@ class Kernel:
             if sys is not None and sys.n_states:
                 lam = np.linalg.eigvals(sys.A)
                 if self.is_discrete:
-                    lam = np.log(lam.astype(complex) + 0j) / self.Ts
+                    lam = z_to_s(lam, self.Ts)
+                    lam = lam[np.isfinite(lam)]          # delay poles z = 0: no resonance
                 cw[0] = np.concatenate([cw[0], np.abs(lam)])
                 cw[1] = np.concatenate([cw[1], np.maximum(np.abs(lam.real),
                                                           1e-9 * np.maximum(np.abs(lam), 1))])

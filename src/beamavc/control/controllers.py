@@ -199,8 +199,8 @@ class LTIController:
         if num.size > den.size:
             raise ValueError(f"controller must be proper: deg num = {num.size - 1} > "
                              f"deg den = {den.size - 1}")
-        if num.size == 0:
-            num = np.zeros(1)
+        if num.size == 0:                      # K(s) = 0: the zero static controller
+            return cls(_static([[0.0]]), gain)
         if den.size == 1:
             return cls(_static([[num[-1] / den[0]]]), gain)
         A, B, C, D = signal.tf2ss(num, den)
@@ -221,13 +221,7 @@ class LTIController:
     def transfer(self, s):
         """K(s) * gain at complex points s."""
         s = np.atleast_1d(np.asarray(s, dtype=complex))
-        A, B, C, D = self.system.A, self.system.B, self.system.C, self.system.D
-        n = A.shape[0]
-        out = np.empty(s.shape, dtype=complex)
-        for i, si in enumerate(s):
-            out[i] = (C @ np.linalg.solve(si * np.eye(n) - A, B))[0, 0] + D[0, 0] if n \
-                else D[0, 0]
-        return self.gain * out
+        return self.gain * self.system.evaluate(s)[:, 0, 0].reshape(s.shape)
 
     def describe(self, sensor_order: int = 1) -> str:
         return (f"LTI controller ({self.system.n_states} states) on the "

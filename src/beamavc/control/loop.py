@@ -24,7 +24,7 @@ import numpy as np
 
 from .._validation import check_choice, check_int, check_node, check_positive
 from ..statespace import QUANTITIES, StateSpace, plant, quantity_order
-from ._kernel import Kernel
+from ._kernel import Kernel, z_to_s
 from .controllers import VelocityFeedback
 
 __all__ = ["FeedbackLoop", "LoopAnalysis", "ModeDamping", "Realisation"]
@@ -333,7 +333,7 @@ class FeedbackLoop:
 
 def _to_s(loop, poles: np.ndarray) -> np.ndarray:
     if loop.is_sampled:
-        return np.log(poles.astype(complex)) / loop.sample_time
+        return z_to_s(poles, loop.sample_time)
     return poles.astype(complex)
 
 
@@ -351,7 +351,7 @@ def analyse_poles(loop: FeedbackLoop, poles: np.ndarray) -> LoopAnalysis:
     cand = s[upper]
     if loop.is_sampled:  # compare on the unit circle (aliasing)
         Ts = loop.sample_time
-        zc, zo = np.exp(cand * Ts), np.exp(ol * Ts)
+        zc, zo = poles.astype(complex)[upper], np.exp(ol * Ts)    # zc = exp(cand Ts)
         zc = zc.real + 1j * np.abs(zc.imag)
         zo = zo.real + 1j * np.abs(zo.imag)
         cost = np.abs(zo[:, None] - zc[None, :])
@@ -363,7 +363,7 @@ def analyse_poles(loop: FeedbackLoop, poles: np.ndarray) -> LoopAnalysis:
     growth = _growth_rate(loop, poles)
     for i, j in zip(rows, cols):
         lam = cand[j]
-        if loop.is_sampled:   # the branch of ln(z) / Ts nearest the continuous mode
+        if loop.is_sampled and np.isfinite(lam):  # the branch of ln(z)/Ts nearest the mode
             ws = 2 * np.pi / loop.sample_time
             opts = [lam, np.conj(lam)]
             opts = [o + 1j * ws * np.round((ol[i].imag - o.imag) / ws) for o in opts]
@@ -371,7 +371,8 @@ def analyse_poles(loop: FeedbackLoop, poles: np.ndarray) -> LoopAnalysis:
         matched.add(upper[j])
         rows_out.append(ModeDamping(int(i + 1), float(w[i] / (2 * np.pi)), float(z[i]),
                                     float(abs(lam) / (2 * np.pi)),
-                                    float(-lam.real / abs(lam)) if abs(lam) else 0.0))
+                                    1.0 if np.isinf(lam.real)          # delay pole z = 0
+                                    else float(-lam.real / abs(lam)) if abs(lam) else 0.0))
     rows_out.sort(key=lambda r: r.mode)
     # the conjugate partners of matched poles are not "extra"
     extra = []
@@ -403,7 +404,7 @@ def _growth_rate(loop, poles) -> float:
     if poles.size == 0:
         return -np.inf
     if loop.is_sampled:
-        return float(np.log(np.max(np.abs(poles))) / loop.sample_time)
+        return float(z_to_s(np.max(np.abs(poles)), loop.sample_time).real)
     return float(np.max(poles.real))
 
 

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ._kernel import z_to_s
 from .loop import make_loop
 
 __all__ = ["RootLocus", "root_locus"]
@@ -49,10 +50,7 @@ class RootLocus:
         Re(s) = -inf)."""
         if self.sample_time is None:
             return self.poles
-        z = self.poles.astype(complex)
-        zero = z == 0
-        s = np.log(np.where(zero, 1.0, z)) / self.sample_time
-        return np.where(zero, complex(-np.inf, 0.0), s)
+        return z_to_s(self.poles, self.sample_time)
 
     @property
     def damping(self) -> np.ndarray:

@@ -37,19 +37,26 @@ def plot_root_locus(locus, ax=None, current_gain: float | None = None,
     ax = new_axes(ax)
     s = locus.s_poles
     g = locus.gains
+    # a delay pole z = 0 of a sampled loop maps to Re(s) = -inf: plot finite points only
+    fin = np.isfinite(s)
+    s = np.where(fin, s, np.nan)
     hz = s.imag / (2 * np.pi)
-    keep = np.max(hz, axis=0) > -1e-9           # branches in the upper half-plane
+    with np.errstate(invalid="ignore"):
+        hmax = np.max(np.where(fin, hz, -np.inf), axis=0)
+        hmin_abs = np.min(np.where(fin, np.abs(hz), np.inf), axis=0)
+    keep = hmax > -1e-9                          # branches in the upper half-plane
     if max_hz is None:
-        top = np.sort(np.abs(hz[0][hz[0] > 0]))
+        top = np.sort(np.abs(hz[0][fin[0] & (np.nan_to_num(hz[0]) > 0)]))
         ref = locus.critical.crossover_hz or 0.0
         base = top[min(1, top.size - 1)] if top.size else 1.0
         max_hz = 1.3 * max(base, ref)
-    sel = keep & (np.min(np.abs(hz), axis=0) <= max_hz) & (np.max(hz, axis=0) > 0)
+    sel = keep & (hmin_abs <= max_hz) & (hmax > 0)
     pos = g > 0
     norm = LogNorm(vmin=g[pos].min(), vmax=g[pos].max()) if pos.sum() > 1 else None
     for j in np.flatnonzero(sel):
         ax.plot(s[:, j].real, hz[:, j], color="0.6", lw=0.8, zorder=1)
-        sc = ax.scatter(s[pos, j].real, hz[pos, j], c=g[pos], s=6, cmap="viridis", norm=norm,
+        pj = pos & fin[:, j]
+        sc = ax.scatter(s[pj, j].real, hz[pj, j], c=g[pj], s=6, cmap="viridis", norm=norm,
                         zorder=2)
     ax.plot(s[0, sel].real, hz[0, sel], "kx", ms=7, label="open loop (gain 0)", zorder=3)
     crit = locus.critical
@@ -66,6 +73,7 @@ def plot_root_locus(locus, ax=None, current_gain: float | None = None,
         ax.plot(s[i, sel].real, hz[i, sel], "o", mfc="none", mec="C1", ms=8,
                 label=f"{locus.gain_name} = {g[i]:.4g}{unit}", zorder=4)
     xr = s[:, sel].real
+    xr = xr[np.isfinite(xr)]
     lo = float(np.min(xr)) if xr.size else -1.0
     hi = float(np.max(xr)) if xr.size else 1.0
     span = max(hi - lo, 1e-9)

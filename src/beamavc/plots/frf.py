@@ -43,9 +43,11 @@ def _resonance_peaks(resp) -> list[tuple[float, float, int, bool]]:
         if 0 < i < f.size - 1 and np.isfinite(db[i]) and db[i] >= db[i - 1] \
                 and db[i] >= db[i + 1]:
             out.append((float(f[i]), float(db[i]), n, True))
-        else:
+        else:                      # log-frequency interpolation over f > 0 (f = 0 allowed)
+            pos = f > 0
             with np.errstate(invalid="ignore"):
-                out.append((float(fn), float(np.interp(np.log(fn), np.log(f), db)), n, False))
+                level = np.interp(np.log(fn), np.log(f[pos]), db[pos])
+            out.append((float(fn), float(level), n, False))
     return out
 
 
