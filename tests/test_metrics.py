@@ -101,3 +101,37 @@ def test_bad_inputs():
         settling_time([0, 1], [1.0, 0.0], threshold=0.0)
     with pytest.raises(ValueError, match="method"):
         decay_envelope([0, 1], [1.0, 0.0], method="fft")
+
+
+def test_settling_needs_one_dominant_period_inside_the_band():
+    """A record cut while an undamped / growing oscillation passes zero has not settled."""
+    fs = 1000.0
+    t = np.arange(1002) / fs                        # 5 Hz, cut 1 ms after a zero crossing
+    y = np.sin(2 * math.pi * 5 * t)
+    assert np.all(np.abs(y[-3:]) < 0.05)            # the last samples are in the 5 % band
+    assert settling_time(t, y, reference=1.0, hold=0.0) is not None   # the naive rule
+    assert settling_time(t, y, reference=1.0) is None
+    grow = np.exp(t) * y
+    assert settling_time(t, grow, reference=1.0) is None
+    # a genuine decay settles where |y| last leaves the band (envelope e^{-3t} = 5 %)
+    t3 = np.arange(3001) / fs
+    dec = np.exp(-3 * t3) * np.cos(2 * math.pi * 5 * t3)
+    ts = settling_time(t3, dec)
+    assert ts is not None and math.log(20) / 3 - 0.1 < ts <= math.log(20) / 3 + 1e-3
+    # a signal that never changes sign needs no oscillation period
+    mono = np.exp(-5 * t3)
+    assert settling_time(t3, mono) == pytest.approx(math.log(20) / 5, abs=1 / fs)
+    # an explicit hold longer than the settled stretch refuses
+    assert settling_time(t3, dec, hold=2.5) is None
+    with pytest.raises(ValueError, match="hold"):
+        settling_time(t3, dec, hold=-1.0)
+
+
+def test_response_summary_of_an_unstable_loop_reports_no_settling_time():
+    """T_D = 8.2 > ~8.1 (just unstable): the early decay dips into the band, still None."""
+    m = LumpedBeam()
+    r = simulate(m, 3.0, 2000.0, controller=8.2)
+    assert not r.stable and r.growth_rate_per_s > 0
+    assert settling_time(r.time_s, r.tip_displacement, hold=0.0) is not None
+    s = response_summary(r)
+    assert s["settling_time_s"] is None and s["stable"] is False

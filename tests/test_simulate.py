@@ -21,6 +21,7 @@ from beamavc import Beam, LumpedBeam
 from beamavc.control import FeedbackLoop, PDController, VelocityFeedback
 from beamavc.damping import NO_DAMPING, ModalDamping
 from beamavc.simulation import (
+    Actuator,
     Chirp,
     GravityLoad,
     Harmonic,
@@ -631,3 +632,59 @@ def test_fe_model_outputs_are_node_displacements_not_rotations():
         t = r.time_s[k]
         ref = (P.C @ sla.expm(P.A * t) @ x0)[0]
         assert r.tip_displacement[k] == pytest.approx(ref, abs=1e-9 * abs(y0[fe.tip_dof]))
+
+
+@pytest.mark.parametrize("kw, msg", [
+    ({"actuator": 2}, "actuator = 2 differs from the FeedbackLoop's actuator = 1"),
+    ({"sensor": 3}, "sensor = 3 differs"),
+    ({"sensor_type": "displacement"}, "sensor_type = 'displacement' differs"),
+    ({"sample_time": 2e-4}, "sample_time = 0.0002 differs"),
+    ({"delay_samples": 1}, "delay_samples = 1 differs"),
+])
+def test_loop_settings_that_contradict_a_feedback_loop_are_an_error(kw, msg):
+    m = _model()
+    loop = FeedbackLoop(m, VelocityFeedback(5.0), sample_time=1e-4)
+    with pytest.raises(ValueError, match=msg) as err:
+        simulate(m, 0.01, 1e4, controller=loop, **kw)
+    assert len(str(err.value).splitlines()) == 1
+    # the same values given explicitly are accepted (and change nothing)
+    a = simulate(m, 0.01, 1e4, controller=loop, actuator=1, sensor=5, sensor_type=1,
+                 sample_time=1e-4, delay_samples=0)
+    b = simulate(m, 0.01, 1e4, controller=loop)
+    np.testing.assert_array_equal(a.tip_displacement, b.tip_displacement)
+
+
+def test_gravity_run_is_measured_about_the_static_equilibrium():
+    """Linearity: gravity=True is the equilibrium plus the same release decay (eq. 26)."""
+    from beamavc.metrics import response_summary
+
+    m = _model()
+    g = simulate(m, 2.0, 2e3, controller=7.0, gravity=True)
+    r = simulate(m, 2.0, 2e3, controller=7.0)
+    y_eq = m.static_deflection(m.gravity_load())[m.tip_dof]
+    assert g.metadata["equilibrium_tip_displacement_m"] == pytest.approx(y_eq, rel=1e-14)
+    np.testing.assert_allclose(g.tip_displacement - y_eq, r.tip_displacement, rtol=0,
+                               atol=1e-12 * abs(r.tip_displacement[0]))
+    sg, sr = response_summary(g), response_summary(r)
+    assert sr["settling_time_s"] is not None
+    assert sg["settling_time_s"] == pytest.approx(sr["settling_time_s"], abs=1e-12)
+    assert sg["log_decrement"] == pytest.approx(sr["log_decrement"], rel=1e-9)
+    assert sg["peak_tip_displacement_m"] == pytest.approx(sr["peak_tip_displacement_m"],
+                                                          rel=1e-9)
+    assert sg["initial_tip_displacement_m"] == pytest.approx(y_eq + r.tip_displacement[0])
+    assert sg["equilibrium_tip_displacement_m"] == g.metadata["equilibrium_tip_displacement_m"]
+    # the nonlinear (RK4) path records it as well
+    s = simulate(m, 0.01, 1e4, controller=5.0, gravity=True,
+                 actuator_model=Actuator(saturation=1e9))
+    assert s.metadata["equilibrium_tip_displacement_m"] == pytest.approx(y_eq, rel=1e-14)
+
+
+def test_impulse_beyond_the_record_is_rejected():
+    m = _model()
+    with pytest.raises(ValueError, match=r"impulse time must lie within the record, 0\.\.0\.1 s"
+                       ) as err:
+        simulate(m, 0.1, 1e3, initial="rest", disturbances=[Impulse(3, 1e-3, time=0.2)])
+    assert len(str(err.value).splitlines()) == 1
+    # at the last sample it is applied (and its work is accounted for)
+    r = simulate(m, 0.1, 1e3, initial="rest", disturbances=[Impulse(3, 1e-3, time=0.1)])
+    assert r.disturbance_work[-1] > 0 and r.disturbance_work[-2] == 0

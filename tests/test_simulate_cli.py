@@ -92,6 +92,13 @@ def test_plot_and_options(tmp_path, capsys):
     (["--delay-samples", "2"], "needs --sample-time"),
     (["--sample-time", "1.5e-4"], "must be a positive integer"),
     (["--initial", "up"], "--initial must be"),
+    (["--initial", "mode:9"], "--initial mode:K needs K in 1..5"),
+    (["--sensor-noise", "-1"], "--sensor-noise must be a finite number >= 0"),
+    (["--noise-seed", "-1"], "--noise-seed must be"),
+    (["--saturation", "0"], "--saturation must be a finite number > 0"),
+    (["--actuator-time-constant", "-1"], "--actuator-time-constant must be"),
+    (["--hysteresis", "1,1,1"], "--hysteresis needs an actuator lag"),
+    (["--disturbance", "impulse:3:time=5"], "impulse time must lie within the record"),
 ])
 def test_bad_input_exit_2_one_line_and_no_file(tmp_path, capsys, argv, msg):
     out = tmp_path / "o.csv"
@@ -132,3 +139,17 @@ def test_plot_functions_return_their_axes(tmp_path):
     out = save_figure(axes[0].figure, tmp_path / "f.svg")
     assert out.stat().st_size > 1000
     plt.close("all")
+
+
+def test_nyquist_guard_runs_before_the_simulations(monkeypatch, capsys):
+    """Ts = 1 ms: 500 Hz Nyquist is below modes 4, 5 of N = 5; warn before simulating."""
+    import beamavc.simulation as simulation
+
+    def refuse(*args, **kwargs):
+        raise RuntimeError("simulate reached")
+
+    monkeypatch.setattr(simulation, "simulate", refuse)
+    with pytest.raises(RuntimeError, match="simulate reached"):
+        main(["simulate", "--gain", "5", "--sample-time", "1e-3", "--duration", "0.01"])
+    err = capsys.readouterr().err
+    assert "SamplingWarning" in err and "below 2 of the 5 modes" in err

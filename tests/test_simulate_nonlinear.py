@@ -109,3 +109,23 @@ def test_sensor_noise_is_seeded_and_enters_the_force(sampled):
     assert np.std(noise) == pytest.approx(1e-3, rel=0.1)
     assert np.max(np.abs(q.sensor_signal - q.velocities[:, 4])) < 1e-15
     assert np.max(np.abs(a.energy_balance_error)) < 1e-9 * a.energy[0]
+
+
+def test_sampled_noise_sequence_is_the_same_on_the_rk4_and_exact_paths():
+    """One noise value per controller sample (k // msteps) on both paths, same seed."""
+    m = _model()
+    ctrl = _gain(5.0, 5e-4)                     # Ts = 5 output samples
+    exact = simulate(m, 0.05, 10e3, controller=ctrl, sensor_noise=1e-3, noise_seed=7)
+    rk4 = simulate(m, 0.05, 10e3, controller=ctrl, sensor_noise=1e-3, noise_seed=7,
+                   actuator_model=Actuator(saturation=1e9))     # inactive: linear loop
+    assert rk4.method.startswith("rk4") and not exact.method.startswith("rk4")
+    # the held sensor noise is identical sample by sample ...
+    n_exact = exact.sensor_signal - exact.velocities[:, 4]
+    n_rk4 = rk4.sensor_signal - rk4.velocities[:, 4]
+    np.testing.assert_allclose(n_rk4, n_exact, rtol=0, atol=1e-12)
+    assert np.ptp(n_exact[:5]) < 1e-15 and abs(n_exact[5] - n_exact[0]) > 1e-6
+    # ... hence the forces (noise part 5e-3 N) and the motion agree to the RK4 accuracy
+    np.testing.assert_allclose(rk4.force, exact.force, rtol=0,
+                               atol=1e-6 * np.max(np.abs(exact.force)))
+    assert np.max(np.abs(rk4.displacements - exact.displacements)) \
+        < 1e-7 * abs(exact.tip_displacement[0])

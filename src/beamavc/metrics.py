@@ -5,7 +5,10 @@ Definitions
 * **Settling time** to a threshold ``eps`` (default 5 %): the first sample
   time after which ``|y(t)| <= eps |y_ref|`` for the rest of the record,
   with ``y_ref = y(0)`` (the initial tip displacement of a release test)
-  unless given. None when the record ends above the threshold.
+  unless given. None when the record ends above the threshold, or when the
+  signal has been inside the band for less than one dominant period (the
+  largest FFT line) at the end of the record: a record cut mid-oscillation
+  or a growing oscillation caught near a zero crossing has not settled.
 * **Logarithmic decrement** ``delta``: minus the slope of ``ln`` of
   successive peaks (one per period of the dominant frequency, on the side
   of the largest excursion) against the peak number; least squares over the
@@ -24,12 +27,13 @@ import math
 
 import numpy as np
 
-from ._validation import check_choice, check_positive
+from ._validation import check_choice, check_nonnegative, check_positive
 
 __all__ = [
     "SETTLING_THRESHOLD",
     "damping_from_decrement",
     "decay_envelope",
+    "dominant_period",
     "logarithmic_decrement",
     "peak",
     "peaks",
@@ -50,8 +54,26 @@ def _arrays(t, y):
     return t, y
 
 
-def settling_time(t, y, threshold: float = SETTLING_THRESHOLD, reference: float | None = None
-                  ) -> float | None:
+def dominant_period(t, y) -> float:
+    """Period of the largest FFT line of ``y - mean(y)`` [s]; 0 for a constant signal.
+
+    Parameters
+    ----------
+    t, y : array_like
+        Uniformly sampled times [s] and signal.
+    """
+    t, y = _arrays(t, y)
+    if y.size < 3:
+        return 0.0
+    spec = np.abs(np.fft.rfft(y - y.mean()))
+    if spec.size < 2 or not np.any(spec[1:]):
+        return 0.0
+    k = int(np.argmax(spec[1:])) + 1
+    return float(y.size * (t[1] - t[0]) / k)
+
+
+def settling_time(t, y, threshold: float = SETTLING_THRESHOLD, reference: float | None = None,
+                  hold: float | None = None) -> float | None:
     """Time after which ``|y| <= threshold |reference|`` until the end of the record [s].
 
     Parameters
@@ -63,24 +85,39 @@ def settling_time(t, y, threshold: float = SETTLING_THRESHOLD, reference: float 
     reference : float, optional
         Reference amplitude; default ``y[0]`` (release test: the initial tip
         displacement).
+    hold : float, optional
+        How long [s] the signal must have stayed in the band before the end of
+        the record for the settling to count; default one dominant period
+        (:func:`dominant_period`) of an oscillating signal (0 for one that
+        never changes sign), so that a record cut while an oscillation
+        passes through zero is not reported as settled.
 
     Returns
     -------
     float or None
-        None if the signal is still outside the band at the end of the record.
+        None if the signal is outside the band at the end of the record or
+        has been inside it for less than ``hold``.
     """
     t, y = _arrays(t, y)
     threshold = check_positive("threshold", threshold)
+    if hold is None:   # one dominant period; a signal that never changes sign has none
+        hold = dominant_period(t, y) if np.any(np.signbit(y[1:]) != np.signbit(y[:-1])) \
+            else 0.0
+    else:
+        hold = check_nonnegative("hold", hold, "s")
     ref = abs(float(y[0] if reference is None else reference))
     if ref == 0.0:
         return None
     outside = np.flatnonzero(np.abs(y) > threshold * ref)
     if outside.size == 0:
-        return float(t[0])
-    last = int(outside[-1])
-    if last == t.size - 1:
+        settled = float(t[0])
+    elif int(outside[-1]) == t.size - 1:
         return None
-    return float(t[last + 1])
+    else:
+        settled = float(t[int(outside[-1]) + 1])
+    if float(t[-1]) - settled < hold * (1 - 1e-9):
+        return None
+    return settled
 
 
 def peaks(t, y, sign: int = 1, dominant: bool = False):
@@ -108,10 +145,8 @@ def peaks(t, y, sign: int = 1, dominant: bool = False):
     dt = t[1] - t[0]
     distance = 1
     if dominant:
-        spec = np.abs(np.fft.rfft(s - s.mean()))
-        k = int(np.argmax(spec[1:])) + 1 if spec.size > 1 else 0
-        if k:
-            period = s.size * dt / k
+        period = dominant_period(t, s)
+        if period > 0:
             distance = max(1, int(0.6 * period / dt))
     i, _ = find_peaks(s, height=0.0, distance=distance)
     i = i[(i > 0) & (i < s.size - 1)]
@@ -208,20 +243,33 @@ def rms(y) -> float:
 def response_summary(result, threshold: float = SETTLING_THRESHOLD) -> dict:
     """Metrics of a :class:`~beamavc.simulation.SimulationResult` (plain data).
 
-    Keys: ``initial_tip_displacement_m``, ``settling_time_s`` (threshold
-    ``settling_threshold`` x |y_N(0)|), ``peak_tip_displacement_m``,
-    ``rms_tip_displacement_m``, ``peak_force_N``, ``rms_force_N``,
-    ``log_decrement``, ``damping_ratio``, ``frequency_hz``, ``stable``,
-    ``growth_rate_per_s``, ``diverged``.
+    Keys: ``initial_tip_displacement_m``, ``equilibrium_tip_displacement_m``,
+    ``settling_time_s`` (threshold ``settling_threshold`` x the initial
+    deviation, see :func:`settling_time`; None for an unstable or diverged
+    run), ``peak_tip_displacement_m``, ``rms_tip_displacement_m``,
+    ``peak_force_N``, ``rms_force_N``, ``log_decrement``, ``damping_ratio``,
+    ``frequency_hz``, ``stable``, ``growth_rate_per_s``, ``diverged``.
+
+    The tip metrics (settling, peak, RMS, decrement) are taken about the
+    static equilibrium the beam oscillates about: y_N(t) minus
+    ``metadata['equilibrium_tip_displacement_m']`` (the deflection under the
+    beam's weight with ``gravity=True``; 0 otherwise).
     """
-    t, y = result.time_s, result.tip_displacement
+    t, y_abs = result.time_s, result.tip_displacement
+    eq = float(result.metadata.get("equilibrium_tip_displacement_m", 0.0))
+    y = y_abs - eq
     f = result.force
     ld = logarithmic_decrement(t, y)
+    settled = None
+    if result.stable and not result.diverged:
+        settled = settling_time(t, y, threshold)
     return {
-        "initial_tip_displacement_m": float(y[0]),
-        "settling_time_s": settling_time(t, y, threshold),
+        "initial_tip_displacement_m": float(y_abs[0]),
+        "equilibrium_tip_displacement_m": eq,
+        "settling_time_s": settled,
         "settling_threshold": threshold,
-        "settling_definition": f"|y_N| <= {threshold:g} |y_N(0)| until the end",
+        "settling_definition": f"|y_N - y_eq| <= {threshold:g} |y_N(0) - y_eq| until the "
+                               "end, for at least one dominant period",
         "peak_tip_displacement_m": peak(y),
         "rms_tip_displacement_m": rms(y),
         "peak_force_N": peak(f),

@@ -88,18 +88,27 @@ def _initial(model, args):
     if text == "rest":
         return rest_state(model)
     if text.startswith("mode:"):
+        n_modes = model.modes().count
         try:
             k = int(text[5:])
         except ValueError:
-            raise ValueError(f"--initial mode:K needs an integer K, got {args.initial!r}"
-                             ) from None
+            raise ValueError(f"--initial mode:K needs an integer K in 1..{n_modes}, got "
+                             f"{args.initial!r}") from None
+        if not 1 <= k <= n_modes:
+            raise ValueError(f"--initial mode:K needs K in 1..{n_modes} (the model's modes), "
+                             f"got {args.initial!r}")
         tip = release_state(model, args.tip_force).tip_displacement
         return mode_state(model, k, tip if tip != 0 else -1e-3)
     raise ValueError(f"--initial must be 'release', 'rest' or 'mode:K', got {args.initial!r}")
 
 
 def _actuator(args):
+    from .._validation import check_nonnegative, check_positive
     from ..simulation import Actuator, BoucWen
+
+    sat = None if args.saturation is None else check_positive("--saturation",
+                                                                args.saturation, "N")
+    tau = check_nonnegative("--actuator-time-constant", args.actuator_time_constant, "s")
 
     hy = None
     if args.hysteresis is not None:
@@ -111,19 +120,33 @@ def _actuator(args):
         if len(vals) not in (3, 4):
             raise ValueError(f"--hysteresis must be ALPHA,BETA,GAMMA[,N], got "
                              f"{args.hysteresis!r}")
-        hy = BoucWen(*vals)
-    if args.saturation is None and args.actuator_time_constant == 0.0 and hy is None:
+        try:
+            hy = BoucWen(*vals)
+        except ValueError as exc:
+            raise ValueError(f"--hysteresis: {exc}") from None
+        if tau == 0.0:
+            raise ValueError("--hysteresis needs an actuator lag: --actuator-time-constant "
+                             "must be > 0 s")
+    if sat is None and tau == 0.0 and hy is None:
         return None
-    return Actuator(args.saturation, args.actuator_time_constant, hy)
+    return Actuator(sat, tau, hy)
 
 
 def compute(args):
     """Validate everything, run one simulation per gain; return (model, results, data)."""
     from .. import __version__
-    from .._validation import check_choice, check_finite, check_int, check_node, check_positive
+    from .._validation import (
+        check_choice,
+        check_finite,
+        check_int,
+        check_node,
+        check_nonnegative,
+        check_positive,
+    )
     from ..control import FeedbackLoop, PDController, VelocityFeedback
+    from ..guards import check_sample_time
     from ..metrics import response_summary
-    from ..simulation import parse_disturbance, participation, participation_candidates, simulate
+    from ..simulation import parse_disturbance, participation_candidates, simulate
     from ..statespace import QUANTITIES
 
     model = model_from_args(args)
@@ -147,6 +170,8 @@ def compute(args):
     if delay and ts is None:
         raise ValueError(f"--delay-samples {delay} needs --sample-time")
     check_finite("--tip-force", args.tip_force)
+    sigma = check_nonnegative("--sensor-noise", args.sensor_noise)
+    seed = check_int("--noise-seed", args.noise_seed, 0)
     if args.csv and len(gains) != 1:
         raise ValueError(f"--csv writes one run: give exactly one --gain value, got "
                          f"{len(gains)} (run once per gain)")
@@ -155,8 +180,10 @@ def compute(args):
         d.check(model, duration, rate)
     act = _actuator(args)
     ic = _initial(model, args)
-    part = participation(model, ic.displacement)
     cands = participation_candidates(model, ic.displacement)
+    part = cands["amplitude"]                   # participation()'s default definition
+    if ts is not None:       # the Nyquist guard (a warning) before the simulations run
+        check_sample_time(ts, model.modes())
     results, runs = {}, []
     for td in gains:
         ctrl = PDController(kp, td) if kp != 0.0 else VelocityFeedback(td)
@@ -166,7 +193,7 @@ def compute(args):
                                 sensor_type=sensor_type, sample_time=ts, delay_samples=delay)
         res = simulate(model, duration, rate, initial=ic, controller=loop,
                        disturbances=dists, gravity=args.gravity,
-                       sensor_noise=args.sensor_noise, noise_seed=args.noise_seed,
+                       sensor_noise=sigma, noise_seed=seed,
                        actuator_model=act)
         results[td] = res
         rec = {"gain_td": td, "kp": kp, "loop": "open (AVC off)" if loop is None else
@@ -197,10 +224,6 @@ def run(args) -> int:
 
     check_outputs(args, "csv", "plot")
     model, results, data = compute(args)
-    if getattr(args, "sample_time", None) is not None:
-        from ..guards import check_sample_time
-
-        check_sample_time(args.sample_time, model.modes())
     if args.csv:
         from .._io import write_text
 

@@ -242,14 +242,18 @@ def simulate_nonlinear(base, t, loop, act: Actuator, sigma, seed, limit, substep
     F_out = np.zeros(K)
     sig_out = np.zeros((K, p))
     impulse_work = np.zeros(K)
-    noise = _noise(K, p, sigma, seed)
     # sampled controller bookkeeping
+    msteps = 1
     if sampled:
         Ts = float(ctrl.dt)
         msteps = round(Ts / h)
         if msteps < 1 or abs(Ts / h - msteps) > 1e-6 * max(1.0, Ts / h):
             raise ValueError("sample_time * sample_rate must be a positive integer, got "
                              f"{Ts / h:.6g}")
+    # one noise value per controller reading (at Ts when sampled, held in between):
+    # the same sequence as the exact path (core._solve_sampled / _solve_continuous)
+    noise = _noise((K - 1) // msteps + 1, p, sigma, seed)
+    if sampled:
         xc = np.zeros(nc)
         buf = [0.0] * loop.delay
         F_prev = 0.0
@@ -263,7 +267,8 @@ def simulate_nonlinear(base, t, loop, act: Actuator, sigma, seed, limit, substep
             impulse_work[k] = 0.5 * (s[i_v] @ s[i_v] - before @ before)
         if sampled and k % msteps == 0:
             F_now, _ = beam_force(s, F_prev)
-            sig = Cs[:, :m] @ s[i_q] + Cs[:, m:] @ s[i_v] + Ds * F_now + Dsw @ W[k] + noise[k]
+            sig = (Cs[:, :m] @ s[i_q] + Cs[:, m:] @ s[i_v] + Ds * F_now + Dsw @ W[k]
+                   + noise[k // msteps])
             v_k = float(Cc @ xc + Dc @ sig) if nc else float(Dc @ sig)
             if nc:
                 xc = Ac @ xc + Bc @ sig
@@ -281,18 +286,19 @@ def simulate_nonlinear(base, t, loop, act: Actuator, sigma, seed, limit, substep
                 F_k = min(max(Fc_now, -Fmax), Fmax)
             Fc_out[k] = Fc_now
         else:
-            sig = Cs[:, :m] @ s[i_q] + Cs[:, m:] @ s[i_v] + Ds * F_k + Dsw @ W[k] + noise[k]
+            sig = (Cs[:, :m] @ s[i_q] + Cs[:, m:] @ s[i_v] + Ds * F_k + Dsw @ W[k]
+                   + noise[k // msteps])
             Fc_out[k] = Fc_held
         sig_out[k] = sig
         F_out[k] = F_k
         out[k] = s
-        if float(np.max(np.abs(V @ s[i_q]))) > limit:
+        if float(np.max(np.abs(Vn @ s[i_q]))) > limit:
             diverged, n_done = True, k + 1
             break
         if k == K - 1:
             break
         w0, w1 = W[k], W[k + 1]
-        n0 = noise[k]
+        n0 = noise[k // msteps]
         for j in range(substeps):
             a0, a1 = j / substeps, (j + 0.5) / substeps
             a2 = (j + 1) / substeps
@@ -317,7 +323,8 @@ def simulate_nonlinear(base, t, loop, act: Actuator, sigma, seed, limit, substep
         "disturbance_work": out[:, i_e.start + 2] + np.cumsum(impulse_work)[:n_done],
     })
     meta = {"loop": "sampled" if sampled else "continuous", "sample_rate_hz": 1 / h,
-            "actuator": act.describe(), "substeps": substeps, "rk4_step_s": hs}
+            "actuator": act.describe(), "substeps": substeps, "rk4_step_s": hs,
+            **base.equilibrium_meta}
     return SimulationResult(
         time_s=t[:n_done], method=f"rk4 (nonlinear actuator, fixed step {hs:.3g} s, "
                                   f"{substeps} per sample)",

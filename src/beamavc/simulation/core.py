@@ -45,10 +45,35 @@ class _Loop:
     labels: tuple
 
 
+def _check_loop_settings(loop, explicit):
+    """A FeedbackLoop carries its own loop settings: a different explicit one is an error."""
+    from ..statespace import QUANTITIES, quantity_order
+
+    for name, value in explicit.items():
+        if value is None:
+            continue
+        own = getattr(loop, name, None)
+        if name == "sensor_type":
+            same = own is not None and quantity_order(value) == quantity_order(own)
+            value = QUANTITIES[quantity_order(value)]
+        elif name == "sample_time":
+            same = own is not None and math.isclose(float(value), float(own), rel_tol=1e-12)
+        else:
+            same = own is not None and int(value) == int(own)
+        if not same:
+            raise ValueError(f"{name} = {value!r} differs from the FeedbackLoop's {name} = "
+                             f"{own!r}; set it on the FeedbackLoop (or omit it)")
+
+
 def _resolve_loop(model, controller, actuator, sensor, sensor_type, sample_time,
                   delay_samples) -> _Loop:
     from ..statespace import QUANTITIES, plant, quantity_order
 
+    explicit = {"actuator": actuator, "sensor": sensor, "sensor_type": sensor_type,
+                "sample_time": sample_time, "delay_samples": delay_samples}
+    actuator = 1 if actuator is None else actuator
+    sensor_type = "velocity" if sensor_type is None else sensor_type
+    delay_samples = 0 if delay_samples is None else delay_samples
     modes = model.modes()
     m = modes.count
     if controller is None:
@@ -78,6 +103,8 @@ def _resolve_loop(model, controller, actuator, sensor, sensor_type, sample_time,
         loop = FeedbackLoop(model, controller, actuator=actuator, sensor=sensor,
                             sensor_type=sensor_type, sample_time=sample_time,
                             delay_samples=delay_samples)
+    else:
+        _check_loop_settings(loop, explicit)
     if getattr(loop, "model", model) is not model and getattr(loop, "model", model) != model:
         raise ValueError("the FeedbackLoop was built on a different model than the one "
                          "simulated")
@@ -130,9 +157,10 @@ def _resolve_initial(model, initial) -> InitialCondition:
 
 
 def simulate(model, duration: float = 1.0, sample_rate: float = 10_000.0, *,
-             initial="release", controller=None, actuator: int = 1, sensor: int | None = None,
-             sensor_type: str = "velocity", sample_time: float | None = None,
-             delay_samples: int = 0, disturbances=(), gravity: bool = False,
+             initial="release", controller=None, actuator: int | None = None,
+             sensor: int | None = None, sensor_type: str | None = None,
+             sample_time: float | None = None, delay_samples: int | None = None,
+             disturbances=(), gravity: bool = False,
              sensor_noise: float = 0.0, noise_seed: int = 0, actuator_model=None,
              displacement_limit: float | None = None, substeps: int | None = None
              ) -> SimulationResult:
@@ -158,13 +186,16 @@ def simulate(model, duration: float = 1.0, sample_rate: float = 10_000.0, *,
         ``delay_samples`` into a FeedbackLoop; or a ``StateSpace`` from the
         sensor signal (``sensor_type`` of node ``sensor``) to the actuator
         force, feedback sign included, continuous or discrete (``dt = Ts``).
-    actuator, sensor : int
+        With a FeedbackLoop, any of the five loop settings below given
+        explicitly must equal the loop's own (ValueError otherwise).
+    actuator, sensor : int, optional
         Nodes (1..N) of the actuator force and the sensor; default 1 and N.
-    sensor_type : {'displacement', 'velocity', 'acceleration'}
+    sensor_type : {'displacement', 'velocity', 'acceleration'}, optional
+        Default 'velocity'.
     sample_time : float, optional
         Controller period Ts [s]; ``Ts * fs`` must be an integer.
-    delay_samples : int
-        Computation delay d [samples] of a sampled controller.
+    delay_samples : int, optional
+        Computation delay d [samples] of a sampled controller; default 0.
     disturbances : sequence of Disturbance
         External forces (:mod:`.disturbances`).
     gravity : bool
@@ -300,8 +331,14 @@ class _PlantSystem:
         self.Bw = Bw
         # initial state (modal), with the gravity equilibrium if asked
         y0, v0 = np.array(ic.displacement), np.array(ic.velocity)
+        # metadata of the static equilibrium the motion is about (gravity=True)
+        self.equilibrium_meta = {}
         if gravity:
-            y0 = y0 + model.static_deflection(model.gravity_load())
+            y_eq = model.static_deflection(model.gravity_load())
+            y0 = y0 + y_eq
+            self.equilibrium_meta = {
+                "equilibrium_tip_displacement_m": float(y_eq[model.tip_dof]),
+                "equilibrium": "static deflection under the beam's weight (gravity=True)"}
         M = model.mass_matrix
         x0 = np.zeros(nx)
         x0[:m] = V.T @ (M @ y0)
@@ -743,7 +780,8 @@ def _solve_continuous(sys, loop, t, h, sigma, seed, limit):
     src = _LinearSource(traj, E, foh, Acl, Be, maps, Sq, Sqd, sys.w, sys.zeta, sys.V, sys.Vq,
                         h, jumps, force_cols)
     meta = {"loop": "open" if loop.ctrl is None else "continuous", "sample_rate_hz": 1 / h,
-            "n_states": int(Acl.shape[0]), "poles_max_real_per_s": growth}
+            "n_states": int(Acl.shape[0]), "poles_max_real_per_s": growth,
+            **sys.equilibrium_meta}
     return _finish(t, traj, method, not unstable, growth, diverged, loop, sys.ic, src, meta)
 
 
@@ -864,5 +902,6 @@ def _solve_sampled(sys, loop, t, h, sigma, seed, limit):
     src = _LinearSource(traj, E2, foh2, sys.A, Be2, maps, sys.Sq, sys.Sqd, sys.w, sys.zeta,
                         sys.V, sys.Vq, h, jumps, force_cols)
     meta = {"loop": "sampled", "sample_time_s": Ts, "delay_samples": d,
-            "sample_rate_hz": 1 / h, "n_states": int(nzeta), "inter_sample": m2}
+            "sample_rate_hz": 1 / h, "n_states": int(nzeta), "inter_sample": m2,
+            **sys.equilibrium_meta}
     return _finish(t, traj, method, not unstable, growth, diverged, loop, sys.ic, src, meta)

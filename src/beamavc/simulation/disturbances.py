@@ -74,6 +74,14 @@ class Impulse(Disturbance):
     def signal(self, t):
         return np.zeros_like(t)
 
+    def check(self, model, duration, sample_rate):
+        super().check(model, duration, sample_rate)
+        n_samples = math.floor(duration * sample_rate * (1 + 1e-12)) + 1
+        if round(self.time * sample_rate) > n_samples - 1:
+            raise ValueError(f"impulse time must lie within the record, 0..{duration:g} s "
+                             f"(last sample at {(n_samples - 1) / sample_rate:g} s), got "
+                             f"{self.time:g} s")
+
 
 @dataclass(frozen=True)
 class Step(Disturbance):
