@@ -7,6 +7,7 @@ definition (eq. 2-13) in mpmath arithmetic.
 from __future__ import annotations
 
 import mpmath as mp
+import numpy as np
 
 
 def lumped_fundamental_mp(n_elements: int, mass_model: str = "uniform", dps: int = 30,
@@ -69,3 +70,62 @@ def lumped_fundamental_mp(n_elements: int, mass_model: str = "uniform", dps: int
             scale = max(abs(v) for v in y)
             x = [v / scale for v in y]
         return 1 / mu
+
+
+def mp_release_tip_response(model, td, times, dps=30):
+    """Tip displacement of the release test under F_1 = -T_D v_N, in extended precision.
+
+    Closed-loop poles mu solve the secular equation 1 = sum_i u_i v_i / (mu -
+    lambda_i) in the open-loop eigenbasis (closed form per mode); eigenvectors
+    (mu - Lambda)^-1 u and v^T (mu - Lambda)^-1. Only the modal data (omega_n,
+    zeta_n, v_n) come from beamavc. At time t the poles with Re(mu) t < -40
+    are left out (their terms are below e^-40). Used by the tests and the benchmarks.
+    """
+    from beamavc.simulation import release_state
+
+    modes = model.modes()
+    w, z, V = modes.omega, model.damping.ratios(modes.omega), modes.shapes
+    N = model.n_nodes
+    y0 = release_state(model).displacement
+    q0 = V.T @ (model.mass_matrix @ y0)
+    out = []
+    with mp.workdps(dps):
+        lam, uu, vv, cc, x0t = [], [], [], [], []
+        for n in range(N):
+            wn, zn = mp.mpf(float(w[n])), mp.mpf(float(z[n]))
+            if zn < 1:
+                wd = wn * mp.sqrt(1 - zn ** 2)
+                roots = [mp.mpc(-zn * wn, wd), mp.mpc(-zn * wn, -wd)]
+            else:
+                sq = wn * mp.sqrt(zn ** 2 - 1)
+                roots = [-zn * wn + sq, -zn * wn - sq]
+            for a, b in (roots, roots[::-1]):
+                # eigvec e_q + a e_q'; reciprocal row (b e_q - e_q') / (b - a)
+                uu.append(-mp.mpf(float(V[0, n])) / (b - a))          # Y_i B, B = V_1n e_q'
+                vv.append(-td * mp.mpf(float(V[N - 1, n])) * a)       # K C X_i, C = V_Nn e_q'
+                cc.append(mp.mpf(float(V[N - 1, n])))                 # tip row X_i
+                x0t.append(b * mp.mpf(float(q0[n])) / (b - a))        # Y_i x0 (q'(0) = 0)
+                lam.append(a)
+
+        def h(mu):
+            return 1 - mp.fsum(u * v / (mu - la) for u, v, la in zip(uu, vv, lam))
+
+        M = np.diag(np.array(lam, dtype=complex)) + np.outer(np.array(uu, dtype=complex),
+                                                             np.array(vv, dtype=complex))
+        guesses = np.linalg.eigvals(M)
+        tmax = max(float(t) for t in times if t > 0) if any(t > 0 for t in times) else 1.0
+        tmin = min([float(t) for t in times if t > 0] or [tmax])
+        terms = []
+        for g in guesses[guesses.real * tmin > -40]:
+            mu = mp.findroot(h, mp.mpc(g.real, g.imag))
+            rr = [u / (mu - la) for u, la in zip(uu, lam)]
+            ll = [v / (mu - la) for v, la in zip(vv, lam)]
+            nrm = mp.fsum(a * b for a, b in zip(ll, rr))
+            amp = (mp.fsum(c * a for c, a in zip(cc, rr))
+                   * mp.fsum(a * b for a, b in zip(ll, x0t)) / nrm)
+            terms.append((mu, amp))
+        for t in times:
+            tt = mp.mpf(float(t))
+            out.append(float(mp.fsum((amp * mp.exp(mu * tt)).real for mu, amp in terms
+                                     if float(mp.re(mu)) * float(t) > -40 or t == 0)))
+    return np.array(out)

@@ -70,6 +70,10 @@ class RayleighDamping:
     def describe(self) -> str:
         return f"Rayleigh (alpha = {self.alpha:g} 1/s, beta = {self.beta:g} s)"
 
+    def as_dict(self) -> dict:
+        """Plain data for JSON metadata."""
+        return {"kind": "rayleigh", "alpha": self.alpha, "beta": self.beta}
+
 
 @dataclass(frozen=True)
 class ModalDamping:
@@ -118,6 +122,10 @@ class ModalDamping:
         c = 2.0 * self.ratios(modes.omega) * modes.omega
         MV = mass @ V
         return (MV * c) @ MV.T
+
+    def as_dict(self) -> dict:
+        """Plain data for JSON metadata."""
+        return {"kind": "modal", "ratios": list(self.values)}
 
     def describe(self) -> str:
         if len(self.values) == 1:

@@ -57,7 +57,7 @@ from ._validation import check_choice, check_int, check_node, check_positive
 from .beam import Beam
 from .damping import PAPER_DAMPING, ModalDamping, RayleighDamping
 from .lumped import STANDARD_GRAVITY, _readonly_sparse
-from .modal import Modes, finalise_modes, solve_modes
+from .modal import Modes, finalise_modes, shift_invert_modes, solve_modes
 
 __all__ = ["FE_MASS_MODELS", "FEBeam", "element_mass", "element_stiffness"]
 
@@ -344,16 +344,8 @@ class FEBeam:
         return finalise_modes(s ** 2, V, self.mass_matrix, self.tip_dof)
 
     def _sparse_modes(self, count: int) -> Modes:
-        from scipy.sparse.linalg import LinearOperator, eigsh
-
-        n = self.n_dof
-        op = LinearOperator((n, n), matvec=self.flexibility, matmat=self.flexibility,
-                            dtype=float)
-        v0 = self.flexibility(self.gravity_load())           # smooth start: static shape
-        lam, V = eigsh(self.stiffness_matrix, k=count, M=self.mass_matrix, sigma=0.0,
-                       which="LM", OPinv=op, tol=0.0, v0=v0,
-                       ncv=min(n, max(2 * count + 1, count + 20)))
-        return finalise_modes(lam, V, self.mass_matrix, self.tip_dof)
+        start = self.flexibility(self.gravity_load())          # smooth start: static shape
+        return shift_invert_modes(self, count, start)
 
     # ------------------------------------------------------------------ misc
     def replace(self, **changes) -> FEBeam:
@@ -362,13 +354,10 @@ class FEBeam:
 
     def describe(self) -> dict:
         """The model's parameters as plain data (for JSON metadata)."""
-        d = self.damping
         return {
             "model": "fe",
             "beam": self.beam.as_dict(),
             "n_elements": self.n_elements,
             "mass_model": self.mass_model,
-            "damping": ({"kind": "rayleigh", "alpha": d.alpha, "beta": d.beta}
-                        if isinstance(d, RayleighDamping)
-                        else {"kind": "modal", "ratios": list(d.values)}),
+            "damping": self.damping.as_dict(),
         }

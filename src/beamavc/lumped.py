@@ -58,7 +58,7 @@ import numpy as np
 from ._validation import check_choice, check_int, check_node, check_positive
 from .beam import Beam
 from .damping import PAPER_DAMPING, ModalDamping, RayleighDamping
-from .modal import Modes, finalise_modes, solve_modes
+from .modal import Modes, finalise_modes, shift_invert_modes, solve_modes
 
 __all__ = ["LumpedBeam", "MASS_MODELS", "stiffness_factor", "STANDARD_GRAVITY"]
 
@@ -343,16 +343,8 @@ class LumpedBeam:
         return finalise_modes(lam, V, self.mass_matrix, self.tip_dof)
 
     def _sparse_modes(self, count: int) -> Modes:
-        from scipy.sparse.linalg import LinearOperator, eigsh
-
-        N = self.n_dof
-        op = LinearOperator((N, N), matvec=self.flexibility, matmat=self.flexibility,
-                            dtype=float)
-        v0 = self.flexibility(np.ones(N))                      # smooth start: static shape
-        lam, V = eigsh(self.stiffness_matrix, k=count, M=self.mass_matrix, sigma=0.0,
-                       which="LM", OPinv=op, tol=0.0, v0=v0,
-                       ncv=min(N, max(2 * count + 1, count + 20)))
-        return finalise_modes(lam, V, self.mass_matrix, self.tip_dof)
+        start = self.flexibility(np.ones(self.n_dof))          # smooth start: static shape
+        return shift_invert_modes(self, count, start)
 
     # ------------------------------------------------------------------ misc
     def replace(self, **changes) -> LumpedBeam:
@@ -361,7 +353,6 @@ class LumpedBeam:
 
     def describe(self) -> dict:
         """The model's parameters as plain data (for JSON metadata)."""
-        d = self.damping
         return {
             "model": "lumped",
             "beam": self.beam.as_dict(),
@@ -369,7 +360,5 @@ class LumpedBeam:
             "mass_model": self.mass_model,
             "stiffness_factor": self.eta,
             "stiffness_factor_mode": "auto" if self.stiffness_factor is None else "user",
-            "damping": ({"kind": "rayleigh", "alpha": d.alpha, "beta": d.beta}
-                        if isinstance(d, RayleighDamping)
-                        else {"kind": "modal", "ratios": list(d.values)}),
+            "damping": self.damping.as_dict(),
         }
