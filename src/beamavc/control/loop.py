@@ -393,11 +393,11 @@ def analyse_poles(loop: FeedbackLoop, poles: np.ndarray) -> LoopAnalysis:
 
 def _is_stable(kernel, poles, margin: float = 1e-14) -> bool:
     """Every pole strictly inside: Re s < -margin |s| (|z| < 1 - margin for sampled loops)."""
-    if poles.size == 0:
-        return True
+    from ..guards import is_stable
+
     if kernel.is_discrete:
-        return bool(np.max(np.abs(poles)) < 1.0 - max(margin, 1e-14))
-    return bool(np.all(poles.real < -margin * np.abs(poles)))
+        return is_stable(poles, dt=kernel.Ts, margin=max(margin, 1e-14))
+    return is_stable(poles, margin=margin)
 
 
 def _growth_rate(loop, poles) -> float:
