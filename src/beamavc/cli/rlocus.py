@@ -66,8 +66,13 @@ def run(args) -> int:
         from ..plots import save_figure
         from ..plots.control import plot_root_locus
 
+        import matplotlib.pyplot as plt
+
         ax = plot_root_locus(rl, current_gain=args.gain, max_hz=args.max_hz)
-        save_figure(ax.figure, args.plot)
+        try:
+            save_figure(ax.figure, args.plot)
+        finally:
+            plt.close(ax.figure)
     c = rl.critical
     if args.json:
         data = rl.to_dict()
