@@ -110,3 +110,14 @@ def test_cli(tmp_path, capsys):
     assert "fe model" in out and "best pair" in out
     assert main(["placement", "--positions", "0.7"]) == 2
     assert "x must be in (0, 0.5]" in capsys.readouterr().err
+
+
+def test_rows_flag_pairs_stable_for_every_gain():
+    """JSON turns inf into null, so the rows say explicitly which pairs never go unstable."""
+    from beamavc import LumpedBeam
+    from beamavc.studies.placement import placement_study
+
+    rows = {(r["actuator"], r["sensor"]): r
+            for r in placement_study(LumpedBeam(n_elements=3)).rows()}
+    assert rows[(3, 3)]["stable_for_every_gain"] and rows[(3, 3)]["critical_gain"] == float("inf")
+    assert not rows[(1, 3)]["stable_for_every_gain"] and rows[(1, 3)]["critical_gain"] > 0

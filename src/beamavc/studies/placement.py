@@ -79,7 +79,8 @@ class PlacementResult:
                     "actuator": q, "actuator_x": float(self.actuator_positions[i]),
                     "sensor": r, "sensor_x": float(self.sensor_positions[j]),
                     "collocated": q == r,
-                    "critical_gain": cg,
+                    "critical_gain": cg,                 # inf: stable for every gain
+                    "stable_for_every_gain": bool(np.isposinf(cg)),
                     "crossover_hz": _none(self.crossover_hz[i, j]),
                     "unstable_mode": int(self.unstable_mode[i, j]) or None,
                     "best_gain": float(self.best_gain[i, j]),
