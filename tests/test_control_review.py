@@ -124,3 +124,15 @@ def test_cli_errors_name_the_option(capsys, argv, option):
     assert main(argv) == 2
     err = capsys.readouterr().err
     assert option in err and err.count("\n") == 1
+
+
+def test_loop_options_that_contradict_a_given_feedback_loop_raise():
+    from beamavc import LumpedBeam
+    from beamavc.control import FeedbackLoop, VelocityFeedback, critical_gain
+
+    loop = FeedbackLoop(LumpedBeam(), VelocityFeedback(1.0))
+    assert critical_gain(loop, actuator=1, sensor=5).gain == critical_gain(loop).gain
+    for kw in ({"sample_time": 1e-3}, {"actuator": 2}, {"sensor_type": "displacement"},
+               {"kp": 10.0}):
+        with pytest.raises(ValueError, match="FeedbackLoop"):
+            critical_gain(loop, **kw)

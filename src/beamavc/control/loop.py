@@ -413,11 +413,25 @@ def make_loop(model, actuator=1, sensor=None, sensor_type="velocity", kp=0.0, co
               gain=1.0) -> FeedbackLoop:
     """A loop for the functions of :mod:`beamavc.control.margins` (internal helper).
 
-    ``model`` may already be a FeedbackLoop (returned unchanged).
+    ``model`` may already be a FeedbackLoop (returned unchanged); a loop option
+    given explicitly that contradicts the loop's own raises ``ValueError``
+    instead of being ignored.
     """
     from .controllers import PDController
 
     if isinstance(model, FeedbackLoop):
+        given = {"actuator": (actuator, 1), "sensor": (sensor, None),
+                 "sensor_type": (sensor_type, "velocity"), "sample_time": (sample_time, None),
+                 "delay_samples": (delay_samples, 0), "discretisation": (discretisation, "tustin"),
+                 "n_modes": (n_modes, None)}
+        for name, (value, default) in given.items():
+            own = getattr(model, name)
+            if value != default and value != own:
+                raise ValueError(f"{name} = {value!r} conflicts with the FeedbackLoop's "
+                                 f"{name} = {own!r}; set it on the loop")
+        if controller is not None or kp != 0.0:
+            raise ValueError("controller and kp cannot be given with a FeedbackLoop, which has "
+                             "its own controller")
         return model
     if controller is None:
         from .._validation import check_finite
