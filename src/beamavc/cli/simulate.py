@@ -161,11 +161,9 @@ def compute(args):
     ts = None if args.sample_time is None else check_positive("--sample-time",
                                                               args.sample_time, "s")
     if ts is not None:
-        ratio = ts * rate
-        if round(ratio) < 1 or abs(ratio - round(ratio)) > 1e-6 * max(1.0, ratio):
-            raise ValueError(f"--sample-time * --sample-rate must be a positive integer (the "
-                             f"output grid must contain the controller instants), got "
-                             f"{ratio:.6g}")
+        from ..simulation.core import output_steps_per_sample
+
+        output_steps_per_sample(ts, 1.0 / rate, what="--sample-time * --sample-rate")
     delay = check_int("--delay-samples", args.delay_samples, 0)
     if delay and ts is None:
         raise ValueError(f"--delay-samples {delay} needs --sample-time")

@@ -245,11 +245,10 @@ def simulate_nonlinear(base, t, loop, act: Actuator, sigma, seed, limit, substep
     # sampled controller bookkeeping
     msteps = 1
     if sampled:
+        from .core import output_steps_per_sample
+
         Ts = float(ctrl.dt)
-        msteps = round(Ts / h)
-        if msteps < 1 or abs(Ts / h - msteps) > 1e-6 * max(1.0, Ts / h):
-            raise ValueError("sample_time * sample_rate must be a positive integer, got "
-                             f"{Ts / h:.6g}")
+        msteps = output_steps_per_sample(Ts, h)
     # one noise value per controller reading (at Ts when sampled, held in between):
     # the same sequence as the exact path (core._solve_sampled / _solve_continuous)
     noise = _noise((K - 1) // msteps + 1, p, sigma, seed)

@@ -785,15 +785,25 @@ def _solve_continuous(sys, loop, t, h, sigma, seed, limit):
     return _finish(t, traj, method, not unstable, growth, diverged, loop, sys.ic, src, meta)
 
 
+def output_steps_per_sample(sample_time: float, h: float,
+                            what: str = "sample_time * sample_rate") -> int:
+    """Output samples per controller period, Ts / h, which must be a positive integer.
+
+    ``what`` names the product in the error message (the CLI passes its option names).
+    """
+    ratio = float(sample_time) / h
+    msteps = round(ratio)
+    if msteps < 1 or abs(ratio - msteps) > 1e-6 * max(1.0, ratio):
+        raise ValueError(f"{what} must be a positive integer (the output grid must contain "
+                         f"the controller instants), got {ratio:.6g}")
+    return msteps
+
+
 def _solve_sampled(sys, loop, t, h, sigma, seed, limit):
     """Sampled-data loop: exact recurrence at Ts, then the exact inter-sample response."""
     ctrl = loop.ctrl
     Ts = float(ctrl.dt)
-    ratio = Ts / h
-    msteps = round(ratio)
-    if msteps < 1 or abs(ratio - msteps) > 1e-6 * max(1.0, ratio):
-        raise ValueError(f"sample_time * sample_rate must be a positive integer (the output "
-                         f"grid must contain the controller instants), got {ratio:.6g}")
+    msteps = output_steps_per_sample(Ts, h)
     K = t.size
     KT = (K - 1) // msteps + 1
     d = loop.delay
