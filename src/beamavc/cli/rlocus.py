@@ -63,10 +63,10 @@ def run(args) -> int:
                 for i, g in enumerate(rl.gains) for j in range(s.shape[1])]
         write_text(args.csv, csv_text(header, rows))
     if args.plot:
+        import matplotlib.pyplot as plt
+
         from ..plots import save_figure
         from ..plots.control import plot_root_locus
-
-        import matplotlib.pyplot as plt
 
         ax = plot_root_locus(rl, current_gain=args.gain, max_hz=args.max_hz)
         try:
