@@ -247,11 +247,27 @@ def test_fundamental_against_high_precision_reference(N):
 
 
 def test_fundamental_to_1e9_at_N_10000():
-    """The issue's accuracy target, against an independent mpmath reference."""
+    """The issue's accuracy target (1e-9), against an independent mpmath reference.
+
+    Achieved: ~3e-15 (exact flexibility and the cancellation-free mass product).
+    """
     N = 10_000
     ref = math.sqrt(float(lumped_fundamental_mp(N, dps=25, iterations=16)))
     w = LumpedBeam(n_elements=N).modes(10).omega[0]
-    assert abs(w - ref) / ref < 1e-9
+    assert abs(w - ref) / ref < 1e-13
+
+
+@settings(max_examples=30, deadline=None)
+@given(N=st.integers(1, 300), mass_model=st.sampled_from(["uniform", "concentrated"]),
+       beam=beams)
+def test_mass_product_equals_the_mass_matrix(N, mass_model, beam):
+    model = LumpedBeam(beam, n_elements=N, mass_model=mass_model)
+    x = np.random.default_rng(N).standard_normal((N, 2))
+    Mx = model.mass_matrix @ x
+    np.testing.assert_allclose(model.mass_product(x), Mx, rtol=1e-12,
+                               atol=1e-13 * np.abs(Mx).max())
+    np.testing.assert_allclose(model.mass_operator @ x[:, 0], Mx[:, 0], rtol=1e-12,
+                               atol=1e-13 * np.abs(Mx).max())
 
 
 def test_sparse_and_dense_solvers_agree():

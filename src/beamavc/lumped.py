@@ -239,6 +239,40 @@ class LumpedBeam:
                      shape=(N, N), format="csr")
         return _readonly_sparse(M)
 
+    def mass_product(self, x: np.ndarray) -> np.ndarray:
+        """M x from the energy's two positive parts, without cancellation [kg m].
+
+        ``M = (dm/4) T^T T + (dJ/dL^2) S^T S`` with (T x)_n = x_n + x_{n-1} and
+        (S x)_n = x_n - x_{n-1} (x_0 = 0), the centre and the slope of element n
+        (eq. 3, 2). Equal to ``mass_matrix @ x``, but when dL << h the entries
+        A and B of eq. 9 are dominated by the rotary inertia and their sum
+        B + 2A = dm is a difference of large numbers; the factored form keeps
+        the translational mass exact.
+
+        Parameters
+        ----------
+        x : ndarray, shape (N,) or (N, m)
+        """
+        x = np.asarray(x, dtype=float)
+        prev = np.concatenate([np.zeros((1,) + x.shape[1:]), x[:-1]], axis=0)
+        c, s = x + prev, x - prev                           # T x, S x
+        nxt = np.concatenate([c[1:], np.zeros((1,) + x.shape[1:])], axis=0)
+        out = (0.25 * self.element_mass) * (c + nxt)       # T^T T x
+        j = self.element_rotary_inertia / self.element_length ** 2
+        if j:
+            nxt = np.concatenate([s[1:], np.zeros((1,) + x.shape[1:])], axis=0)
+            out = out + j * (s - nxt)                      # S^T S x
+        return out
+
+    @cached_property
+    def mass_operator(self):
+        """M as a ``LinearOperator`` applying :meth:`mass_product` (for the solvers)."""
+        from scipy.sparse.linalg import LinearOperator
+
+        N = self.n_dof
+        return LinearOperator((N, N), matvec=self.mass_product, matmat=self.mass_product,
+                              rmatvec=self.mass_product, dtype=float)
+
     @cached_property
     def damping_matrix(self):
         """C (eq. 16) [N s/m]: sparse for Rayleigh damping, dense for modal damping."""
@@ -336,11 +370,11 @@ class LumpedBeam:
         # flexibility, 1/lambda = v^T M K^-1 M v / v^T M v, are accurate to ~ eps
         # (the quotient's error is quadratic in the eigenvector's); use them for the
         # lower part of the spectrum, where K^-1 M v does not cancel.
-        MV = self.mass_matrix @ V
+        MV = self.mass_product(V)
         rq = np.einsum("ij,ij->j", V, MV) / np.einsum("ij,ij->j", MV, self.flexibility(MV))
         low = lam < np.sqrt(lam.min() * lam.max())
         lam = np.where(low, rq, lam)
-        return finalise_modes(lam, V, self.mass_matrix, self.tip_dof)
+        return finalise_modes(lam, V, self.mass_operator, self.tip_dof)
 
     def _sparse_modes(self, count: int) -> Modes:
         start = self.flexibility(np.ones(self.n_dof))          # smooth start: static shape

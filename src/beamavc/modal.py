@@ -148,18 +148,20 @@ def shift_invert_modes(model, count: int, start: np.ndarray) -> Modes:
     """Lowest ``count`` modes by Lanczos (ARPACK) in shift-invert mode about 0.
 
     The inverse is the model's exact ``flexibility`` (never a factorisation of
-    the ill-conditioned K), so the lowest modes converge to ~ eps at O(n_dof)
-    per iteration. ``start`` is a smooth starting vector (e.g. a static shape).
+    the ill-conditioned K), and M its ``mass_operator`` when it has one, so the
+    lowest modes converge to ~ eps at O(n_dof) per iteration. ``start`` is a
+    smooth starting vector (e.g. a static shape).
     """
     from scipy.sparse.linalg import LinearOperator, eigsh
 
     n = model.n_dof
     op = LinearOperator((n, n), matvec=model.flexibility, matmat=model.flexibility,
                         dtype=float)
-    lam, V = eigsh(model.stiffness_matrix, k=count, M=model.mass_matrix, sigma=0.0,
+    mass = getattr(model, "mass_operator", model.mass_matrix)
+    lam, V = eigsh(model.stiffness_matrix, k=count, M=mass, sigma=0.0,
                    which="LM", OPinv=op, tol=0.0, v0=start,
                    ncv=min(n, max(2 * count + 1, count + 20)))
-    return finalise_modes(lam, V, model.mass_matrix, model.tip_dof)
+    return finalise_modes(lam, V, mass, model.tip_dof)
 
 
 def participation_factors(modes: Modes, mass, displacement: np.ndarray) -> np.ndarray:
