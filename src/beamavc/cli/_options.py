@@ -18,6 +18,19 @@ def stiffness_factor_arg(text: str):
         raise argparse.ArgumentTypeError(f"expected 'auto' or a number, got {text!r}") from None
 
 
+def add_beam_options(group) -> None:
+    """The five beam options (SI units, defaults: the paper's specimen) into ``group``."""
+    g = group
+    g.add_argument("--length", type=float, default=0.5, metavar="M", help="length L [m]; 0.5")
+    g.add_argument("--width", type=float, default=0.04, metavar="M", help="width b [m]; 0.04")
+    g.add_argument("--thickness", type=float, default=0.005, metavar="M",
+                   help="thickness h [m]; 0.005")
+    g.add_argument("--youngs-modulus", type=float, default=2.14e11, metavar="PA",
+                   help="Young's modulus E [Pa]; 2.14e11")
+    g.add_argument("--density", type=float, default=7850.0, metavar="KG/M3",
+                   help="density rho [kg/m^3]; 7850")
+
+
 def add_model_options(parser: argparse.ArgumentParser, fe: bool = False) -> None:
     """Beam, discretisation and damping options (SI units); ``fe``: add --model/--fe-mass."""
     g = parser.add_argument_group("model (SI units; defaults: the paper's specimen)")
@@ -35,14 +48,7 @@ def add_model_options(parser: argparse.ArgumentParser, fe: bool = False) -> None
     g.add_argument("--stiffness-factor", type=stiffness_factor_arg, default=None,
                    metavar="auto|X",
                    help="stiffness factor eta of eq. 13; 'auto' (default) = (N+1)(2N+1)/(2N^2)")
-    g.add_argument("--length", type=float, default=0.5, metavar="M", help="length L [m]; 0.5")
-    g.add_argument("--width", type=float, default=0.04, metavar="M", help="width b [m]; 0.04")
-    g.add_argument("--thickness", type=float, default=0.005, metavar="M",
-                   help="thickness h [m]; 0.005")
-    g.add_argument("--youngs-modulus", type=float, default=2.14e11, metavar="PA",
-                   help="Young's modulus E [Pa]; 2.14e11")
-    g.add_argument("--density", type=float, default=7850.0, metavar="KG/M3",
-                   help="density rho [kg/m^3]; 7850")
+    add_beam_options(g)
     d = parser.add_argument_group("damping (default: the paper's Rayleigh damping)")
     d.add_argument("--alpha", type=float, default=0.159, metavar="1/S",
                    help="Rayleigh mass coefficient alpha [1/s]; 0.159")

@@ -2,7 +2,14 @@
 
 from __future__ import annotations
 
-from ._options import add_output_options, check_outputs, csv_text, format_table, print_json
+from ._options import (
+    add_beam_options,
+    add_output_options,
+    check_outputs,
+    csv_text,
+    format_table,
+    print_json,
+)
 
 
 def register(sub) -> None:
@@ -20,14 +27,7 @@ def register(sub) -> None:
     p.add_argument("--points", type=int, default=16, metavar="P",
                    help="number of log-spaced grid points 1..N (duplicates dropped); default 16")
     g = p.add_argument_group("beam (SI units; defaults: the paper's specimen)")
-    g.add_argument("--length", type=float, default=0.5, metavar="M", help="length L [m]; 0.5")
-    g.add_argument("--width", type=float, default=0.04, metavar="M", help="width b [m]; 0.04")
-    g.add_argument("--thickness", type=float, default=0.005, metavar="M",
-                   help="thickness h [m]; 0.005")
-    g.add_argument("--youngs-modulus", type=float, default=2.14e11, metavar="PA",
-                   help="Young's modulus E [Pa]; 2.14e11")
-    g.add_argument("--density", type=float, default=7850.0, metavar="KG/M3",
-                   help="density rho [kg/m^3]; 7850")
+    add_beam_options(g)
     add_output_options(p, plot=True)
     p.set_defaults(run=run)
 
