@@ -27,7 +27,7 @@ from functools import cached_property
 import numpy as np
 
 from .. import stability
-from .._validation import check_choice, check_nodes, check_positive
+from .._validation import check_choice, check_node, check_positive
 from ..statespace import QUANTITIES, StateSpace, plant
 from ._kernel import check_loop_timing
 
@@ -108,23 +108,54 @@ class MimoLoop:
     gain: float = 1.0
 
     def __post_init__(self) -> None:
-        n = self.model.n_nodes
-        object.__setattr__(self, "actuators", check_nodes("actuators", self._nodes(
-            self.actuators), n))
-        sensors = self.actuators if self.sensors is None else self._nodes(self.sensors)
-        object.__setattr__(self, "sensors", check_nodes("sensors", sensors, n))
+        from ..model import check_model
+
+        check_model("model", self.model)
+        object.__setattr__(self, "actuators", self._channels("actuators", self.actuators))
+        sensors = self.actuators if self.sensors is None else self.sensors
+        object.__setattr__(self, "sensors", self._channels("sensors", sensors))
         object.__setattr__(self, "quantity", check_choice("quantity", self.quantity,
                                                           QUANTITIES))
+        from ..transducers import MotionSensor
+
+        for s in self.sensors:
+            if isinstance(s, MotionSensor) and s.quantity != self.quantity:
+                raise ValueError(f"sensors: {s.name!r} measures {s.quantity}; the loop reads "
+                                 f"{self.quantity} (quantity = {self.quantity!r}), set "
+                                 f"quantity = {s.quantity!r}")
         check_loop_timing(self)
         object.__setattr__(self, "controller_system", self._normalise(self.controller))
 
-    def _nodes(self, items):
-        """Node numbers; a float is a position x [m] from the clamp (nearest node)."""
-        from ..positions import node_at
+    def _channels(self, name: str, items) -> tuple:
+        """Nodes, positions [m] (floats: the nearest node) and transducers of one side.
 
-        items = [items] if np.isscalar(items) else list(items)
-        return [node_at(self.model, float(v)) if isinstance(v, (float, np.floating)) else v
-                for v in items]
+        An int is a node (1..N); a float a position x [m] from the clamp
+        (:func:`~beamavc.positions.node_for`: the nearest node, with a
+        :class:`~beamavc.positions.PositionWarning` when it is not a node);
+        a transducer object (:mod:`beamavc.transducers`) is kept as it is.
+        """
+        from ..positions import node_for
+        from ..transducers import is_transducer
+
+        items = [items] if (np.isscalar(items) or is_transducer(items)) else list(items)
+        if not items:
+            raise ValueError(f"{name} must name at least one channel, got none")
+        n = self.model.n_nodes
+        role = "is_actuator" if name == "actuators" else "is_sensor"
+        out = []
+        for i, v in enumerate(items):
+            label = f"{name}[{i}]"
+            if is_transducer(v):
+                if not getattr(v, role):
+                    what = "an actuator" if role == "is_actuator" else "a sensor"
+                    raise ValueError(f"{label} must be a node, a position [m] or {what} "
+                                     f"transducer, got {type(v).__name__} {v.name!r}")
+                out.append(v)
+            elif isinstance(v, (float, np.floating)):
+                out.append(node_for(self.model, float(v), f"{label} position x"))
+            else:
+                out.append(check_node(label, v, n))
+        return tuple(out)
 
     # ------------------------------------------------------------ the controller
     def _normalise(self, c) -> StateSpace:
@@ -187,21 +218,76 @@ class MimoLoop:
     def is_sampled(self) -> bool:
         return self.sample_time is not None
 
+    @property
+    def has_transducers(self) -> bool:
+        """True when an actuator or a sensor is a transducer object."""
+        from ..transducers import has_transducers
+
+        return has_transducers(self.actuators, self.sensors)
+
+    @cached_property
+    def structure(self):
+        """The structure the loop acts on: the model, equipped with its transducers."""
+        if not self.has_transducers:
+            return self.model
+        from ..statespace import plant_matrices
+
+        return plant_matrices(self.model, self.actuators, self.sensors, level=True).model
+
     @cached_property
     def plant(self) -> StateSpace:
-        """Forces at the actuators [N] -> the sensor signals (modal form)."""
+        """Actuator inputs (forces [N], moments [N m], voltages [V]) -> the sensor
+        signals of ``quantity`` (modal form; channels named in ``inputs``/``outputs``)."""
         return plant(self.model, self.actuators, self.sensors, self.quantity,
                      n_modes=self.n_modes)
 
     @cached_property
     def displacement_plant(self) -> StateSpace:
-        return plant(self.model, self.actuators, self.sensors, "displacement",
-                     n_modes=self.n_modes)
+        """Actuator inputs -> the sensors' displacement-level outputs (modal form)."""
+        P = plant(self.model, self.actuators, self.sensors, "displacement",
+                  n_modes=self.n_modes, level=True)
+        if np.any(P.D):
+            i, j = np.argwhere(np.asarray(P.D) != 0)[0]
+            raise ValueError(f"sensors: {P.outputs[i].name!r} reads the voltage of actuator "
+                             f"{P.inputs[j].name!r} directly (axial coupling of one-face "
+                             "patches on a common span); a feedback loop cannot use it: use "
+                             "patch pairs (faces=2) or separate spans")
+        return P
+
+    @property
+    def input_channels(self) -> tuple:
+        """The actuator channels (:class:`~beamavc.transducers.Channel`: name, quantity,
+        unit), in the order of the controller's outputs."""
+        return tuple(self.plant.inputs)
+
+    @property
+    def output_channels(self) -> tuple:
+        """The sensor channels, in the order of the controller's inputs."""
+        return tuple(self.plant.outputs)
+
+    @property
+    def channel_names(self) -> tuple[tuple[str, ...], tuple[str, ...]]:
+        """(actuator names, sensor names)."""
+        return (tuple(c.name for c in self.input_channels),
+                tuple(c.name for c in self.output_channels))
+
+    def gain_units(self) -> np.ndarray:
+        """Unit of each gain-matrix entry (m x p strings): input unit / sensor unit,
+        e.g. 'N/(m/s)' = N s/m for a force from a velocity."""
+        def ratio(a, s):
+            if s in ("", "-", "1"):
+                return a
+            if s == "1/s":
+                return f"{a} s"
+            return f"{a}/({s})" if ("/" in s or " " in s) else f"{a}/{s}"
+
+        return np.array([[ratio(a.unit, s.unit) for s in self.output_channels]
+                         for a in self.input_channels], dtype=object)
 
     def with_gain(self, gain: float) -> MimoLoop:
         """The same loop with the controller multiplied by ``gain``."""
         new = replace(self, gain=float(gain))
-        for k in ("plant", "displacement_plant"):
+        for k in ("plant", "displacement_plant", "structure"):
             if k in self.__dict__:
                 new.__dict__[k] = self.__dict__[k]
         return new
@@ -289,7 +375,7 @@ class MimoLoop:
         import scipy.linalg as sla
 
         T = check_positive("duration", duration, "s")
-        m = self.model
+        m = self.structure
         if initial_displacement is None:
             from .._validation import check_finite
 
@@ -322,7 +408,17 @@ class MimoLoop:
 
     def describe(self) -> dict:
         K = self.controller_system
-        d = {"actuators": list(self.actuators), "sensors": list(self.sensors),
+
+        def what(t):
+            return t if isinstance(t, (int, np.integer)) else t.as_dict()
+
+        inputs, outputs = self.channel_names
+        d = {"actuators": [what(a) for a in self.actuators],
+             "sensors": [what(s) for s in self.sensors],
+             "actuator_channels": [{"name": c.name, "unit": c.unit}
+                                   for c in self.input_channels],
+             "sensor_channels": [{"name": c.name, "unit": c.unit}
+                                 for c in self.output_channels],
              "quantity": self.quantity, "gain": self.gain,
              "controller": (self.controller.describe() if hasattr(self.controller, "describe")
                             else {"states": K.n_states, "matrix": K.D.tolist()
