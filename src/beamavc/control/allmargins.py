@@ -56,6 +56,7 @@ __all__ = [
     "all_margins",
     "channel_loop",
     "loop_kernel",
+    "negated_kernel",
     "nyquist_data",
     "pair_critical_gain",
 ]
@@ -465,7 +466,16 @@ def all_margins(loop, gain: float | None = None) -> Margins:
         ``u = w - g K y``.
     gain : float, optional
         Operating gain g0 (default: the loop's own gain; 1 for a pair, i.e.
-        the controller as given).
+        the controller as given). A negative g0 (positive feedback, or a
+        conditionally stable loop on the negative ray) is analysed along its
+        own ray: the loop at g0 < 0 is the loop with the scanned controller
+        part negated at |g0| (:func:`negated_kernel`), so ``gain_margin`` =
+        g_high / g0 and ``lower_gain_margin`` = g_low / g0 are ratios > 1
+        and < 1 of gains of the same sign as g0 (g_high further from zero),
+        each bound checked by the closed-loop eigenvalues of the loop itself;
+        ``gain``, ``critical_gains`` and the crossings' ``gain`` keep the sign.
+        A :class:`~beamavc.control.mimo.MimoLoop` gives
+        :func:`~beamavc.control.mimo_analysis.mimo_margins`.
 
     Returns
     -------
@@ -479,10 +489,57 @@ def all_margins(loop, gain: float | None = None) -> Margins:
     docstring. For a sampled loop the delay margin is in seconds of
     continuous delay (PM / omega_c); crossover frequencies are below Nyquist.
     """
+    if hasattr(loop, "controller_system"):            # a MimoLoop: its own margins
+        from .mimo_analysis import mimo_margins
+
+        return mimo_margins(loop, gain)
     K, g_nom = loop_kernel(loop)
     g0 = g_nom if gain is None else check_finite("gain", gain)
-    if g0 <= 0:
-        raise ValueError(f"gain must be > 0 for margins at an operating gain, got {g0!r}")
+    if g0 == 0:
+        raise ValueError("gain must be nonzero for margins at an operating gain (> 0: "
+                         "negative feedback; < 0: the margins along the negative ray), got 0")
+    if g0 < 0:
+        return _signed(_kernel_margins(negated_kernel(loop), -g0), -1.0)
+    return _kernel_margins(K, g0)
+
+
+def negated_kernel(loop):
+    """The kernel of the loop with its scanned controller part negated (L0 -> -L0).
+
+    The loop at a negative gain g is the negated loop at |g|: margins and
+    crossings along the negative gain ray are those of this kernel along the
+    positive one (the fixed part of the controller, e.g. k_P, is unchanged).
+    """
+    if isinstance(loop, tuple) and len(loop) == 2:
+        plant, ctrl = loop
+        if hasattr(plant, "state_space"):
+            plant = plant.state_space()
+        if hasattr(ctrl, "realization"):
+            ctrl = ctrl.realization()
+        return PairKernel(plant, StateSpace(ctrl.A, ctrl.B, -np.asarray(ctrl.C),
+                                            -np.asarray(ctrl.D), dt=ctrl.dt))
+    from ._kernel import Kernel
+
+    parts = loop.gain_split
+    v = parts.variable
+    return Kernel(loop.displacement_plant, parts.signals, loop.sensor_type, parts.fixed,
+                  StateSpace(v.A, v.B, -np.asarray(v.C), -np.asarray(v.D), dt=v.dt),
+                  loop.sample_time, loop.delay_samples, loop.discretisation)
+
+
+def _signed(M: Margins, sign: float) -> Margins:
+    """Margins computed on |g| of the negated loop, reported with the gain's sign:
+    ``gain`` and the absolute crossing gains carry it, the ratios do not."""
+    from dataclasses import replace
+
+    cross = tuple(replace(c, gain=None if c.gain is None else sign * c.gain)
+                  for c in M.crossings)
+    return replace(M, gain=sign * M.gain, crossings=cross,
+                   critical_gains=tuple(sign * g for g in M.critical_gains))
+
+
+def _kernel_margins(K, g0: float) -> Margins:
+    """:func:`all_margins` of a kernel at a gain g0 > 0."""
     stable = _stable(K, g0)
     x, L0, _ = _response_grid(K)
     x, L0 = _refine_on(K, x, L0, g0, lambda v: 1.0 + v)

@@ -105,7 +105,7 @@ class FeedbackLoop:
     """
 
     def __new__(cls, model=None, controller=None, actuator=1, sensor=None, *args, **kwargs):
-        if _mimo_arguments(controller, actuator, sensor):
+        if mimo_arguments(controller, actuator, sensor):
             from .mimo import MimoLoop
 
             if "sensor_type" in kwargs:
@@ -353,7 +353,7 @@ class FeedbackLoop:
         return d
 
 
-def _mimo_arguments(controller, actuator, sensor) -> bool:
+def mimo_arguments(controller, actuator, sensor) -> bool:
     """Lists of nodes, a gain matrix / list of gains, or a MIMO system: a MimoLoop."""
     def many(x):
         return isinstance(x, (list, tuple, np.ndarray))

@@ -287,7 +287,7 @@ class MimoLoop:
     def with_gain(self, gain: float) -> MimoLoop:
         """The same loop with the controller multiplied by ``gain``."""
         new = replace(self, gain=float(gain))
-        for k in ("plant", "displacement_plant", "structure"):
+        for k in ("plant", "displacement_plant", "structure", "_algebra"):
             if k in self.__dict__:
                 new.__dict__[k] = self.__dict__[k]
         return new

@@ -119,6 +119,14 @@ def root_locus(model, actuator: int = 1, sensor: int | None = None,
     from .._validation import check_int, check_positive
     from .margins import critical_gain
 
+    from .mimo_analysis import mimo_loop_of, mimo_root_locus   # MIMO loops: K -> g K
+
+    mimo = mimo_loop_of(model, actuator, sensor, controller, kp=kp, sensor_type=sensor_type,
+                        sample_time=sample_time, delay_samples=delay_samples,
+                        discretisation=discretisation, n_modes=n_modes)
+    if mimo is not None:
+        return mimo_root_locus(mimo, gains, max_gain=max_gain, n_points=n_points,
+                               max_points=max_points, tol=tol, include=include)
     loop = as_loop(model, kp=kp, controller=controller, actuator=actuator, sensor=sensor,
                    sensor_type=sensor_type, sample_time=sample_time,
                    delay_samples=delay_samples, discretisation=discretisation,

@@ -1,0 +1,747 @@
+"""Analyses of a MIMO loop along a common gain multiplier: critical gain, root locus,
+best damping, loop-at-a-time and multivariable disk margins.
+
+A :class:`~beamavc.control.mimo.MimoLoop` closes ``u = w - g K y`` with the
+whole controller K (m actuators x p sensors) scaled by one number g > 0
+(``K -> g K``). Its closed-loop poles are the eigenvalues of the state
+matrix of :func:`~beamavc.control.closed_loop.closed_loop_state_matrix`;
+the return ratio broken at the actuator inputs is
+
+    L0(s) = z^-d K(s) G(s)       (m x m; s = j omega, or z = e^{j theta} sampled)
+
+and a closed-loop pole lies on the stability boundary at s exactly when
+``det(I + g L0(s)) = 0``, i.e. when ``-1/g`` is an eigenvalue of L0(s).
+
+**Critical gain** g* (:func:`mimo_critical_gain`): the smallest g > 0 at
+which a closed-loop pole reaches the imaginary axis (the unit circle for
+a sampled loop), by two methods:
+
+(a) *frequency domain*: the eigenvalues of L0 on a grid that is dense
+    around every resonance, tracked from point to point; a branch that
+    crosses the negative real axis at x gives the crossing gain
+    ``g = -1 / lambda(x)`` (refined by bisection in x). For m = 1 these are
+    the phase crossovers of the SISO method.
+(b) *eigenvalues*: a geometric scan of g (with the crossing gains of (a)
+    added) finds the first unstable gain; bisection on the closed-loop
+    eigenvalues then brackets g* to a relative 1e-12.
+
+The result reports (b) as the gain and the relative difference to the
+nearest crossing of (a) as ``method_agreement``.
+
+**Margins** (:func:`mimo_margins`) at the operating multiplier g0:
+
+* the *common gain margin* g* / g0 (every channel scaled together);
+* *loop-at-a-time* margins: the loop broken at one actuator input with the
+  other channels closed (:func:`~beamavc.control.allmargins.channel_loop`),
+  analysed by :func:`~beamavc.control.allmargins.all_margins` (gain, phase
+  and delay margin of that channel alone);
+* the *multivariable balanced disk margin* at the plant input,
+  ``alpha = 2 / max_w sigma_max(S(jw) - T(jw))`` with ``S = (I + L)^-1``,
+  ``T = L (I + L)^-1`` and L = g0 L0: the loop stays stable for every
+  simultaneous perturbation ``u -> (I + alpha/2 Delta)(I - alpha/2 Delta)^-1 u``
+  with ``sigma_max(Delta) <= 1`` (a full complex matrix Delta: the small-gain
+  theorem applied to ``S - I/2 = (S - T)/2``). It is therefore a lower bound
+  of the multiloop disk margin, which allows only independent (diagonal)
+  perturbations per channel and needs the structured singular value.
+
+References
+----------
+P. Seiler, A. Packard, P. Gahinet, "An introduction to disk margins",
+IEEE Control Systems Magazine 40(5), 78-95, 2020: the SISO balanced disk
+margin alpha = 1 / ||S - I/2||_inf (sigma = 0) and its MIMO extension
+("Multiple-Input, Multiple-Output Systems": multiloop margins via mu;
+the unstructured sigma_max version used here bounds it from below).
+S. Skogestad, I. Postlethwaite, *Multivariable Feedback Control*, 2nd ed.,
+Wiley 2005, sec. 4.9 (generalised Nyquist: det(I + L) and the
+characteristic loci, the eigenvalues of L).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .. import stability
+from .._display import displayed
+from .analysis import analyse_poles
+from .margins import BestDamping, CriticalGain, parse_damping_modes
+from .rootlocus import RootLocus
+
+__all__ = [
+    "LoopAlgebra",
+    "MimoBestDamping",
+    "MimoCriticalGain",
+    "MimoMargins",
+    "MimoRootLocus",
+    "mimo_best_damping_gain",
+    "mimo_critical_gain",
+    "mimo_margins",
+    "mimo_root_locus",
+]
+
+_T_GRID = np.array([-40, -15, -6, -3, -1.5, -0.8, -0.4, -0.15, 0.0, 0.15, 0.4, 0.8, 1.5, 3,
+                    6, 15, 40], dtype=float)
+
+
+class _Evaluator:
+    """C (p I - A)^-1 B + D at many complex points p (eigen-decomposition of A once)."""
+
+    def __init__(self, A, B, C, D):
+        self.A, self.B, self.C, self.D = (np.asarray(x, dtype=float) for x in (A, B, C, D))
+        n = self.A.shape[0]
+        self.diag = False
+        if n:
+            lam, X = np.linalg.eig(self.A)
+            if np.linalg.cond(X) < 1e8:
+                self.lam, self.Bt, self.Ct = lam, np.linalg.solve(X, self.B), self.C @ X
+                self.diag = True
+
+    def __call__(self, pts) -> np.ndarray:
+        pts = np.atleast_1d(np.asarray(pts, dtype=complex))
+        out = np.broadcast_to(self.D, (pts.size,) + self.D.shape).astype(complex)
+        n = self.A.shape[0]
+        if n == 0:
+            return out
+        if self.diag:
+            return out + np.einsum("pk,fk,km->fpm", self.Ct,
+                                   1.0 / (pts[:, None] - self.lam[None, :]), self.Bt)
+        eye = np.eye(n)
+        return out + np.stack([self.C @ np.linalg.solve(p * eye - self.A, self.B)
+                               for p in pts])
+
+
+class LoopAlgebra:
+    """The closed loop of a MimoLoop as a function of the multiplier g (internal cache).
+
+    Plant and controller are discretised once (sampled loops); ``poles(g)``
+    are the eigenvalues of the closed-loop state matrix with the controller
+    ``g K``, ``L0(x)`` the return ratio at the actuator inputs (m x m).
+    """
+
+    def __init__(self, loop):
+        from ..discretise import tustin, zoh, zoh_system
+
+        self.loop = loop
+        P, K = loop.plant, loop.controller_system
+        self.Ts, self.delay = loop.sample_time, int(loop.delay_samples)
+        A, B, C, D = (np.asarray(getattr(P, k), dtype=float) for k in "ABCD")
+        if self.Ts is not None:
+            A, B = zoh(A, B, self.Ts)
+            if not K.is_discrete:
+                K = (tustin if loop.discretisation == "tustin" else zoh_system)(K, self.Ts)
+        self.P = (A, B, C, D)
+        self.K = tuple(np.asarray(getattr(K, k), dtype=float) for k in "ABCD")
+        self.m, self.p = B.shape[1], C.shape[0]
+        self._G = _Evaluator(*self.P)
+        self._Kf = _Evaluator(*self.K)
+        self._cache: dict[float, np.ndarray] = {}
+
+    @property
+    def is_discrete(self) -> bool:
+        return self.Ts is not None
+
+    # ------------------------------------------------------------ eigenvalues
+    def state_matrix(self, g: float) -> np.ndarray:
+        from .closed_loop import closed_loop_state_matrix
+
+        Ak, Bk, Ck, Dk = self.K
+        return closed_loop_state_matrix(self.P, (Ak, Bk, g * Ck, g * Dk),
+                                        sample_time=self.Ts, delay_samples=self.delay)
+
+    def poles(self, g: float) -> np.ndarray:
+        g = float(g)
+        if g not in self._cache:
+            import scipy.linalg as sla
+
+            if len(self._cache) > 64:
+                self._cache.pop(next(iter(self._cache)))
+            lam = sla.eigvals(self.state_matrix(g), check_finite=False)
+            lam.flags.writeable = False
+            self._cache[g] = lam
+        return self._cache[g]
+
+    def stable(self, g: float) -> bool:
+        return stability.is_stable(self.poles(g), self.Ts, stability.LOOP_MARGIN)
+
+    def most_unstable(self, g: float) -> complex:
+        lam = self.poles(g)
+        dist = np.abs(lam) if self.is_discrete else lam.real
+        return complex(lam[int(np.argmax(dist))])
+
+    def pole_hz(self, lam: complex) -> float:
+        if self.is_discrete:
+            return float(abs(np.angle(lam)) / (2 * np.pi * self.Ts))
+        return float(abs(lam.imag) / (2 * np.pi))
+
+    # ------------------------------------------------------------ frequency domain
+    def point(self, x):
+        x = np.asarray(x, dtype=float)
+        return np.exp(1j * x) if self.is_discrete else 1j * x
+
+    def L0(self, x) -> np.ndarray:
+        """z^-d K G at the points x (omega [rad/s], or theta = omega Ts), (F, m, m)."""
+        pts = np.atleast_1d(self.point(x))
+        L = self._Kf(pts) @ self._G(pts)
+        if self.delay:
+            L = L * (pts ** (-self.delay))[:, None, None]
+        return L
+
+    def x_to_hz(self, x) -> float:
+        return float(x / (2 * np.pi * self.Ts)) if self.is_discrete else float(x / (2 * np.pi))
+
+    def grid(self) -> np.ndarray:
+        """Frequencies x dense around every resonance of the plant and the controller."""
+        lam = [np.linalg.eigvals(self.loop.plant.A)]
+        Kc = self.loop.controller_system
+        if Kc.n_states:
+            kl = np.linalg.eigvals(Kc.A)
+            lam.append(stability.z_to_s(kl, Kc.dt) if Kc.is_discrete else kl)
+        lam = np.concatenate(lam)
+        lam = lam[np.isfinite(lam)]
+        w = np.abs(lam)
+        zw = np.maximum(np.abs(lam.real), 1e-9 * np.maximum(w, 1.0))
+        ok = w > 0
+        w, zw = w[ok], zw[ok]
+        if self.is_discrete:
+            w, zw = np.mod(w * self.Ts, 2 * np.pi), zw * self.Ts
+            w = np.where(w > np.pi, 2 * np.pi - w, w)
+            top, bottom = np.pi, 1e-6
+        else:
+            top = 10.0 * (w.max() if w.size else 1.0)
+            bottom = 0.1 * (w.min() if w.size else 1.0)
+        pts = [(w[:, None] + zw[:, None] * _T_GRID[None, :]).ravel(),
+               np.geomspace(bottom, top, 400)]
+        x = np.unique(np.concatenate(pts))
+        return x[(x > 0) & (x <= top)]
+
+    def characteristic_loci(self, x) -> np.ndarray:
+        """Eigenvalues of L0 at the points x, tracked from point to point (F, m)."""
+        from scipy.optimize import linear_sum_assignment
+
+        ev = np.linalg.eigvals(self.L0(x))
+        for i in range(1, ev.shape[0]):
+            cost = np.abs(ev[i - 1][:, None] - ev[i][None, :])
+            _, cols = linear_sum_assignment(cost)
+            ev[i] = ev[i][cols]
+        return ev
+
+    def crossings(self) -> list[tuple[float, float]]:
+        """(g, x) where a characteristic locus crosses the negative real axis, g > 0."""
+        x = self.grid()
+        for _ in range(3):          # refine where a locus turns quickly
+            ev = self.characteristic_loci(x)
+            with np.errstate(all="ignore"):
+                turn = np.abs(np.angle(ev[1:] / ev[:-1])).max(axis=1)
+            bad = np.flatnonzero((turn > np.pi / 8) & (np.diff(x) > 1e-12 * x[1:]))
+            if bad.size == 0 or x.size > 40_000:
+                break
+            x = np.unique(np.concatenate([x, 0.5 * (x[bad] + x[bad + 1])]))
+        ev = self.characteristic_loci(x)
+        out = []
+        # ends of the axis where L0 is real: x -> 0 (and theta = pi for sampled loops)
+        ends = [1e-9 * x[0]] + ([np.pi] if self.is_discrete else [])
+        for xe in ends:
+            for lam in np.linalg.eigvals(self.L0(np.array([xe]))[0]):
+                if lam.real < 0 and abs(lam.imag) <= 1e-9 * abs(lam):
+                    out.append((float(-1.0 / lam.real), float(xe)))
+        im = ev.imag
+        for i, j in zip(*np.nonzero(np.sign(im[:-1]) * np.sign(im[1:]) < 0)):
+            if ev[i, j].real >= 0 and ev[i + 1, j].real >= 0:
+                continue
+            lo, hi = x[i], x[i + 1]
+            target = ev[i, j]
+            s_lo = np.sign(target.imag)
+            for _ in range(60):
+                mid = 0.5 * (lo + hi)
+                cand = np.linalg.eigvals(self.L0(np.array([mid]))[0])
+                lam = cand[int(np.argmin(np.abs(cand - target)))]
+                if np.sign(lam.imag) == s_lo:
+                    lo, target = mid, lam
+                else:
+                    hi = mid
+                if hi - lo <= 1e-14 * hi:
+                    break
+            if lam.real < 0:
+                out.append((float(-1.0 / lam.real), float(0.5 * (lo + hi))))
+        return sorted(out)
+
+    def gain_scale(self) -> float:
+        """1 / (median spectral radius of L0 on the grid): the gain where things happen."""
+        with np.errstate(all="ignore"):
+            r = np.abs(np.linalg.eigvals(self.L0(self.grid()))).max(axis=1)
+        r = r[np.isfinite(r) & (r > 0)]
+        return 1.0 / float(np.median(r)) if r.size else 1.0
+
+
+def _algebra(loop) -> LoopAlgebra:
+    """The (cached) LoopAlgebra of a MimoLoop."""
+    cache = loop.__dict__
+    if "_algebra" not in cache:
+        cache["_algebra"] = LoopAlgebra(loop)
+    return cache["_algebra"]
+
+
+def _channels(loop) -> dict:
+    names_in, names_out = loop.channel_names
+    return {"actuator_channels": names_in, "sensor_channels": names_out}
+
+
+# ---------------------------------------------------------------- critical gain
+@displayed(lambda r: [("gain", r.gain), ("status", r.status),
+                      ("crossover_hz", r.crossover_hz), ("unstable_mode", r.unstable_mode),
+                      ("channels", f"{len(r.actuator_channels)} x {len(r.sensor_channels)}"),
+                      ("sample_time", r.sample_time)])
+@dataclass(frozen=True, repr=False)
+class MimoCriticalGain(CriticalGain):
+    """Result of :func:`mimo_critical_gain`: a :class:`CriticalGain` of the multiplier g.
+
+    ``gain`` is the critical multiplier g* of the whole controller (K -> g K,
+    ``gain_name`` 'gain', unit '-'); the loop is stable for 0 < g < g*.
+
+    Attributes
+    ----------
+    actuator_channels, sensor_channels : tuple of str
+        Names of the loop's actuator inputs and sensor outputs.
+    determinant_residual : float or None
+        ``sigma_min(I + g* L0(j w*)) / (1 + sigma_max(g* L0(j w*)))`` at the
+        crossover: 0 for an exact crossing (the frequency-domain check).
+    """
+
+    actuator_channels: tuple = ()
+    sensor_channels: tuple = ()
+    determinant_residual: float | None = None
+
+    def to_dict(self) -> dict:
+        d = super().to_dict()
+        d.update({"actuator_channels": list(self.actuator_channels),
+                  "sensor_channels": list(self.sensor_channels),
+                  "determinant_residual": self.determinant_residual})
+        return d
+
+
+def _bisect(A: LoopAlgebra, lo: float, hi: float, rel_tol: float = 1e-12) -> float:
+    """Stable at lo, unstable at hi: the boundary by bisection on the eigenvalues."""
+    for _ in range(200):
+        if hi - lo <= rel_tol * hi:
+            break
+        mid = np.sqrt(lo * hi) if lo > 0 and hi / lo > 4 else 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if A.stable(mid) else (lo, mid)
+    return 0.5 * (lo + hi)
+
+
+def _residual(A: LoopAlgebra, g: float, x: float) -> float:
+    L = g * A.L0(np.array([x]))[0]
+    s = np.linalg.svd(np.eye(A.m) + L, compute_uv=False)
+    return float(s[-1] / (1.0 + np.linalg.svd(L, compute_uv=False)[0]))
+
+
+def _mode_of(loop, A, g):
+    an = analyse_poles(loop, A.poles(g))
+    return an.unstable_modes
+
+
+def mimo_critical_gain(loop, g_max: float | None = None) -> MimoCriticalGain:
+    """Smallest multiplier g > 0 of the controller (K -> g K) at which the loop loses
+    stability (see the module docstring for the two methods).
+
+    Parameters
+    ----------
+    loop : MimoLoop
+        Continuous or sampled, with or without delay; its own ``gain`` is
+        ignored (the result is a multiplier of ``loop.controller``).
+    g_max : float, optional
+        Largest multiplier scanned; default 1e6 times the natural gain
+        scale ``1 / median rho(L0)`` of the loop.
+
+    Returns
+    -------
+    MimoCriticalGain
+        ``gain`` None: stable for every scanned g (``stable_for_every_gain``);
+        0.0: unstable for every small g > 0.
+    """
+    from .._validation import check_positive
+
+    A = _algebra(loop)
+    scale = A.gain_scale()
+    top = 1e6 * scale if g_max is None else check_positive("g_max", g_max)
+    cr = [(g, x) for g, x in A.crossings() if 0 < g <= top]
+    base_stable = stability.is_stable(A.poles(0.0), A.Ts, 1e-9)
+    meta = {"crossings": tuple((g, A.x_to_hz(x)) for g, x in cr),
+            "open_loop_stable": bool(base_stable), "gain_name": "gain", "gain_unit": "-",
+            "sample_time": loop.sample_time, "delay_samples": loop.delay_samples,
+            "n_modes": loop.n_modes, **_channels(loop)}
+    bottom = min(1e-6 * scale, top * 1e-9)
+    grid = np.geomspace(bottom, top, 81)
+    probes = np.unique(np.concatenate([grid, [g * (1 + 1e-6) for g, _ in cr],
+                                       [g * (1 - 1e-6) for g, _ in cr]]))
+    probes = probes[(probes > 0) & (probes <= top)]
+    if not A.stable(probes[0]):
+        lam = A.most_unstable(probes[0])
+        modes = _mode_of(loop, A, probes[0])
+        return MimoCriticalGain(gain=0.0, crossover_hz=A.pole_hz(lam),
+                                unstable_mode=modes[0] if modes else None,
+                                method_agreement=None, frequency_gain=None,
+                                eigenvalue_gain=None, status="unstable for every gain",
+                                unstable_modes=modes, **meta)
+    prev = probes[0]
+    for g in probes[1:]:
+        if not A.stable(g):
+            gb = _bisect(A, prev, g)
+            lam = A.most_unstable(gb * (1 + 1e-7))
+            hz = A.pole_hz(lam)
+            x = 2 * np.pi * hz * (A.Ts if A.is_discrete else 1.0)
+            ga = min(cr, key=lambda c: abs(c[0] - gb))[0] if cr else None
+            agree = abs(ga - gb) / gb if ga is not None else float("inf")
+            modes = _mode_of(loop, A, gb * (1 + 1e-7))
+            return MimoCriticalGain(gain=float(gb), crossover_hz=hz,
+                                    unstable_mode=modes[0] if modes else None,
+                                    method_agreement=float(agree), frequency_gain=ga,
+                                    eigenvalue_gain=float(gb),
+                                    status="stable below the critical gain",
+                                    unstable_modes=modes,
+                                    determinant_residual=_residual(A, gb, x), **meta)
+        prev = g
+    return MimoCriticalGain(gain=None, crossover_hz=None, unstable_mode=None,
+                            method_agreement=0.0 if not cr else float("inf"),
+                            frequency_gain=None, eigenvalue_gain=None,
+                            status="stable for every gain", **meta)
+
+
+# ---------------------------------------------------------------- root locus
+@displayed(lambda r: [("gains", len(r.gains)), ("critical_gain", r.critical.gain),
+                      ("channels", f"{len(r.actuator_channels)} x "
+                                   f"{len(r.sensor_channels)}")])
+@dataclass(frozen=True, eq=False, repr=False)
+class MimoRootLocus(RootLocus):
+    """Result of :func:`mimo_root_locus`: a :class:`RootLocus` over the multiplier g."""
+
+    actuator_channels: tuple = ()
+    sensor_channels: tuple = ()
+
+    def to_dict(self) -> dict:
+        d = super().to_dict()
+        d.update({"actuator_channels": list(self.actuator_channels),
+                  "sensor_channels": list(self.sensor_channels)})
+        return d
+
+
+def _track(prev, cur):
+    from scipy.optimize import linear_sum_assignment
+
+    _, cols = linear_sum_assignment(np.abs(prev[:, None] - cur[None, :]))
+    return cur[cols]
+
+
+def mimo_root_locus(loop, gains=None, *, max_gain: float | None = None, n_points: int = 60,
+                    max_points: int = 400, tol: float = 0.05, include=()) -> MimoRootLocus:
+    """Closed-loop poles of a MimoLoop over the multiplier g (K -> g K), tracked.
+
+    Parameters
+    ----------
+    loop : MimoLoop
+    gains : array_like, optional
+        Multipliers to include (>= 0); the grid is refined between them.
+    max_gain : float, optional
+        Top of the default grid (3 g*, or 1e3 times the gain scale).
+    n_points, max_points, tol, include
+        As :func:`~beamavc.control.root_locus`.
+    """
+    from .._validation import check_int, check_positive
+
+    n_points = check_int("n_points", n_points, 2)
+    max_points = check_int("max_points", max_points, n_points)
+    tol = check_positive("tol", tol)
+    A = _algebra(loop)
+    crit = mimo_critical_gain(loop)
+    scale = A.gain_scale()
+    if gains is None:
+        gmax = (3.0 * crit.gain if crit.gain else 1e3 * scale) if max_gain is None \
+            else check_positive("max_gain", max_gain)
+        g = np.geomspace(min(1e-3 * scale, gmax * 1e-4), gmax, n_points)
+    else:
+        g = np.atleast_1d(np.asarray(gains, dtype=float))
+        if g.size == 0 or not np.all(np.isfinite(g)) or np.any(g < 0):
+            raise ValueError(f"gains must be finite numbers >= 0, got {gains!r}")
+        gmax = g.max()
+    extra = [c for c, _ in crit.crossings if c <= gmax]
+    extra += [float(v) for v in np.atleast_1d(np.asarray(include, dtype=float))
+              if np.isfinite(v) and v >= 0]
+    if crit.gain:
+        extra.append(crit.gain)
+    cache = {float(v): A.poles(float(v)) for v in np.unique(np.concatenate([[0.0], g, extra]))}
+    ref = np.abs(cache[0.0])
+    floor = max(np.median(ref) * 1e-3, 1e-9) if ref.size else 1.0
+
+    def tracked(gs):
+        first = cache[float(gs[0])]
+        rows = [first[np.lexsort((first.imag, first.real))]]
+        for v in gs[1:]:
+            rows.append(_track(rows[-1], cache[float(v)]))
+        return np.array(rows)
+
+    while len(cache) < max_points:
+        gs = np.array(sorted(cache))
+        tr = tracked(gs)
+        step = np.abs(np.diff(tr, axis=0)) / (np.abs(tr[:-1]) + floor)
+        bad = np.flatnonzero((step.max(axis=1) > tol) & (np.diff(gs) > 1e-9 * gs[1:]))
+        if bad.size == 0:
+            break
+        for i in bad[: max_points - len(cache)]:
+            a, b = gs[i], gs[i + 1]
+            mid = float(np.sqrt(a * b) if a > 0 else b / 10.0)
+            cache[mid] = A.poles(mid)
+    gs = np.array(sorted(cache))
+    return MimoRootLocus(gains=gs, poles=tracked(gs), critical=crit,
+                         sample_time=loop.sample_time, gain_name="gain", gain_unit="-",
+                         **_channels(loop))
+
+
+# ---------------------------------------------------------------- best damping
+@displayed(lambda r: [("gain", r.gain), ("min_damping", r.min_damping), ("mode", r.mode)],
+           table=lambda r: r.analysis.table())
+@dataclass(frozen=True, repr=False)
+class MimoBestDamping(BestDamping):
+    """Result of :func:`mimo_best_damping_gain`: a :class:`BestDamping` of the multiplier g."""
+
+    actuator_channels: tuple = ()
+    sensor_channels: tuple = ()
+
+
+def mimo_best_damping_gain(loop, damping_modes=None, critical=None) -> MimoBestDamping:
+    """The multiplier g (K -> g K) maximising the smallest damping ratio of chosen modes.
+
+    Parameters
+    ----------
+    loop : MimoLoop
+    damping_modes : int or sequence of int, optional
+        The objective's modes (:func:`~beamavc.control.margins.parse_damping_modes`).
+    critical : MimoCriticalGain, optional
+        Reuse a computed critical gain.
+
+    Notes
+    -----
+    The search runs over (0, g*) (or up to 1e4 times the gain scale when
+    stable for every g), on a geometric grid, then a bounded scalar search
+    of the best bracket (as :func:`~beamavc.control.best_damping_gain`).
+    """
+    from scipy.optimize import minimize_scalar
+
+    A = _algebra(loop)
+    count = int(loop.displacement_plant.modes.count)
+    chosen = parse_damping_modes(damping_modes, count)
+    crit = critical if critical is not None else mimo_critical_gain(loop)
+    scale = A.gain_scale()
+    hi = crit.gain if crit.gain is not None else 1e4 * scale
+
+    def rows(an):
+        return an.modes if chosen is None else [r for r in an.modes if r.mode in chosen]
+
+    def result(g, degenerate=False, limit=False):
+        an = analyse_poles(loop, A.poles(g))
+        worst = min(rows(an), key=lambda r: r.closed_damping)
+        return MimoBestDamping(gain=float(g), min_damping=worst.closed_damping,
+                               mode=worst.mode, analysis=an, damping_modes=chosen,
+                               degenerate=degenerate, at_stability_limit=limit,
+                               **_channels(loop))
+
+    if hi == 0.0:
+        return result(0.0, True)
+    lo = min(1e-4 * scale, hi * 1e-4)
+
+    def objective(t):
+        an = analyse_poles(loop, A.poles(float(np.exp(t))))
+        return -min(r.closed_damping for r in rows(an))
+
+    grid = np.linspace(np.log(lo), np.log(hi), 26)[:-1]
+    vals = np.array([objective(t) for t in grid])
+    i = int(np.argmin(vals))
+    a = grid[max(i - 1, 0)]
+    b = grid[i + 1] if i + 1 < grid.size else np.log(hi) + np.log1p(-1e-6)
+    t = grid[i]
+    if b > a:
+        res = minimize_scalar(objective, bounds=(a, b), method="bounded",
+                              options={"xatol": 1e-5})
+        if res.fun <= vals[i]:
+            t = res.x
+    degenerate = bool(i == 0 and t <= grid[0] + 0.5 * (grid[1] - grid[0]))
+    limit = bool(crit.gain is not None and t > grid[-1] + 0.5 * (np.log(hi) - grid[-1]))
+    return result(float(np.exp(t)), degenerate, limit)
+
+
+# ---------------------------------------------------------------- margins
+def _mimomargins_summary(r) -> list:
+    return [("gain", r.gain), ("stable", r.stable), ("gain_margin", r.gain_margin),
+            ("disk_margin", r.disk_margin), ("channels", len(r.channels))]
+
+
+@displayed(_mimomargins_summary)
+@dataclass(frozen=True)
+class MimoMargins:
+    """Result of :func:`mimo_margins` (definitions in the module docstring).
+
+    Attributes
+    ----------
+    gain : float
+        Operating multiplier g0.
+    stable : bool
+        Closed loop at g0 asymptotically stable (eigenvalues).
+    gain_margin : float or None
+        Common gain margin g* / g0 (inf: no g > g0 destabilises; None if
+        unstable at g0).
+    critical_gain : float or None
+        g* (absolute multiplier).
+    channels : tuple of dict
+        Loop-at-a-time margins, one per actuator: ``channel`` (name),
+        ``gain_margin``, ``gain_margin_db``, ``lower_gain_margin``,
+        ``phase_margin_deg``, ``delay_margin_s``, ``disk_margin`` (SISO, of
+        the broken loop); empty for a sampled loop.
+    disk_margin : float
+        Multivariable balanced disk margin alpha at the plant input
+        (2 / max sigma_max(S - T); 0 if unstable).
+    disk_gain_margin : tuple of float
+        ((2 - alpha)/(2 + alpha), (2 + alpha)/(2 - alpha)).
+    disk_phase_margin_deg : float
+        2 atan(alpha / 2) [deg].
+    disk_margin_hz : float or None
+        Where sigma_max(S - T) peaks [Hz].
+    sensitivity_peak, complementary_peak : float
+        max sigma_max(S), max sigma_max(T) on the grid.
+    """
+
+    gain: float
+    stable: bool
+    gain_margin: float | None
+    critical_gain: float | None
+    channels: tuple
+    disk_margin: float
+    disk_gain_margin: tuple
+    disk_phase_margin_deg: float
+    disk_margin_hz: float | None
+    sensitivity_peak: float
+    complementary_peak: float
+    frequency_hz: np.ndarray = field(repr=False, default=None)
+
+    @property
+    def gain_margin_db(self) -> float | None:
+        if self.gain_margin is None:
+            return None
+        return float(20 * np.log10(self.gain_margin)) if self.gain_margin > 0 else -np.inf
+
+    def to_dict(self) -> dict:
+        return {"gain": self.gain, "stable_at_gain": self.stable,
+                "gain_margin": self.gain_margin, "gain_margin_db": self.gain_margin_db,
+                "critical_gain": self.critical_gain,
+                "loop_at_a_time": [dict(c) for c in self.channels],
+                "disk_margin": self.disk_margin,
+                "disk_gain_margin": list(self.disk_gain_margin),
+                "disk_phase_margin_deg": self.disk_phase_margin_deg,
+                "disk_margin_hz": self.disk_margin_hz,
+                "sensitivity_peak": self.sensitivity_peak,
+                "complementary_peak": self.complementary_peak}
+
+
+def _sigma_peak(A: LoopAlgebra, g0: float, x: np.ndarray, which: str):
+    from scipy.optimize import minimize_scalar
+
+    eye = np.eye(A.m)
+
+    def sig(xs):
+        L = g0 * A.L0(xs)
+        S = np.linalg.inv(eye[None] + L)
+        M = {"S": S, "T": L @ S, "S-T": (eye[None] - L) @ S}[which]
+        return np.linalg.svd(M, compute_uv=False)[:, 0]
+
+    with np.errstate(all="ignore"):
+        v = sig(x)
+    v = np.where(np.isfinite(v), v, 0.0)
+    i = int(np.argmax(v))
+    best, xb = float(v[i]), float(x[i])
+    lo, hi = x[max(i - 1, 0)], x[min(i + 1, x.size - 1)]
+    if hi > lo:
+        res = minimize_scalar(lambda t: -float(sig(np.array([t]))[0]), bounds=(lo, hi),
+                              method="bounded", options={"xatol": 1e-12 * hi})
+        if -res.fun > best:
+            best, xb = float(-res.fun), float(res.x)
+    return best, xb
+
+
+def mimo_margins(loop, gain: float | None = None) -> MimoMargins:
+    """Common-gain, loop-at-a-time and multivariable disk margins of a MimoLoop at g0.
+
+    Parameters
+    ----------
+    loop : MimoLoop
+    gain : float, optional
+        Operating multiplier g0 > 0 (default ``loop.gain``).
+    """
+    from .._validation import check_positive
+    from .allmargins import all_margins, channel_loop
+
+    g0 = check_positive("gain", loop.gain if gain is None else gain)
+    A = _algebra(loop)
+    stable = A.stable(g0)
+    crit = mimo_critical_gain(loop)
+    gm = None
+    if stable:
+        gm = float("inf") if crit.gain is None else float(crit.gain / g0)
+    chans = []
+    if not loop.is_sampled and stable:
+        at = loop.with_gain(g0)
+        one = _unit()
+        for i, name in enumerate(loop.channel_names[0], start=1):
+            M = all_margins((channel_loop(at, i), one))
+            chans.append({"channel": name, "gain_margin": M.gain_margin,
+                          "gain_margin_db": M.gain_margin_db,
+                          "lower_gain_margin": M.lower_gain_margin,
+                          "phase_margin_deg": M.phase_margin_deg,
+                          "delay_margin_s": M.delay_margin_s, "disk_margin": M.disk_margin})
+    x = A.grid()
+    md, xd = _sigma_peak(A, g0, x, "S-T")
+    ms, _ = _sigma_peak(A, g0, x, "S")
+    mt, _ = _sigma_peak(A, g0, x, "T")
+    alpha = float(2.0 / md) if stable and md > 0 else 0.0
+    dgm = ((2 - alpha) / (2 + alpha), (2 + alpha) / (2 - alpha) if alpha < 2 else np.inf)
+    hz = x / (2 * np.pi * A.Ts) if A.is_discrete else x / (2 * np.pi)
+    hz.flags.writeable = False
+    return MimoMargins(gain=float(g0), stable=bool(stable), gain_margin=gm,
+                       critical_gain=crit.gain, channels=tuple(chans), disk_margin=alpha,
+                       disk_gain_margin=(float(dgm[0]), float(dgm[1])),
+                       disk_phase_margin_deg=float(np.degrees(2 * np.arctan(alpha / 2))),
+                       disk_margin_hz=A.x_to_hz(xd) if stable else None,
+                       sensitivity_peak=ms, complementary_peak=mt, frequency_hz=hz)
+
+
+def _unit():
+    from ..statespace import StateSpace
+
+    return StateSpace(np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)), [[1.0]])
+
+
+def mimo_loop_of(model, actuator=1, sensor=None, controller=None, *, kp: float = 0.0,
+                 sensor_type: str = "velocity", **options):
+    """The MimoLoop an analysis function was given, or None for a SISO analysis.
+
+    A :class:`~beamavc.control.mimo.MimoLoop` is returned as it is; lists of
+    actuators or sensors, or a gain matrix / list of gains as ``controller``,
+    build one (``controller`` None: the identity, i.e. unit decentralised
+    gains, scanned by the multiplier g). Anything else is SISO (None).
+    """
+    from .loop import mimo_arguments
+    from .mimo import MimoLoop
+
+    if isinstance(model, MimoLoop):
+        return model
+    if isinstance(model, tuple) or hasattr(model, "kernel"):
+        return None
+    if not mimo_arguments(controller, actuator, sensor):
+        return None
+    if kp:
+        raise ValueError(f"kp = {kp!r} is the proportional gain of a SISO PD loop; a MIMO "
+                         "loop takes a gain matrix or a state-space controller")
+    if controller is None:
+        n = len(actuator) if isinstance(actuator, (list, tuple, np.ndarray)) else 1
+        controller = np.eye(n)
+    options = {k: v for k, v in options.items() if k in (
+        "sample_time", "delay_samples", "discretisation", "n_modes")}
+    return MimoLoop(model, controller, actuator, sensor, quantity=sensor_type, **options)
