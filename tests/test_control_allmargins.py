@@ -179,8 +179,10 @@ def test_nyquist_with_an_integrator_and_an_unstable_plant():
 
 def test_bad_gain():
     loop = FeedbackLoop(beam_model(5), VelocityFeedback(3.0), 1, 5, "velocity")
+    with pytest.raises(ValueError, match="gain must be nonzero"):   # negative gains: own ray
+        all_margins(loop, gain=0.0)
     with pytest.raises(ValueError, match="gain"):
-        all_margins(loop, gain=-1.0)
+        all_margins(loop, gain=float("nan"))
     with pytest.raises(TypeError, match="loop"):
         all_margins("loop")
 

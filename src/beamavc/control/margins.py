@@ -396,7 +396,7 @@ def critical_gain(model, actuator: int = 1, sensor: int | None = None,
     truncation of the modal sum; what the omitted modes can change is bounded
     by ``truncation_bound``.
     """
-    from .mimo_analysis import mimo_critical_gain, mimo_loop_of   # MIMO loops: K -> g K
+    from .mimo_analysis import mimo_critical_gain, mimo_loop_of  # MIMO loops: K -> g K
 
     mimo = mimo_loop_of(model, actuator, sensor, controller, kp=kp, sensor_type=sensor_type,
                         sample_time=sample_time, delay_samples=delay_samples,
@@ -719,7 +719,7 @@ def best_damping_gain(model, actuator: int = 1, sensor: int | None = None,
 
     if modes is not None and damping_modes is not None:
         raise ValueError("give damping_modes or modes (the same objective), not both")
-    from .mimo_analysis import mimo_best_damping_gain, mimo_loop_of   # MIMO loops: K -> g K
+    from .mimo_analysis import mimo_best_damping_gain, mimo_loop_of  # MIMO loops: K -> g K
 
     mimo = mimo_loop_of(model, actuator, sensor, controller, kp=kp, sensor_type=sensor_type,
                         sample_time=sample_time, delay_samples=delay_samples,

@@ -118,8 +118,7 @@ def root_locus(model, actuator: int = 1, sensor: int | None = None,
     """
     from .._validation import check_int, check_positive
     from .margins import critical_gain
-
-    from .mimo_analysis import mimo_loop_of, mimo_root_locus   # MIMO loops: K -> g K
+    from .mimo_analysis import mimo_loop_of, mimo_root_locus  # MIMO loops: K -> g K
 
     mimo = mimo_loop_of(model, actuator, sensor, controller, kp=kp, sensor_type=sensor_type,
                         sample_time=sample_time, delay_samples=delay_samples,
