@@ -572,6 +572,11 @@ def check_study_options(args, parser: argparse.ArgumentParser, argv: list[str],
         value = ns[dest]
         listed = isinstance(value, (list, tuple)) and key.kind not in _LIST_KINDS
         items = value if listed else [value]
+        # MIMO gain lists (--gain 3,5) are checked gain by gain; ``margin --gain`` may be
+        # negative (positive feedback: margins along the negative gain ray)
+        items = [v for it in items for v in (it if isinstance(it, list) else [it])]
+        if key.path == "controller.gain" and ns.get("signed_gain"):
+            items = [abs(v) if isinstance(v, (int, float)) else v for v in items]
         try:
             for item in items:   # e.g. simulate --gain 0 5 10: each value, the key's rules
                 check_value(key, item)

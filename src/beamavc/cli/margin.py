@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from ._mimo import ChannelAction, channel_list, gain_list
 from ._options import (
     add_model_options,
     add_output_options,
@@ -13,7 +14,6 @@ from ._options import (
     format_table,
     loop_transducers,
     model_from_args,
-    node_or_name,
     print_json,
     quantity_option,
 )
@@ -22,12 +22,15 @@ from ._options import (
 def add_loop_options(p) -> None:
     """Actuator, sensor, controller and sampling options (shared with ``rlocus``)."""
     g = p.add_argument_group("control loop (section 3; F_q = -u, negative feedback)")
-    g.add_argument("--actuator", "-q", type=node_or_name, default=1, metavar="Q",
+    g.add_argument("--actuator", "-q", type=channel_list, action=ChannelAction, default=1,
+                   metavar="Q",
                    help="actuator node q (1..N, 1 next to the clamp) or a [[transducer]] "
-                        "name of the --config file; default 1")
-    g.add_argument("--sensor", "-r", type=node_or_name, default=None, metavar="R",
+                        "name of the --config file; default 1. A comma list (or the option "
+                        "repeated) is a MIMO loop: --actuator 1,5 --sensor 10,20")
+    g.add_argument("--sensor", "-r", type=channel_list, action=ChannelAction, default=None,
+                   metavar="R",
                    help="sensor node r (1..N) or a [[transducer]] name; default N (the free "
-                        "end)")
+                        "end); a comma list for a MIMO loop (default: the actuators)")
     add_quantity_option(g, "sensor quantity s^k y_r; R(s) of Table 3 gives s^k R(s) = T_D s")
     add_transducer_options(g)
     g.add_argument("--kp", type=float, default=0.0, metavar="N/M",
@@ -109,22 +112,30 @@ def register(sub) -> None:
                                    "damping ratio, and the open/closed-loop modal table.")
     add_model_options(p)
     add_loop_options(p)
-    p.add_argument("--gain", "--td", dest="gain", type=float, default=None, metavar="T_D",
-                   help="operating T_D [N s/m] for the modal table and the margins at that gain; "
-                        "default the best-damping gain")
+    p.add_argument("--gain", "--td", dest="gain", type=gain_list, default=None, metavar="T_D",
+                   help="operating T_D [N s/m] for the modal table and the margins at that gain "
+                        "(negative: positive feedback, margins along the negative gain ray); "
+                        "default the best-damping gain. MIMO loops: one value (every channel) "
+                        "or a comma list G1,G2,... (decentralised, one per channel)")
     p.add_argument("--damping-modes", default=None, metavar="K|LIST",
                    help="objective of the best gain: the modes whose smallest damping ratio "
                         "is maximised, K (the lowest K), '1,3' or '2-4'; default all")
     add_output_options(p)
-    p.set_defaults(run=run)
+    p.set_defaults(run=run, signed_gain=True)
 
 
 def compute(model, args) -> dict:
     from .. import __version__
     from ..control.margins import best_damping_gain, critical_gain
     from ..control.structural import structural_stability
+    from ._mimo import is_mimo, margin_data
     from .placement import damping_modes_arg
 
+    if is_mimo(args):
+        return margin_data(args, model)
+    if isinstance(args.gain, list):
+        raise ValueError("--gain: a comma list (decentralised gains) needs a MIMO loop "
+                         "(several --actuator/--sensor channels)")
     loop = loop_from_args(args, model, 1.0)
     chosen = damping_modes_arg(getattr(args, "damping_modes", None), model.n_dof)
     crit = critical_gain(loop)
@@ -145,7 +156,7 @@ def compute(model, args) -> dict:
                       "gain damping up to where another mode goes unstable (no stability "
                       "margin); include that mode in --damping-modes or give --gain",
                       UserWarning, stacklevel=2)
-    gain = best.gain if args.gain is None else check_gain_option("--gain", args.gain)
+    gain = best.gain if args.gain is None else _operating_gain(args.gain)
     at = loop.with_gain(gain)
     an = at.analysis()
     data = crit.to_dict()
@@ -184,12 +195,21 @@ MARGIN_KEYS = ("gain_margin", "gain_margin_db", "gain_margin_hz", "lower_gain_ma
                "complementary_peak_hz", "margins_eigenvalue_check")
 
 
+def _operating_gain(value) -> float:
+    """--gain of ``margin``: any finite T_D; a negative one (positive feedback) is
+    analysed along the negative gain ray (:func:`~beamavc.control.all_margins`)."""
+    from .._validation import check_finite
+
+    g = check_finite("--gain", value)
+    return g if g < 0 else check_gain_option("--gain", g)
+
+
 def _margins_at(loop, gain: float) -> dict:
     """allmargin-style margins of the loop at the operating gain (the ``crossings`` list
     becomes every phase and gain crossover; phase crossovers keep 'gain' and 'hz')."""
     from ..control.allmargins import all_margins
 
-    if not gain > 0:
+    if gain == 0:
         out = dict.fromkeys(MARGIN_KEYS)
         out["crossings"] = []
         return out
@@ -216,6 +236,11 @@ def run(args) -> int:
         write_text(args.csv, csv_text(header, rows))
     if args.json:
         print_json(data)
+        return 0
+    if data.get("mimo"):
+        from ._mimo import print_margin
+
+        print_margin(data)
         return 0
     unit = data["gain_unit"]
     name = data["gain_name"]

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from ._mimo import gain_list
 from ._options import (
     add_model_options,
     add_output_options,
@@ -28,8 +29,11 @@ def register(sub) -> None:
                    help="upper end of the default grid [N s/m]")
     p.add_argument("--points", type=int, default=60, metavar="K",
                    help="points of the initial grid; default 60")
-    p.add_argument("--gain", "--td", dest="gain", type=float, default=None, metavar="T_D",
-                   help="current gain to mark on the plot [N s/m]")
+    p.add_argument("--gain", "--td", dest="gain", type=gain_list, default=None, metavar="T_D",
+                   help="current gain to mark on the plot [N s/m]; MIMO loops (several "
+                        "--actuator/--sensor channels): one gain for every channel, or a comma "
+                        "list of decentralised gains (the locus is then over a multiplier of "
+                        "them)")
     p.add_argument("--max-hz", type=float, default=None, metavar="HZ",
                    help="upper frequency limit of the plot [Hz]")
     add_output_options(p, csv=True, plot=True)
@@ -40,10 +44,18 @@ def run(args) -> int:
     check_outputs(args, "csv", "plot")
     from .._validation import check_int, check_nonnegative, check_positive
     from ..control.rootlocus import root_locus
+    from ._mimo import is_mimo
 
     model = model_from_args(args)
-    loop = loop_from_args(args, model, 1.0)
-    if args.gain is not None:
+    mimo = is_mimo(args)
+    if not mimo and isinstance(args.gain, list):
+        raise ValueError("--gain: a comma list (decentralised gains) needs a MIMO loop "
+                         "(several --actuator/--sensor channels)")
+    if mimo:
+        loop = None
+    else:
+        loop = loop_from_args(args, model, 1.0)
+    if args.gain is not None and not mimo:
         check_gain_option("--gain", args.gain)
     check_int("--points", args.points, 2)
     if args.max_gain is not None:
@@ -52,8 +64,14 @@ def run(args) -> int:
         check_positive("--max-hz", args.max_hz, "Hz")
     for x in args.gains or ():
         check_nonnegative("--gains", x)
-    rl = root_locus(loop, gains=args.gains, max_gain=args.max_gain, n_points=args.points,
-                    include=() if args.gain is None else (args.gain,))
+    if mimo:
+        from ._mimo import rlocus
+
+        loop, rl, mark = rlocus(args, model)
+    else:
+        rl = root_locus(loop, gains=args.gains, max_gain=args.max_gain, n_points=args.points,
+                        include=() if args.gain is None else (args.gain,))
+        mark = args.gain
     s = rl.s_poles
     if args.csv:
         from .._io import write_text
@@ -69,7 +87,7 @@ def run(args) -> int:
         from ..plots import save_figure
         from ..plots.control import plot_root_locus
 
-        ax = plot_root_locus(rl, current_gain=args.gain, max_hz=args.max_hz)
+        ax = plot_root_locus(rl, current_gain=mark, max_hz=args.max_hz)
         try:
             save_figure(ax.figure, args.plot)
         finally:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from ._mimo import ChannelAction, channel_list, gain_list
 from ._options import (
     add_model_options,
     add_output_options,
@@ -12,7 +13,6 @@ from ._options import (
     format_table,
     loop_transducers,
     model_from_args,
-    node_or_name,
     print_json,
     quantity_option,
     write_csv,
@@ -35,19 +35,23 @@ def register(sub) -> None:
                     "e.g. V s/C) and the sensor's signal is added to the outputs.")
     add_model_options(p)
     g = p.add_argument_group("loop")
-    g.add_argument("--actuator", "-q", type=node_or_name, default=1, metavar="Q",
+    g.add_argument("--actuator", "-q", type=channel_list, action=ChannelAction, default=1,
+                   metavar="Q",
                    help="node of the actuator force, 1..N, or the name of a [[transducer]] "
-                        "of the --config file; default 1 (next to the clamp)")
-    g.add_argument("--sensor", "-r", type=node_or_name, default=None, metavar="R",
+                        "of the --config file; default 1 (next to the clamp); a comma list "
+                        "(or the option repeated) is a MIMO loop (release test only)")
+    g.add_argument("--sensor", "-r", type=channel_list, action=ChannelAction, default=None,
+                   metavar="R",
                    help="node of the sensor, 1..N, or a [[transducer]] name; default N (the "
-                        "free end)")
+                        "free end); a comma list for a MIMO loop (default: the actuators)")
     add_quantity_option(g, "sensor quantity (Table 3)")
     add_transducer_options(g)
-    g.add_argument("--gain", "--td", dest="gain", type=float, nargs="+", default=[0.0],
+    g.add_argument("--gain", "--td", dest="gain", type=gain_list, nargs="+", default=[0.0],
                    metavar="TD",
                    help="derivative time constant(s) T_D [N s/m; with transducers in their "
                         "units, e.g. V s/C]; 0 = AVC off (default); several values give one "
-                        "run each")
+                        "run each; MIMO loops: each value one gain for every channel or a "
+                        "comma list G1,G2,... (decentralised)")
     g.add_argument("--kp", type=float, default=0.0, metavar="X",
                    help="proportional gain k_P [N/m] of the PD controller (Fig. 8); default 0")
     g.add_argument("--sample-time", type=float, default=None, metavar="TS",
@@ -164,6 +168,16 @@ def compute(args):
     from ..statespace import QUANTITIES
 
     model = model_from_args(args)
+    from ._mimo import is_mimo
+
+    if is_mimo(args):
+        from ._mimo import simulate_runs
+
+        loop, results, data = simulate_runs(args, model)
+        return model, results, data
+    if any(isinstance(g, list) for g in args.gain):
+        raise ValueError("--gain: a comma list (decentralised gains) needs a MIMO loop "
+                         "(several --actuator/--sensor channels)")
     n = model.n_nodes
     actuator, sensor = loop_transducers(args, model)
     if isinstance(actuator, int):
@@ -271,6 +285,18 @@ def run(args) -> int:
 
     check_outputs(args, "csv", "plot")
     model, results, data = compute(args)
+    if data.get("mimo"):
+        from ._mimo import print_simulation, write_simulation_csv
+
+        if args.plot:
+            raise ValueError("--plot is not available for a MIMO loop; use --csv or --json")
+        if args.csv:
+            write_simulation_csv(args.csv, results[0], data)
+        if args.json:
+            print_json(data)
+        else:
+            print_simulation(data)
+        return 0
     if args.csv:
         res = next(iter(results.values()))
         sig = data.get("sensor_signal")
