@@ -525,6 +525,7 @@ class Study:
     output: Output = field(default_factory=Output)
     patch: PatchMaterial = field(default_factory=PatchMaterial)
     transducers: tuple = ()
+    channels: tuple = ()
 
     @property
     def beam(self):
@@ -663,6 +664,11 @@ class Study:
         if self.transducers:
             out["transducer"] = [{k: v for k, v in t.as_dict().items() if v is not None}
                                  for t in self.transducers]
+        if self.channels:             # the channels are the loop's actuators and sensors
+            out["loop"].pop("actuator", None)
+            out["loop"].pop("sensor", None)
+            out["channel"] = [{k: v for k, v in c.items() if v is not None}
+                              for c in self.channels]
         return out
 
     def to_toml(self) -> str:
@@ -754,6 +760,25 @@ class Study:
         from .control import FeedbackLoop
 
         lp, sp = self.loop, self.sampling
+        if self.channels:
+            from .control.mimo import MimoLoop
+
+            model = self.build_model()
+
+            def pick(ch, role):
+                v = ch[role] if ch[role] is not None else ch[f"{role}_x"]
+                if v is None:                              # sensor: collocated
+                    v = ch["actuator"] if ch["actuator"] is not None else ch["actuator_x"]
+                return self.transducer(v) if isinstance(v, str) else v
+
+            acts = tuple(pick(ch, "actuator") for ch in self.channels)
+            sens = tuple(pick(ch, "sensor") for ch in self.channels)
+            if self.channels[0]["gain"] is not None:
+                ctrl = [ch["gain"] * (1.0 if gain is None else gain) for ch in self.channels]
+            else:
+                ctrl = self.controller.gain if gain is None else gain
+            return MimoLoop(model, ctrl, acts, sens, lp.quantity, sp.sample_time,
+                            sp.delay_samples)
         if lp.is_mimo:
             from .control.mimo import MimoLoop
 
@@ -1000,7 +1025,7 @@ def validate_values(data: Mapping) -> dict[str, object]:
         raise ValueError(f"a study must be a table of tables, got {_describe(data)}")
     values: dict[str, object] = {}
     for section, table in data.items():
-        if section == "transducer":
+        if section in ("transducer", "channel"):
             continue
         if section not in SECTIONS:
             raise _unknown(f"table [{section}]", str(section), SECTIONS)
@@ -1021,8 +1046,70 @@ def validate_values(data: Mapping) -> dict[str, object]:
             values[path] = check_value(key, value)
     if "transducer" in data:
         values["transducer"] = _transducer_tables(data["transducer"], values)
+    if "channel" in data:
+        values["channel"] = _channel_tables(data["channel"], values)
     _cross_check(values)
     return values
+
+
+#: keys of a ``[[channel]]`` table (one actuator-sensor pair of a MIMO loop)
+CHANNEL_KEYS = ("actuator", "actuator_x", "sensor", "sensor_x", "gain")
+
+
+def _channel_tables(tables: object, values: Mapping[str, object]) -> tuple:
+    """``[[channel]]`` tables -> dicts with the keys of :data:`CHANNEL_KEYS` (None if absent).
+
+    Each channel closes sensor i -> actuator i of a MIMO loop (decentralised
+    velocity feedback): ``actuator`` a node or a ``[[transducer]]`` name (or
+    ``actuator_x`` [m], the node there), ``sensor`` likewise (default: the
+    actuator, collocated), ``gain`` its gain (in every channel or in none:
+    then ``controller.gain`` is every channel's gain; per-channel gains replace
+    it).
+    """
+    if isinstance(tables, (list, tuple)) and all(isinstance(t, Mapping) for t in tables) \
+            and tables and all(set(t) == set(CHANNEL_KEYS) for t in tables):
+        return tuple(dict(t) for t in tables)          # already normalised
+    if not isinstance(tables, (list, tuple)) or not tables \
+            or not all(isinstance(t, Mapping) for t in tables):
+        raise ValueError("channel must be an array of tables ([[channel]] with actuator, "
+                         f"sensor and gain), got {_describe(tables)}")
+    node_key = _BY_PATH["loop.actuator"]
+    out = []
+    for i, table in enumerate(tables):
+        where = f"channel[{i}]"
+        unknown = sorted(set(table) - set(CHANNEL_KEYS))
+        if unknown:
+            raise ValueError(f"{where}.{unknown[0]} is not a key of a [[channel]] table; "
+                             f"valid: {', '.join(CHANNEL_KEYS)}")
+        ch = dict.fromkeys(CHANNEL_KEYS)
+        for role in ("actuator", "sensor"):
+            if role in table and f"{role}_x" in table:
+                raise ValueError(f"{where}.{role} and {where}.{role}_x both given; give one")
+            if role in table:
+                try:
+                    ch[role] = check_value(node_key, table[role])
+                except ValueError:
+                    raise ValueError(f"{where}.{role} must be a node number >= 1 or the name "
+                                     f"of a [[transducer]], got {_describe(table[role])}"
+                                     ) from None
+            if f"{role}_x" in table:
+                ch[f"{role}_x"] = check_value(_BY_PATH[f"loop.{role}_x"], table[f"{role}_x"])
+        if ch["actuator"] is None and ch["actuator_x"] is None:
+            raise ValueError(f"{where} needs an actuator (a node or a [[transducer]] name) "
+                             "or actuator_x [m]")
+        if "gain" in table:
+            ch["gain"] = check_value(_BY_PATH["controller.gain"], table["gain"])
+        out.append(ch)
+    given = [c["gain"] is not None for c in out]
+    if any(given) and not all(given):
+        raise ValueError(f"channel[{given.index(False)}].gain is missing: give a gain in every "
+                         "[[channel]] or in none (then controller.gain is every channel's)")
+    for key in ("loop.actuators", "loop.sensors", "loop.actuator_x", "loop.sensor_x",
+                "loop.actuator_patch", "loop.sensor_patch", "controller.gains"):
+        if key in values:
+            raise ValueError(f"{key} and [[channel]] both given; a [[channel]] list is the "
+                             "loop (give its actuators and sensors there)")
+    return tuple(out)
 
 
 def patch_material(values: Mapping[str, object]) -> PatchMaterial:
@@ -1159,6 +1246,7 @@ def _cross_check(values: dict[str, object]) -> None:
                              f"got {v}")
     _cross_check_control(values, n)
     _check_transducers(values)
+    _check_channels(values, n)
     fmin, fmax = _get(values, "frequency.fmin"), _get(values, "frequency.fmax")
     if fmax <= fmin:
         raise ValueError(f"frequency.fmax must be a finite number > frequency.fmin = {fmin:g} "
@@ -1167,6 +1255,32 @@ def _cross_check(values: dict[str, object]) -> None:
         raise ValueError("sampling.delay_samples needs sampling.sample_time (a digital loop), "
                          f"got delay_samples = {values['sampling.delay_samples']} "
                          "and no sample_time")
+
+
+def _check_channels(values: dict[str, object], n: int) -> None:
+    """[[channel]]: nodes within 1..N, names of transducers of the right role."""
+    channels = values.get("channel", ())
+    if not channels:
+        return
+    by_name = {t.name: t for t in values.get("transducer", ())}
+    if values.get("controller.law", "velocity") != "velocity":
+        raise ValueError(f"controller.law = {values['controller.law']!r} is a SISO law; "
+                         "a [[channel]] loop takes velocity feedback (gains per channel)")
+    for i, ch in enumerate(channels):
+        for role in ("actuator", "sensor"):
+            v = ch[role]
+            if isinstance(v, int) and v > n:
+                raise ValueError(f"channel[{i}].{role} must be a node in 1..{n} "
+                                 f"(model.n_elements = {n}), got {v}")
+            if isinstance(v, str):
+                if v not in by_name:
+                    names = ", ".join(map(repr, by_name)) or "none"
+                    raise ValueError(f"channel[{i}].{role} must be a node or the name of a "
+                                     f"[[transducer]] ({names}), got {v!r}")
+                t = by_name[v]
+                if not getattr(t, f"is_{role}"):
+                    raise ValueError(f"channel[{i}].{role} {v!r} is a {t.KIND!r} transducer, "
+                                     f"which is not a {role}")
 
 
 def _check_transducers(values: dict[str, object]) -> None:
@@ -1319,7 +1433,9 @@ def model_from_values(values: Mapping[str, object], positions=()):
             raise ValueError(f"{p} must be in [0, {length:g}] m (0 = the left end, the clamp; "
                              f"{length:g} = the right end), got {x:g}")
     positions = [values[p] for p in ("loop.actuator_x", "loop.sensor_x") if p in values] \
-        + [float(x) for x in positions]
+        + [float(x) for x in positions] \
+        + [float(c[k]) for c in values.get("channel", ()) for k in ("actuator_x", "sensor_x")
+           if c.get(k) is not None]
     if structure is None:
         beam = Beam(**beam_keys)
         if g("model.kind") == "fe" and not positions:
@@ -1424,7 +1540,8 @@ def study_from_values(values: Mapping[str, object]) -> Study:
                  sampling=part(Sampling, "sampling"), simulation=part(Simulation, "simulation"),
                  frequency=part(FrequencyRange, "frequency"), output=part(Output, "output"),
                  patch=patch_material(values),
-                 transducers=tuple(values.get("transducer", ())))
+                 transducers=tuple(values.get("transducer", ())),
+                 channels=tuple(values.get("channel", ())))
 
 
 def study_from_dict(data: Mapping) -> Study:

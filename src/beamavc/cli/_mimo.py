@@ -19,7 +19,8 @@ _SISO_ONLY = (("kp", 0.0, "--kp"), ("actuator_patch", None, "--actuator-patch"),
 
 
 def channel_list(text: str):
-    """``Q`` or ``Q1,Q2,...``: node numbers or [[transducer]] names (a list when several)."""
+    """``Q`` or ``Q1,Q2,...``: node numbers, [[transducer]] names or positions [m] (a
+    decimal number: the node there; only in MIMO lists) -- a list when several."""
     from ._options import node_or_name
 
     parts = [p for p in (s.strip() for s in str(text).split(",")) if p]
@@ -27,6 +28,16 @@ def channel_list(text: str):
         raise argparse.ArgumentTypeError(f"expected a node, a [[transducer]] name or a comma "
                                          f"list of them, got {text!r}")
     items = [node_or_name(p) for p in parts]
+    for i, v in enumerate(items):          # a decimal number: a position [m] from the clamp
+        if isinstance(v, str):
+            try:
+                items[i] = float(v)
+            except ValueError:
+                pass
+    if len(items) == 1 and isinstance(items[0], float):
+        raise argparse.ArgumentTypeError(f"a single position {items[0]:g} m: use --actuator-x / "
+                                         "--sensor-x (a comma list of positions is a MIMO "
+                                         "loop), or a node number")
     return items[0] if len(items) == 1 else items
 
 
@@ -54,6 +65,24 @@ class ChannelAction(argparse.Action):
         seen = set(seen) | {self.dest}
         namespace._channel_options_seen = seen
         setattr(namespace, self.dest, new[0] if len(new) == 1 else new)
+
+
+def channel_defaults(channels, actions) -> dict:
+    """Option defaults of a study file's ``[[channel]]`` tables: the ``--actuator`` /
+    ``--sensor`` lists (positions [m] as floats) and, with per-channel gains, the
+    ``--gain`` list (options typed on the command line still win)."""
+    def pick(ch, role):
+        v = ch[role] if ch[role] is not None else ch[f"{role}_x"]
+        if v is None:
+            v = ch["actuator"] if ch["actuator"] is not None else ch["actuator_x"]
+        return v
+
+    out = {"actuator": [pick(c, "actuator") for c in channels],
+           "sensor": [pick(c, "sensor") for c in channels]}
+    if channels[0]["gain"] is not None and "gain" in actions:
+        gains = [c["gain"] for c in channels]
+        out["gain"] = [gains] if actions["gain"].nargs == "+" else gains
+    return out
 
 
 def is_mimo(args) -> bool:
@@ -117,7 +146,11 @@ def mimo_loop(args, model, gain=None):
                              "(give as many sensors as actuators)")
         K = [1.0] * len(acts)
         g0 = None if gain is None else check_finite("--gain", gain)
-    loop = MimoLoop(model, K, acts, sens, quantity, ts, delay)
+    try:
+        loop = MimoLoop(model, K, acts, sens, quantity, ts, delay)
+    except ValueError as exc:                  # in the options' words
+        msg = str(exc).replace("actuators[", "--actuator[").replace("sensors[", "--sensor[")
+        raise ValueError(msg) from None
     return loop, g0
 
 
