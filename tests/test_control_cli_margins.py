@@ -78,8 +78,9 @@ def test_margin_with_a_study_file_damping_law(capsys, tmp_path):
     G0 = m.static_deflection(m.point_load(5, 1.0))[m.dof(5)]
     assert d["critical_gain"] == pytest.approx(1.0 / G0, rel=1e-8)     # g G(0) < 1
     assert d["gain_margin"] == pytest.approx(1.0 / G0 / 500.0, rel=1e-8)
+    # a MIMO study file is a MIMO loop now (was refused): its gains, channel names
     mimo = tmp_path / "mimo.toml"
     mimo.write_text("[loop]\nactuators = [3, 5]\n[controller]\ngains = [2.0, 2.0]\n")
-    assert main(["margin", "--config", str(mimo)]) == 2
-    err = capsys.readouterr().err
-    assert err.count("\n") == 1 and "loop.actuators" in err
+    d = cli_json(capsys, ["margin", "--json", "--config", str(mimo)])
+    assert d["mimo"] and d["gain_matrix"] == [[2.0, 0.0], [0.0, 2.0]]
+    assert d["actuator_channels"] == ["force at node 3", "force at node 5"]

@@ -174,10 +174,11 @@ def _apply_config(parser: argparse.ArgumentParser, argv: list[str]) -> str | Non
         elif isinstance(action.nargs, int) and action.nargs > 1 and not isinstance(value, list):
             value = [value] * action.nargs
         defaults[dest] = value
-    if values.get("channel") and "actuator" in actions:    # a MIMO loop of [[channel]]s
+    if "actuator" in actions and (values.get("channel") or "loop.actuators" in values
+                                  or "loop.sensors" in values):   # a MIMO loop
         from ._mimo import channel_defaults
 
-        defaults.update(channel_defaults(values["channel"], actions))
+        defaults.update(channel_defaults(values, actions))
     p.set_defaults(**defaults)
     _FILE_VALUES[command] = values
     return known.config

@@ -67,21 +67,31 @@ class ChannelAction(argparse.Action):
         setattr(namespace, self.dest, new[0] if len(new) == 1 else new)
 
 
-def channel_defaults(channels, actions) -> dict:
-    """Option defaults of a study file's ``[[channel]]`` tables: the ``--actuator`` /
-    ``--sensor`` lists (positions [m] as floats) and, with per-channel gains, the
-    ``--gain`` list (options typed on the command line still win)."""
+def channel_defaults(values, actions) -> dict:
+    """Option defaults of a study file's MIMO loop: ``[[channel]]`` tables, or
+    ``loop.actuators`` / ``loop.sensors`` with ``controller.gains``.
+
+    The ``--actuator`` / ``--sensor`` lists (positions [m] as floats) and, with
+    per-channel gains, the ``--gain`` list; options typed on the command line
+    still win.
+    """
     def pick(ch, role):
         v = ch[role] if ch[role] is not None else ch[f"{role}_x"]
         if v is None:
             v = ch["actuator"] if ch["actuator"] is not None else ch["actuator_x"]
         return v
 
-    out = {"actuator": [pick(c, "actuator") for c in channels],
-           "sensor": [pick(c, "sensor") for c in channels]}
-    if channels[0]["gain"] is not None and "gain" in actions:
-        gains = [c["gain"] for c in channels]
-        out["gain"] = [gains] if actions["gain"].nargs == "+" else gains
+    channels = values.get("channel")
+    if channels:
+        out = {"actuator": [pick(c, "actuator") for c in channels],
+               "sensor": [pick(c, "sensor") for c in channels]}
+        gains = [c["gain"] for c in channels] if channels[0]["gain"] is not None else None
+    else:
+        acts = list(values.get("loop.actuators") or [values.get("loop.actuator", 1)])
+        out = {"actuator": acts, "sensor": list(values.get("loop.sensors") or acts)}
+        gains = values.get("controller.gains")
+    if gains is not None and "gain" in actions:
+        out["gain"] = [list(gains)] if actions["gain"].nargs == "+" else list(gains)
     return out
 
 
@@ -118,15 +128,24 @@ def mimo_loop(args, model, gain=None):
             raise ValueError(f"{option} applies to a SISO loop; a MIMO loop (several "
                              "--actuator/--sensor channels) takes velocity feedback gains "
                              "(--gain G or G1,G2,...) and [[transducer]] names")
+    from .._validation import check_node, suggest
+
     acts, sens = loop_transducers(args, model)
     acts = acts if isinstance(acts, list) else [acts]
     sens = acts if sens is None else (sens if isinstance(sens, list) else [sens])
+    by_name = {t.name: t for t in ns.get("transducers", ()) or ()}
     for option, items in (("--actuator", acts), ("--sensor", sens)):
-        for v in items:
-            if isinstance(v, int):
-                from .._validation import check_node
-
-                check_node(option, v, model.n_nodes)
+        for i, v in enumerate(items):
+            label = f"{option}[{i}]" if len(items) > 1 else option
+            if isinstance(v, str):
+                if v not in by_name:
+                    names = ", ".join(map(repr, by_name)) or "none (no --config [[transducer]])"
+                    raise ValueError(f"{label} must be a node 1..{model.n_nodes} or the name "
+                                     f"of a [[transducer]] of the study file ({names}), got "
+                                     f"{v!r}{suggest(v, list(by_name))}")
+                items[i] = by_name[v]
+            elif isinstance(v, int):
+                check_node(label, v, model.n_nodes)
     quantity = check_choice(quantity_option(args), args.quantity, QUANTITIES)
     ts = None if ns.get("sample_time") is None else check_sample_period(
         "--sample-time", args.sample_time)
