@@ -129,7 +129,7 @@ def test_transducer_channels_from_a_study_file(capsys, tmp_path):
     f.write_text('[model]\nkind = "fe"\nn_elements = 10\n\n[[transducer]]\nkind = "patch"\n'
                  'name = "root"\nstart = 0.0\nend = 0.05\n\n[[channel]]\nactuator = "root"\n'
                  'gain = 2e5\n\n[[channel]]\nactuator = 10\ngain = 3.0\n')
-    d = cli_json(capsys, ["margin", "--json", "--config", str(f), "--gain", "1"])
+    d = cli_json(capsys, ["margin", "--json", "--config", str(f)])     # the file's gains
     assert d["actuator_channels"] == ["root", "force at node 10"]
     assert d["sensor_channels"] == ["root", "velocity at node 10"]
     assert d["gain_units"] == [["V/(C/s)", "V/(m/s)"], ["N/(C/s)", "N/(m/s)"]]
