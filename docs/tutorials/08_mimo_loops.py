@@ -69,3 +69,59 @@ for ch in (1, 2):
     print(f"channel {ch}: stable = {mg.stable}, gain margin {mg.gain_margin:.4g}, "
           f"phase margin {mg.phase_margin_deg:.4g} deg, disk margin {mg.disk_margin:.3f}")
     assert mg.stable
+
+# %%
+# ## Transducer channels: a piezo patch pair beside a point force
+# Actuator and sensor lists mix node numbers, positions in metres (floats:
+# the node there) and transducer objects. Each channel keeps its name and
+# unit, so the gain matrix has mixed units: a patch's voltage [V] from its
+# charge rate [C/s], a force [N] from a velocity [m/s].
+from beamavc import FEBeam
+from beamavc.transducers import PiezoPatch
+
+fe = FEBeam(Beam(), n_elements=20)
+root = PiezoPatch(0.0, 0.05, name="root patch")          # self-sensing patch pair
+mixed = MimoLoop(fe, [2e5, 8.0], [root, 0.5], [root, 0.5], "velocity")
+print("channels:", mixed.channel_names)
+print("gain units:", mixed.gain_units().diagonal().tolist())
+an = mixed.analysis()
+print("modes 1-3 closed-loop damping:", [round(r.closed_damping, 4) for r in an.modes[:3]])
+assert an.stable and mixed.actuators[1] == 20            # x = 0.5 m is the tip node
+
+# %%
+# ## Critical gain of a MIMO loop
+# The analyses scan one multiplier g of the whole controller (K -> g K).
+# `critical_gain` finds the smallest g > 0 at which a closed-loop pole
+# reaches the imaginary axis: bisection on the closed-loop eigenvalues,
+# checked by the characteristic loci (the eigenvalues of the return ratio
+# L0 = K G), where det(I + g* L0(j w*)) = 0. A non-collocated pair makes
+# the loop unstable beyond a finite multiplier g*.
+from beamavc.control import best_damping_gain, critical_gain, root_locus
+
+G = np.array([[3.0, 0.5], [0.2, 2.0]])
+nc = FeedbackLoop(model, G, [3, 10], [6, 10], "velocity")      # sensor 6 is not at 3
+crit = critical_gain(nc)
+print(f"g* = {crit.gain:.6g} (mode {crit.unstable_mode} at {crit.crossover_hz:.5g} Hz); "
+      f"the two methods differ by {crit.method_agreement:.1e}, "
+      f"|det| residual {crit.determinant_residual:.1e}")
+assert nc.is_stable(0.99 * crit.gain) and not nc.is_stable(1.01 * crit.gain)
+best = best_damping_gain(nc)
+print(f"best multiplier {best.gain:.4g}: smallest damping {best.min_damping:.4f} "
+      f"(mode {best.mode})")
+rl = root_locus(nc, n_points=20)
+print(f"root locus: {rl.gains.size} multipliers, {rl.poles.shape[1]} poles each")
+
+# %%
+# ## MIMO margins
+# `all_margins` of a MimoLoop gives the common gain margin g*/g0, the
+# loop-at-a-time margins of every channel and the multivariable disk
+# margin alpha = 2 / max sigma_max(S - T) (Seiler, Packard & Gahinet 2020;
+# a lower bound of the channel-by-channel disk margin).
+M = all_margins(nc, 0.3 * crit.gain)
+print(f"common gain margin {M.gain_margin:.4g}, disk margin {M.disk_margin:.3f}")
+for c in M.channels:
+    print(f"  {c['channel']}: gain margin {c['gain_margin']:.4g}, "
+          f"disk margin {c['disk_margin']:.3f}")
+assert M.gain_margin > 3.3
+# From the command line:  beamavc margin --actuator 3,10 --sensor 6,10 --gain 3,2
+# or a study file with [[channel]] tables (see the study-files guide).
