@@ -233,7 +233,7 @@ def test_mimo_margins_common_loop_at_a_time_and_disk():
     m = beam_model(6)
     loop = MimoLoop(m, G2, (2, 6), (4, 6), "velocity")
     g0 = 0.3 * mimo_critical_gain(loop).gain
-    M = mimo_margins(loop, g0)
+    M = all_margins(loop, g0)                              # dispatches to mimo_margins
     assert M.stable and M.gain_margin == pytest.approx(1 / 0.3, rel=1e-9)
     # loop-at-a-time: scaling actuator i's row of g0 K by the margin is the boundary
     for i, ch in enumerate(M.channels):
@@ -252,7 +252,7 @@ def test_mimo_margins_common_loop_at_a_time_and_disk():
     # every common gain factor inside the disk keeps the loop stable
     lo, hi = M.disk_gain_margin
     assert loop.is_stable(g0 * hi * 0.999) and loop.is_stable(g0 * lo * 1.001)
-    assert all_margins(loop, g0).disk_margin == M.disk_margin        # dispatch
+    assert mimo_margins(loop, g0).disk_margin == M.disk_margin
     assert M.to_dict()["loop_at_a_time"][0]["channel"] == "force at node 2"
 
 

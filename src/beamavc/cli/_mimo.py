@@ -178,17 +178,16 @@ def _names(loop):
     return list(a), list(s)
 
 
-def margin_data(args, model) -> dict:
+def margin_data(args, model, margin_keys=()) -> dict:
     """``beamavc margin`` of a MIMO loop (JSON keys as the SISO command's where they apply)."""
     import warnings
 
     from .. import __version__
+    from ..control.allmargins import all_margins
     from ..control.mimo_analysis import (
         mimo_best_damping_gain,
         mimo_critical_gain,
-        mimo_margins,
     )
-    from .margin import MARGIN_KEYS
     from .placement import damping_modes_arg
 
     loop, g0 = mimo_loop(args, model, args.gain)
@@ -216,12 +215,12 @@ def margin_data(args, model) -> dict:
         "structural_stability": None, "loop": at.describe(), "model": model.describe(),
         "beamavc_version": __version__,
     })
-    out = dict.fromkeys(MARGIN_KEYS)
+    out = dict.fromkeys(margin_keys)
     out["crossings"] = [{"frequency_hz": hz, "kind": "phase_crossover", "value": g / gain,
                          "gain": g, "hz": hz} for g, hz in crit.crossings] if gain else []
     out["loop_at_a_time"] = []
     if gain > 0:
-        M = mimo_margins(loop, gain).to_dict()
+        M = all_margins(loop, gain).to_dict()
         for k in ("gain_margin", "gain_margin_db", "disk_margin", "disk_gain_margin",
                   "disk_phase_margin_deg", "disk_margin_hz", "loop_at_a_time"):
             out[k] = M[k]
@@ -231,9 +230,18 @@ def margin_data(args, model) -> dict:
     return data
 
 
+def _num(v, fmt: str, unit: str = "") -> str:
+    import math
+
+    if v is None:
+        return "-"
+    if isinstance(v, float) and math.isinf(v):
+        return ("inf" if v > 0 else "-inf") + unit
+    return f"{v:{fmt}}{unit}"
+
+
 def print_margin(data: dict) -> None:
     from ._options import format_table
-    from .margin import _num
 
     lp = data["loop"]
     acts = ", ".join(c["name"] for c in lp["actuator_channels"])

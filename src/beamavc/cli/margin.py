@@ -132,7 +132,7 @@ def compute(model, args) -> dict:
     from .placement import damping_modes_arg
 
     if is_mimo(args):
-        return margin_data(args, model)
+        return margin_data(args, model, MARGIN_KEYS)
     if isinstance(args.gain, list):
         raise ValueError("--gain: a comma list (decentralised gains) needs a MIMO loop "
                          "(several --actuator/--sensor channels)")

@@ -492,7 +492,8 @@ def all_margins(loop, gain: float | None = None) -> Margins:
     if hasattr(loop, "controller_system"):            # a MimoLoop: its own margins
         from .mimo_analysis import mimo_margins
 
-        return mimo_margins(loop, gain)
+        one = StateSpace(np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)), [[1.0]])
+        return mimo_margins(loop, gain, lambda at, i: all_margins((channel_loop(at, i), one)))
     K, g_nom = loop_kernel(loop)
     g0 = g_nom if gain is None else check_finite("gain", gain)
     if g0 == 0:

@@ -725,8 +725,9 @@ def best_damping_gain(model, actuator: int = 1, sensor: int | None = None,
                         sample_time=sample_time, delay_samples=delay_samples,
                         discretisation=discretisation, n_modes=n_modes)
     if mimo is not None:
-        return mimo_best_damping_gain(mimo, damping_modes if damping_modes is not None
-                                      else modes, critical)
+        chosen = damping_modes if damping_modes is not None else modes
+        return mimo_best_damping_gain(mimo, parse_damping_modes(
+            chosen, int(mimo.displacement_plant.modes.count)), critical)
     loop = _reduced_loop(model, kp=kp, controller=controller, actuator=actuator,
                          sensor=sensor, sensor_type=sensor_type, sample_time=sample_time,
                          delay_samples=delay_samples, discretisation=discretisation,

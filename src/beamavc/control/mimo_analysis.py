@@ -65,8 +65,6 @@ import numpy as np
 from .. import stability
 from .._display import displayed
 from .analysis import analyse_poles
-from .margins import BestDamping, CriticalGain, parse_damping_modes
-from .rootlocus import RootLocus
 
 __all__ = [
     "LoopAlgebra",
@@ -288,36 +286,96 @@ def _channels(loop) -> dict:
 
 
 # ---------------------------------------------------------------- critical gain
+# The result classes mirror CriticalGain, RootLocus and BestDamping of the SISO analyses
+# (same attributes, same JSON keys) plus the channel names; they are separate classes
+# because control.margins / control.rootlocus dispatch to this module (no import back).
 @displayed(lambda r: [("gain", r.gain), ("status", r.status),
                       ("crossover_hz", r.crossover_hz), ("unstable_mode", r.unstable_mode),
                       ("channels", f"{len(r.actuator_channels)} x {len(r.sensor_channels)}"),
                       ("sample_time", r.sample_time)])
-@dataclass(frozen=True, repr=False)
-class MimoCriticalGain(CriticalGain):
-    """Result of :func:`mimo_critical_gain`: a :class:`CriticalGain` of the multiplier g.
-
-    ``gain`` is the critical multiplier g* of the whole controller (K -> g K,
-    ``gain_name`` 'gain', unit '-'); the loop is stable for 0 < g < g*.
+@dataclass(frozen=True)
+class MimoCriticalGain:
+    """Result of :func:`mimo_critical_gain` (the attributes of
+    :class:`~beamavc.control.margins.CriticalGain`, for the multiplier g).
 
     Attributes
     ----------
+    gain : float or None
+        Critical multiplier g* of the whole controller (K -> g K): stable for
+        0 < g < g*; None: stable for every scanned g; 0.0: unstable for every
+        small g > 0.
+    crossover_hz : float or None
+        Frequency of the pole that crosses [Hz].
+    unstable_mode, unstable_modes
+        Structural mode(s) unstable just above g* (1-based).
+    method_agreement : float or None
+        |g_a - g_b| / g_b of the characteristic-loci (a) and eigenvalue (b)
+        methods (the bisection resolves g_b to 1e-12).
+    frequency_gain, eigenvalue_gain : float or None
+        The two estimates.
+    status : str
+    crossings : tuple of (gain, hz)
+        Every crossing of a characteristic locus with the negative real axis.
+    open_loop_stable : bool
+    gain_name, gain_unit : str
+        'gain', '-'.
+    sample_time, delay_samples, n_modes
+        Of the loop.
     actuator_channels, sensor_channels : tuple of str
         Names of the loop's actuator inputs and sensor outputs.
     determinant_residual : float or None
-        ``sigma_min(I + g* L0(j w*)) / (1 + sigma_max(g* L0(j w*)))`` at the
-        crossover: 0 for an exact crossing (the frequency-domain check).
+        ``sigma_min(I + g* L0) / (1 + sigma_max(g* L0))`` at the crossover
+        (0 for an exact crossing: the frequency-domain check).
     """
 
+    gain: float | None
+    crossover_hz: float | None
+    unstable_mode: int | None
+    method_agreement: float | None
+    frequency_gain: float | None
+    eigenvalue_gain: float | None
+    status: str
+    crossings: tuple = ()
+    open_loop_stable: bool = True
+    stable_intervals: tuple = ()
+    unstable_modes: tuple = ()
+    gain_name: str = "gain"
+    gain_unit: str = "-"
+    sample_time: float | None = None
+    delay_samples: int = 0
+    n_modes: int | None = None
+    truncation_bound: float | None = None
     actuator_channels: tuple = ()
     sensor_channels: tuple = ()
     determinant_residual: float | None = None
 
+    @property
+    def stable_for_every_gain(self) -> bool:
+        return self.gain is None
+
+    @property
+    def unstable_for_every_gain(self) -> bool:
+        return self.gain == 0.0
+
     def to_dict(self) -> dict:
-        d = super().to_dict()
-        d.update({"actuator_channels": list(self.actuator_channels),
-                  "sensor_channels": list(self.sensor_channels),
-                  "determinant_residual": self.determinant_residual})
-        return d
+        """The JSON keys of ``CriticalGain.to_dict()`` and the channel names."""
+        return {"critical_gain": self.gain, "crossover_hz": self.crossover_hz,
+                "stable_for_every_gain": self.stable_for_every_gain,
+                "unstable_for_every_gain": self.unstable_for_every_gain,
+                "unstable_mode": self.unstable_mode,
+                "method_agreement": self.method_agreement,
+                "frequency_method_gain": self.frequency_gain,
+                "eigenvalue_method_gain": self.eigenvalue_gain, "status": self.status,
+                "open_loop_stable": self.open_loop_stable,
+                "crossings": [{"gain": g, "hz": f} for g, f in self.crossings],
+                "stable_intervals": [list(iv) for iv in self.stable_intervals],
+                "unstable_modes": list(self.unstable_modes),
+                "gain_name": self.gain_name, "gain_unit": self.gain_unit,
+                "sample_time": self.sample_time, "delay_samples": self.delay_samples,
+                "n_modes": self.n_modes, "truncation_bound": self.truncation_bound,
+                "actuator_channels": list(self.actuator_channels),
+                "sensor_channels": list(self.sensor_channels),
+                "determinant_residual": self.determinant_residual}
 
 
 def _bisect(A: LoopAlgebra, lo: float, hi: float, rel_tol: float = 1e-12) -> float:
@@ -412,18 +470,57 @@ def mimo_critical_gain(loop, g_max: float | None = None) -> MimoCriticalGain:
 @displayed(lambda r: [("gains", len(r.gains)), ("critical_gain", r.critical.gain),
                       ("channels", f"{len(r.actuator_channels)} x "
                                    f"{len(r.sensor_channels)}")])
-@dataclass(frozen=True, eq=False, repr=False)
-class MimoRootLocus(RootLocus):
-    """Result of :func:`mimo_root_locus`: a :class:`RootLocus` over the multiplier g."""
+@dataclass(frozen=True, eq=False)
+class MimoRootLocus:
+    """Result of :func:`mimo_root_locus` (the attributes of
+    :class:`~beamavc.control.rootlocus.RootLocus`, over the multiplier g).
 
+    Attributes
+    ----------
+    gains : ndarray
+        Multipliers, ascending, from 0.
+    poles : ndarray
+        (len(gains), n_poles), column j one tracked branch; s [rad/s] or z.
+    critical : MimoCriticalGain
+    sample_time : float or None
+    gain_name, gain_unit : str
+    actuator_channels, sensor_channels : tuple of str
+    """
+
+    gains: np.ndarray
+    poles: np.ndarray
+    critical: object
+    sample_time: float | None = None
+    gain_name: str = "gain"
+    gain_unit: str = "-"
     actuator_channels: tuple = ()
     sensor_channels: tuple = ()
 
+    @property
+    def s_poles(self) -> np.ndarray:
+        """Poles as s [rad/s] (ln(z) / Ts for a sampled loop)."""
+        if self.sample_time is None:
+            return self.poles
+        return stability.z_to_s(self.poles, self.sample_time)
+
+    @property
+    def damping(self) -> np.ndarray:
+        """Damping ratio -Re(s)/|s| of every pole [-]."""
+        s = self.s_poles
+        with np.errstate(invalid="ignore", divide="ignore"):
+            zeta = np.where(np.abs(s) > 0, -s.real / np.abs(s), 0.0)
+        return np.where(np.isinf(s.real), 1.0, zeta)
+
     def to_dict(self) -> dict:
-        d = super().to_dict()
-        d.update({"actuator_channels": list(self.actuator_channels),
-                  "sensor_channels": list(self.sensor_channels)})
-        return d
+        s = self.s_poles
+        return {"gains": self.gains.tolist(), "poles_real": s.real.tolist(),
+                "poles_imag": s.imag.tolist(), "critical_gain": self.critical.gain,
+                "crossover_hz": self.critical.crossover_hz,
+                "unstable_mode": self.critical.unstable_mode,
+                "sample_time": self.sample_time, "gain_name": self.gain_name,
+                "gain_unit": self.gain_unit,
+                "actuator_channels": list(self.actuator_channels),
+                "sensor_channels": list(self.sensor_channels)}
 
 
 def _track(prev, cur):
@@ -500,10 +597,18 @@ def mimo_root_locus(loop, gains=None, *, max_gain: float | None = None, n_points
 # ---------------------------------------------------------------- best damping
 @displayed(lambda r: [("gain", r.gain), ("min_damping", r.min_damping), ("mode", r.mode)],
            table=lambda r: r.analysis.table())
-@dataclass(frozen=True, repr=False)
-class MimoBestDamping(BestDamping):
-    """Result of :func:`mimo_best_damping_gain`: a :class:`BestDamping` of the multiplier g."""
+@dataclass(frozen=True)
+class MimoBestDamping:
+    """Result of :func:`mimo_best_damping_gain` (the attributes of
+    :class:`~beamavc.control.margins.BestDamping`, for the multiplier g)."""
 
+    gain: float
+    min_damping: float
+    mode: int
+    analysis: object
+    damping_modes: tuple | None = None
+    degenerate: bool = False
+    at_stability_limit: bool = False
     actuator_channels: tuple = ()
     sensor_channels: tuple = ()
 
@@ -514,8 +619,9 @@ def mimo_best_damping_gain(loop, damping_modes=None, critical=None) -> MimoBestD
     Parameters
     ----------
     loop : MimoLoop
-    damping_modes : int or sequence of int, optional
-        The objective's modes (:func:`~beamavc.control.margins.parse_damping_modes`).
+    damping_modes : sequence of int, optional
+        The objective's modes, 1-based (as parsed by
+        :func:`~beamavc.control.margins.parse_damping_modes`); default all.
     critical : MimoCriticalGain, optional
         Reuse a computed critical gain.
 
@@ -529,7 +635,9 @@ def mimo_best_damping_gain(loop, damping_modes=None, critical=None) -> MimoBestD
 
     A = _algebra(loop)
     count = int(loop.displacement_plant.modes.count)
-    chosen = parse_damping_modes(damping_modes, count)
+    chosen = None if damping_modes is None else tuple(sorted({int(v) for v in damping_modes}))
+    if chosen is not None and (not chosen or chosen[0] < 1 or chosen[-1] > count):
+        raise ValueError(f"damping_modes must be modes in 1..{count}, got {damping_modes!r}")
     crit = critical if critical is not None else mimo_critical_gain(loop)
     scale = A.gain_scale()
     hi = crit.gain if crit.gain is not None else 1e4 * scale
@@ -666,7 +774,7 @@ def _sigma_peak(A: LoopAlgebra, g0: float, x: np.ndarray, which: str):
     return best, xb
 
 
-def mimo_margins(loop, gain: float | None = None) -> MimoMargins:
+def mimo_margins(loop, gain: float | None = None, channel_margins=None) -> MimoMargins:
     """Common-gain, loop-at-a-time and multivariable disk margins of a MimoLoop at g0.
 
     Parameters
@@ -674,9 +782,13 @@ def mimo_margins(loop, gain: float | None = None) -> MimoMargins:
     loop : MimoLoop
     gain : float, optional
         Operating multiplier g0 > 0 (default ``loop.gain``).
+    channel_margins : callable, optional
+        ``(loop at g0, channel i (1-based)) -> Margins`` of the loop broken at
+        actuator i; :func:`~beamavc.control.all_margins` of a MimoLoop passes
+        the SISO margins of :func:`~beamavc.control.allmargins.channel_loop`.
+        None: no loop-at-a-time margins.
     """
     from .._validation import check_positive
-    from .allmargins import all_margins, channel_loop
 
     g0 = check_positive("gain", loop.gain if gain is None else gain)
     A = _algebra(loop)
@@ -686,11 +798,10 @@ def mimo_margins(loop, gain: float | None = None) -> MimoMargins:
     if stable:
         gm = float("inf") if crit.gain is None else float(crit.gain / g0)
     chans = []
-    if not loop.is_sampled and stable:
+    if channel_margins is not None and not loop.is_sampled and stable:
         at = loop.with_gain(g0)
-        one = _unit()
         for i, name in enumerate(loop.channel_names[0], start=1):
-            M = all_margins((channel_loop(at, i), one))
+            M = channel_margins(at, i)
             chans.append({"channel": name, "gain_margin": M.gain_margin,
                           "gain_margin_db": M.gain_margin_db,
                           "lower_gain_margin": M.lower_gain_margin,
@@ -710,12 +821,6 @@ def mimo_margins(loop, gain: float | None = None) -> MimoMargins:
                        disk_phase_margin_deg=float(np.degrees(2 * np.arctan(alpha / 2))),
                        disk_margin_hz=A.x_to_hz(xd) if stable else None,
                        sensitivity_peak=ms, complementary_peak=mt, frequency_hz=hz)
-
-
-def _unit():
-    from ..statespace import StateSpace
-
-    return StateSpace(np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)), [[1.0]])
 
 
 def mimo_loop_of(model, actuator=1, sensor=None, controller=None, *, kp: float = 0.0,
