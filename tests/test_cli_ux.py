@@ -39,7 +39,9 @@ def test_td_is_an_alias_of_gain_everywhere(capsys):
     assert data["operating_gain"] == 3.0 and data["operating_gain_source"] == "--gain"
 
 
-@pytest.mark.parametrize("command", ["simulate", "margin", "rlocus", "config"])
+# margin --gain takes a negative operating gain (issue 15: margins along the negative gain
+# ray, tests/test_control_cli_mimo.py::test_margin_at_a_negative_gain)
+@pytest.mark.parametrize("command", ["simulate", "rlocus", "config"])
 def test_negative_gain_one_rule(capsys, command):
     assert main([command, "--gain", "-3"]) == 2
     err = capsys.readouterr().err
