@@ -413,7 +413,7 @@ def test_cli_and_study_file_refuse_the_same_combinations(argv, word, tmp_path, c
 
 @pytest.mark.parametrize("command, argv, word", [
     ("frf", ["--model", "fe", "--mass-model", "concentrated"], "--mass-model"),
-    ("margin", ["--gain", "-1"], "--gain"),
+    ("rlocus", ["--gain", "-1"], "--gain"),     # margin --gain takes negative gains (issue 15)
     ("simulate", ["--gain", "0", "-5"], "--gain"),
 ])
 def test_cli_refuses_what_the_study_file_refuses(command, argv, word, tmp_path, capsys):
