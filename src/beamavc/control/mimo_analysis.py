@@ -21,9 +21,10 @@ a sampled loop), by two methods:
     crosses the negative real axis at x gives the crossing gain
     ``g = -1 / lambda(x)`` (refined by bisection in x). For m = 1 these are
     the phase crossovers of the SISO method.
-(b) *eigenvalues*: a geometric scan of g (with the crossing gains of (a)
-    added) finds the first unstable gain; bisection on the closed-loop
-    eigenvalues then brackets g* to a relative 1e-12.
+(b) *eigenvalues*: a scan of g (geometric between the crossing gains of
+    (a), and just below and above each) finds the first unstable gain;
+    bisection on the closed-loop eigenvalues then brackets g* to a
+    relative 1e-12.
 
 The result reports (b) as the gain and the relative difference to the
 nearest crossing of (a) as ``method_agreement``.
@@ -265,11 +266,19 @@ class LoopAlgebra:
         return sorted(out)
 
     def gain_scale(self) -> float:
-        """1 / (median spectral radius of L0 on the grid): the gain where things happen."""
+        """1 / (largest spectral radius of L0 between the resonances): the gain at which
+        things happen (as the SISO kernel's ``gain_scale``)."""
+        w = np.abs(np.linalg.eigvals(self.loop.plant.A))
+        w = np.sort(w[np.isfinite(w) & (w > 0)])
+        if self.is_discrete:
+            w = w * self.Ts
+            w = w[w < np.pi]
+        x = np.sqrt(w[1:] * w[:-1]) if w.size > 1 else (
+            w * np.array([0.5, 2.0]) if w.size else np.array([1.0, 10.0]))
         with np.errstate(all="ignore"):
-            r = np.abs(np.linalg.eigvals(self.L0(self.grid()))).max(axis=1)
+            r = np.abs(np.linalg.eigvals(self.L0(x))).max(axis=1)
         r = r[np.isfinite(r) & (r > 0)]
-        return 1.0 / float(np.median(r)) if r.size else 1.0
+        return 1.0 / float(np.max(r)) if r.size else 1.0
 
 
 def _algebra(loop) -> LoopAlgebra:
@@ -429,10 +438,15 @@ def mimo_critical_gain(loop, g_max: float | None = None) -> MimoCriticalGain:
             "open_loop_stable": bool(base_stable), "gain_name": "gain", "gain_unit": "-",
             "sample_time": loop.sample_time, "delay_samples": loop.delay_samples,
             "n_modes": loop.n_modes, **_channels(loop)}
-    bottom = min(1e-6 * scale, top * 1e-9)
-    grid = np.geomspace(bottom, top, 81)
-    probes = np.unique(np.concatenate([grid, [g * (1 + 1e-6) for g, _ in cr],
-                                       [g * (1 - 1e-6) for g, _ in cr]]))
+    bottom = min([1e-6 * scale, top * 1e-9] + [1e-3 * g for g, _ in cr])
+    # probes: a geometric grid between consecutive crossing gains of (a) and both sides
+    # of each (81 points over the whole range without a crossing)
+    anchors = [bottom] + sorted(g for g, _ in cr if g > bottom)
+    pts = [bottom]
+    for a, b in zip(anchors[:-1], anchors[1:]):
+        pts += list(np.geomspace(a, b, 8)[1:-1]) + [b * (1 - 1e-6), b * (1 + 1e-6)]
+    pts += list(np.geomspace(anchors[-1], top, 25 if cr else 81)[1:])
+    probes = np.unique(np.asarray(pts, dtype=float))
     probes = probes[(probes > 0) & (probes <= top)]
     if not A.stable(probes[0]):
         lam = A.most_unstable(probes[0])
