@@ -305,3 +305,54 @@ def test_closed_forms_never_predict_damping_above_one(ratio):
     dvf = tune_dvf(plant, 1)
     assert dvf.parameters["zero_rad_s"] > 3.0 and dvf.predicted_damping == 1.0
     assert dvf.damping == pytest.approx(1.0)
+
+
+# ------------------------------------------------------------------ IFF on an active strut
+@pytest.mark.parametrize("node,ka", [(10, 500.0), (6, 2000.0)])
+def test_iff_on_an_active_strut_closed_form_vs_the_root_locus_of_the_full_plant(node, ka):
+    """tune_iff on the strut plant of beamavc (feed-through k_a) against a maximisation of
+    the first mode's damping over g on the closed loop built here from M, K + k_a b b^T
+    (states u, u', x_c; eigenvalues by numpy): the closed form is within the two-term
+    model's error of the optimum, and ``method='numerical'`` finds the optimum."""
+    from beamavc.transducers import ActiveStrut
+
+    model = LumpedBeam(Beam(), n_elements=10)
+    s = ActiveStrut(node=node, stiffness=ka)
+    c = tune_iff(beam_plant(model, s, s), 1)
+    n = tune_iff(beam_plant(model, s, s), 1, method="numerical")
+    M = model.mass_matrix.toarray() if hasattr(model.mass_matrix, "toarray") else \
+        np.asarray(model.mass_matrix)
+    K = model.stiffness_matrix.toarray() if hasattr(model.stiffness_matrix, "toarray") else \
+        np.asarray(model.stiffness_matrix)
+    N = K.shape[0]
+    b = np.zeros(N)
+    b[model.dof(node)] = 1.0
+    Ka = K + ka * np.outer(b, b)
+    C = model.damping.alpha * M + model.damping.beta * Ka
+    Mi = np.linalg.inv(M)
+    w1 = np.sort(np.sqrt(np.linalg.eigvals(Mi @ Ka).real))     # modes with the strut
+
+    def zeta1(g):
+        A = np.zeros((2 * N + 1, 2 * N + 1))
+        A[:N, N:2 * N] = np.eye(N)
+        A[N:2 * N, :N], A[N:2 * N, N:2 * N] = -Mi @ Ka, -Mi @ C
+        A[N:2 * N, 2 * N] = -g * ka * (Mi @ b)
+        A[2 * N, :N], A[2 * N, 2 * N] = -ka * b, -g * ka
+        lam = np.linalg.eigvals(A)
+        band = (np.abs(lam) < np.sqrt(w1[0] * w1[1])) & (lam.imag > 0)
+        return float(np.min(-lam[band].real / np.abs(lam[band])))
+
+    ts = np.linspace(np.log(c.parameters["gain"]) - 3, np.log(c.parameters["gain"]) + 3, 121)
+    i = int(np.argmax([zeta1(np.exp(t)) for t in ts]))
+    r = minimize_scalar(lambda t: -zeta1(np.exp(t)), bounds=(ts[i - 1], ts[i + 1]),
+                        method="bounded", options={"xatol": 1e-10})
+    g_ref, z_ref = float(np.exp(r.x)), float(-r.fun)
+    assert c.damping == pytest.approx(zeta1(c.parameters["gain"]), rel=1e-8)
+    assert n.damping == pytest.approx(z_ref, rel=1e-6)
+    assert n.parameters["gain"] == pytest.approx(g_ref, rel=2e-3)
+    # the two-term model's error (here: g 0.3 %, zeta 1e-5 below the optimum)
+    assert c.damping == pytest.approx(z_ref, rel=1e-4)
+    assert c.parameters["gain"] == pytest.approx(g_ref, rel=0.01)
+    # Preumont's prediction adds to the passive damping of the mode (assumption 1)
+    z_passive = float(model.damping.ratios(np.array([w1[0]]))[0])
+    assert c.predicted_damping + z_passive == pytest.approx(z_ref, rel=0.1)

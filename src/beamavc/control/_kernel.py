@@ -69,13 +69,25 @@ def check_loop_timing(loop, delay_hint: str = "") -> None:
 def signal_rows(P_disp: StateSpace, signals) -> tuple[np.ndarray, np.ndarray]:
     """C, D rows of the given signals from a displacement-output plant.
 
-    velocity = C_y A x (C_y B = 0), acceleration = C_v A x + C_v B F.
+    velocity = C_y A x (C_y B = 0), acceleration = C_v A x + C_v B F. A
+    force-type signal ('force', 'strain', 'charge', 'voltage') is the
+    displacement-level output itself, with the plant's feed-through D (e.g.
+    the stiffness k_a of an active strut read by its force sensor); its
+    rates are refused while D != 0 (s D is not proper).
     """
     A, B, Cy = P_disp.A, P_disp.B, P_disp.C
+    Dy = np.asarray(P_disp.D, dtype=float).reshape(Cy.shape[0], B.shape[1])
     Cv, Dv = Cy @ A, Cy @ B
     Ca, Da = Cv @ A, Cv @ B
-    rows = {"displacement": (Cy, np.zeros_like(Dv)), "velocity": (Cv, Dv),
-            "acceleration": (Ca, Da)}
+    level = (Cy, Dy)
+    rows = {"displacement": level, "velocity": (Cv, Dv), "acceleration": (Ca, Da),
+            "force": level, "strain": level, "charge": level, "voltage": level}
+    for sig in signals:
+        if sig in ("velocity", "acceleration") and np.any(Dy):
+            raise ValueError(f"the controller reads the sensor's {sig}, but the sensor has a "
+                             f"feed-through from the actuator (D = {Dy.ravel()[0]:.6g}, e.g. "
+                             "an active strut's force): its rate is not a proper signal; "
+                             "use a controller on the signal itself (IntegralForceFeedback)")
     C = np.vstack([rows[s][0] for s in signals])
     D = np.vstack([rows[s][1] for s in signals])
     return C, D

@@ -159,10 +159,15 @@ def _direct_core(P, K):
     n, m = B.shape
     nk = Ak.shape[0]
     M = np.eye(m) + Dk @ D
-    singular = abs(M[0, 0]) < 1e-12 if m == 1 else abs(np.linalg.det(M)) < 1e-12
-    if m and singular:
-        raise ValueError("the loop has a singular algebraic loop (I + D_K D_plant is "
-                         "not invertible)")
+    if m:
+        # relative test: I + D_K D against the size of its parts (D_K D ~ -I cancels I)
+        scale = 1.0 + float(np.linalg.norm(Dk @ D, 2))
+        smallest = abs(M[0, 0]) if m == 1 else float(np.linalg.svd(M, compute_uv=False)[-1])
+        if smallest <= 1e-12 * scale:
+            raise ValueError("the loop has a singular algebraic loop: I + D_K D_plant is not "
+                             f"invertible (smallest singular value {smallest:.3g}; the "
+                             "controller's feed-through D_K cancels the plant's D, e.g. a "
+                             "static gain -1/k_a on an active strut's force)")
     U = -_solve_left(M, np.hstack([Dk @ C, Ck]))
     N = n + nk
     A0 = np.zeros((N, N))

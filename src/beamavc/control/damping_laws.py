@@ -668,14 +668,17 @@ def tune_dvf(plant: ModalPlant, mode: int = 1, method: str = "closed form") -> T
                   {"gain": float(g)})
 
 
-def tune_iff(plant: ModalPlant, mode: int = 1, method: str = "closed form") -> Tuning:
+def tune_iff(plant, mode: int = 1, method: str = "closed form") -> Tuning:
     """Integral-force-feedback gain that maximises the damping of one mode.
 
     Parameters
     ----------
-    plant : ModalPlant
+    plant : ModalPlant or StateSpace
         Collocated SISO plant with a force-type output (quantity 'force',
-        'strain', 'charge' or 'voltage'); zeros below the poles.
+        'strain', 'charge' or 'voltage') and its zeros below the poles: e.g.
+        ``beamavc.statespace.plant(model, strut, strut)`` of an
+        :class:`~beamavc.transducers.ActiveStrut` (a modal-form StateSpace is
+        converted by :meth:`ModalPlant.from_state_space`).
     mode : int
         Target mode (1-based).
     method : {'closed form', 'numerical'}
@@ -684,30 +687,58 @@ def tune_iff(plant: ModalPlant, mode: int = 1, method: str = "closed form") -> T
     -------
     Tuning
 
+    Raises
+    ------
+    ValueError
+        ``plant`` without a force-type sensor (a velocity, displacement or
+        acceleration plant), or a mode without a zero below it.
+
     Notes
     -----
-    Preumont, *Vibration Control of Active Structures*, 3rd ed. (2011),
-    integral force feedback (the section number differs between editions):
-    about mode i, ``G ~ d (s^2 + z_i^2) / (s^2 + w_i^2)`` with
-    z_i < w_i, and the closed loop ``s (s^2 + w_i^2) + g d (s^2 + z_i^2) = 0``
-    has its maximum damping
+    Preumont, *Vibration Control of Active Structures*, 3rd ed. (2011), the
+    integral force feedback of an active strut (Preumont, Dufour & Malekian
+    1992; the section number differs between editions). The closed form
+    rests on three assumptions, stated there:
+
+    1. the structure is undamped (the damping ratio reached is the one
+       *added* to the mode; the passive damping comes on top);
+    2. each mode is taken alone, the others being quasi-static: about mode
+       i, ``G ~ d (s^2 + z_i^2) / (s^2 + w_i^2)`` with z_i < w_i (Preumont
+       writes k_a (s^2 + z_i^2)/(s^2 + w_i^2) and estimates
+       ``z_i^2 ~ w_i^2 (1 - nu_i)`` from the fraction nu_i of modal strain
+       energy in the strut; here z_i is the plant's actual zero next to w_i
+       and d_i = r_i / (z_i^2 - w_i^2) gives the two-term model the mode's
+       residue r_i, which removes the strain-energy estimate);
+    3. the controller is the pure integrator K = g / s.
+
+    The closed loop of the two-term model is the cubic
+    ``s (s^2 + w_i^2) + g d (s^2 + z_i^2) = 0``, whose root locus (from
+    the poles +-j w_i to the zeros +-j z_i) is nearly a circle; its largest
+    damping ratio is
 
         zeta_max = (w_i - z_i) / (2 z_i)   at   g d = w_i sqrt(w_i / z_i),
 
     exact for this cubic while w_i <= 3 z_i; beyond, the pair reaches the
-    real axis at that gain and the predicted damping is 1.
-
-    d_i = r_i / (z_i^2 - w_i^2) is the gain of the two-term model with the
-    mode's residue r_i and the plant's actual zero z_i.
+    real axis at that gain and the predicted damping is 1. ``damping`` of the
+    result is evaluated on the full plant (all modes, their damping and the
+    feed-through, by the eigenvalues of the closed loop).
     """
+    if isinstance(plant, StateSpace):
+        plant = ModalPlant.from_state_space(plant)
     plant = _siso(plant)
-    check_sensor(IntegralForceFeedback(1.0), plant.quantity)
+    if plant.quantity not in FORCE_QUANTITIES:
+        raise ValueError(f"plant must have a force-type sensor for IFF (quantity "
+                         f"{'/'.join(FORCE_QUANTITIES)}: an ActiveStrut's force sensor, a "
+                         f"force sensor in series with the actuator, a piezoelectric sensor "
+                         f"patch), got quantity {plant.quantity!r}")
     mode = _mode(plant, mode)
     two = _pair(plant, mode, below=True)
     ref = "Preumont 2011 (IFF): g d = w sqrt(w / z), zeta = (w - z) / (2 z)"
     if two is None:
         raise ValueError(f"mode {mode} has no zero below it: not a collocated force-type "
-                         "plant (IFF needs alternating zeros below the poles)")
+                         "plant (IFF needs alternating zeros below the poles, e.g. an "
+                         "ActiveStrut read by its own force sensor; a self-sensing patch "
+                         "with the bridge has its zeros above the poles)")
     w, z, d = two
     g = float(w * np.sqrt(w / z) / d)
     if method == "closed form":

@@ -79,7 +79,9 @@ class FeedbackLoop:
         :class:`~beamavc.transducers.PointMoment`).
     sensor : int or transducer, optional
         Node r of the sensor (1..N), default N (the free end); or a
-        transducer (a patch's charge read as 'velocity' is the current).
+        transducer (a patch's charge read as 'velocity' is the current; an
+        :class:`~beamavc.transducers.ActiveStrut`'s force is read as it is,
+        with its feed-through k_a, whatever ``sensor_type``).
     sensor_type : {'displacement', 'velocity', 'acceleration'}
         Sensor quantity s^k y_r (section 3.1); it selects R(s) of Table 3.
     sample_time : float, optional
@@ -125,7 +127,7 @@ class FeedbackLoop:
 
     def __post_init__(self) -> None:
         from ..model import check_model
-        from ..transducers import MotionSensor, is_transducer
+        from ..transducers import ActiveStrut, MotionSensor, is_transducer
 
         n = check_model("model", self.model).n_nodes
         if not is_transducer(self.actuator):
@@ -144,6 +146,9 @@ class FeedbackLoop:
         st = check_choice("sensor_type", st, QUANTITIES) if isinstance(st, str) else \
             QUANTITIES[quantity_order(st)]
         object.__setattr__(self, "sensor_type", st)
+        if isinstance(sensor, ActiveStrut):
+            st = "displacement"      # a strut's force is read as it is (order 0; D = k_a)
+            object.__setattr__(self, "sensor_type", st)
         if isinstance(sensor, MotionSensor) and sensor.quantity != st:
             raise ValueError(f"sensor {sensor.name!r} measures {sensor.quantity}; the loop "
                              f"reads {st} (quantity = {st!r}), set quantity = "
@@ -226,7 +231,9 @@ class FeedbackLoop:
         """Beam from the actuator force [N] to the sensor node's displacement (modal form)."""
         P = plant(self.model, self.actuator, self.sensor, "displacement",
                   n_modes=self.n_modes, level=True)
-        if np.any(P.D):
+        from ..transducers import ActiveStrut
+
+        if np.any(P.D) and not isinstance(self.sensor, ActiveStrut):
             raise ValueError(f"sensor {self.sensor.name!r} reads the voltage of actuator "
                              f"{self.actuator.name!r} directly (axial coupling of one-face "
                              "patches on a common span); a feedback loop cannot use it: use "

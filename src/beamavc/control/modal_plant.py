@@ -162,8 +162,10 @@ class ModalPlant:
             Continuous, with ``modes`` and ``damping_ratios`` (modal form),
             a displacement-type output (C acts on q only) plus feed-through.
         quantity : str, optional
-            The output's quantity (default ``system.quantity``), e.g. 'charge'
-            for a piezoelectric sensor patch.
+            The output's quantity; default the force-type quantity of its
+            output channels ('force' of an
+            :class:`~beamavc.transducers.ActiveStrut`, 'charge' of a patch),
+            else ``system.quantity``.
         """
         if not isinstance(system, StateSpace) or system.modes is None or system.is_discrete:
             raise ValueError("system must be a continuous modal-form StateSpace (states "
@@ -175,7 +177,13 @@ class ModalPlant:
             raise ValueError("system must have a displacement-type output (C on q only); "
                              "build it with quantity='displacement' and differentiate with "
                              "with_quantity()")
-        q = system.quantity if quantity is None else quantity
+        if quantity is None:
+            # a force-type sensor (an active strut's force, a patch's charge) keeps its word
+            kinds = {getattr(c, "quantity", None) for c in (system.outputs or ())}
+            q = kinds.pop() if len(kinds) == 1 and kinds <= set(FORCE_QUANTITIES) else \
+                system.quantity
+        else:
+            q = quantity
         return cls(w, np.asarray(system.damping_ratios, dtype=float), np.asarray(system.B)[m:],
                    C[:, :m], np.asarray(system.D), q if q in PLANT_QUANTITIES else
                    "displacement")

@@ -15,7 +15,11 @@ Other transducers
 :class:`PointForce`, :class:`PointMoment` (at a node or any position: Hermite
 shape functions on the FE model, the rigid element's kinematics on the
 lumped model), :class:`DisplacementSensor`, :class:`VelocitySensor`,
-:class:`Accelerometer` (adds its mass), :class:`StrainSensor` (bending
+:class:`Accelerometer` (adds its mass), :class:`ActiveStrut` (a piezo stack or
+tendon of stiffness k_a between the ground, or a second node, and a node:
+input its free elongation, output the force in it; its stiffness enters the
+structure, the plant has the feed-through k_a: integral force feedback),
+:class:`StrainSensor` (bending
 strain ``-(z_face - z_n) w''`` at the outer surface of the section; on the
 FE model w'' from the element's Hermite second derivative, averaged over the
 two elements at a node).
@@ -50,6 +54,7 @@ from .kinds import (
     PZT_DESCRIPTION,
     TRANSDUCER_KINDS,
     Accelerometer,
+    ActiveStrut,
     Channel,
     DisplacementSensor,
     MotionSensor,
@@ -76,6 +81,7 @@ __all__ = [
     "PZT_DESCRIPTION",
     "TRANSDUCER_KINDS",
     "Accelerometer",
+    "ActiveStrut",
     "Channel",
     "DisplacementSensor",
     "Instrumentation",

@@ -217,6 +217,16 @@ def point_row(model, t, derivative: int) -> np.ndarray:
     return _lumped_interp(model, x, derivative)
 
 
+def strut_row(model, x1: float, x2: float | None) -> np.ndarray:
+    """Row b of a strut's elongation ``w(x1) - w(x2)`` (x2 None: the ground) (n_dof,)."""
+    from types import SimpleNamespace
+
+    def at(x):
+        return point_row(model, SimpleNamespace(node=None, position=x), 0)
+
+    return at(x1) if x2 is None else at(x1) - at(x2)
+
+
 def fe_increments(model, pieces: list[Piece]) -> tuple[np.ndarray, np.ndarray]:
     """K and M increments of the laminate over the patch elements (FE)."""
     from ..fem import element_mass, element_stiffness

@@ -18,6 +18,7 @@ from . import _rows as R
 from .kinds import (
     QUANTITIES,
     Accelerometer,
+    ActiveStrut,
     Channel,
     DisplacementSensor,
     MotionSensor,
@@ -44,14 +45,16 @@ class Instrumentation:
     base : model
         The bare structure.
     stiffness_matrix, mass_matrix : scipy.sparse matrix (CSR, read-only)
-        K and M with the patches' stiffness and mass, the accelerometers' mass
-        and the electrical stiffness of open-circuited patches [SI].
+        K and M with the patches' stiffness and mass, the accelerometers' mass,
+        the electrical stiffness of open-circuited patches and the stiffness
+        k_a b b^T of active struts [SI].
     input_matrix : ndarray, shape (n_dof, m)
         B: load per unit input.
     output_matrix : ndarray, shape (p, n_dof)
         S: output per unit displacement-level state.
     feedthrough : ndarray, shape (p, m)
-        D: direct electrical (axial-strain) coupling from patch voltages.
+        D: direct electrical (axial-strain) coupling from patch voltages; the
+        stiffness k_a of an active strut read by its own force sensor [N/m].
     orders : tuple of int
         Time derivative of each output (0 displacement-like, 1 rate, 2 acceleration).
     inputs, outputs : tuple of Channel
@@ -72,7 +75,8 @@ class Instrumentation:
     structural_change: bool = False
     factor: np.ndarray | None = field(default=None, repr=False, kw_only=True)
     flexibility: object = field(default=None, repr=False, kw_only=True)
-    electrical: bool = field(default=False, kw_only=True)
+    electrical: bool = field(default=False, kw_only=True)   # open patches or struts: K
+                                                             # beyond the FE structure's
 
     def __post_init__(self) -> None:
         import scipy.sparse as sp
@@ -191,7 +195,7 @@ def _at_position(t, model):
     """A point transducer placed at a node, re-placed at that node's position [m]."""
     from dataclasses import replace
 
-    if getattr(t, "node", None) is None:
+    if getattr(t, "node", None) is None or isinstance(t, ActiveStrut):
         return t
     return replace(t, position=R.node_position(model, t.node), node=None)
 
@@ -244,12 +248,12 @@ def instrument(model, actuators=(), sensors=(), *, quantity: str | None = None,
     acts, sens, extra = _as_tuple(actuators), _as_tuple(sensors), _as_tuple(bonded)
     for a in acts:
         if not getattr(a, "is_actuator", False):
-            raise ValueError(f"actuator must be a PointForce, PointMoment or PiezoPatch, got "
-                             f"{type(a).__name__}")
+            raise ValueError(f"actuator must be a PointForce, PointMoment, PiezoPatch or "
+                             f"ActiveStrut, got {type(a).__name__}")
     for s in sens:
         if not getattr(s, "is_sensor", False):
             raise ValueError(f"sensor must be a DisplacementSensor, VelocitySensor, "
-                             f"Accelerometer, StrainSensor or PiezoPatch, got "
+                             f"Accelerometer, StrainSensor, PiezoPatch or ActiveStrut, got "
                              f"{type(s).__name__}")
     for x in extra:
         if not isinstance(x, PiezoPatch):
@@ -287,9 +291,22 @@ def instrument(model, actuators=(), sensors=(), *, quantity: str | None = None,
         if pos is not None and pos > L * (1 + 1e-12):
             raise ValueError(f"position of {t.name!r} must be <= the beam length L = {L:g} m, "
                              f"got {pos:g}")
-        node = getattr(t, "node", None)
-        if node is not None and node > model.n_nodes:
-            raise ValueError(f"node of {t.name!r} must be in 1..{model.n_nodes}, got {node}")
+        for attr in ("node", "node2"):
+            node = getattr(t, attr, None)
+            if node is not None and node > model.n_nodes:
+                raise ValueError(f"{attr} of {t.name!r} must be in 1..{model.n_nodes}, got "
+                                 f"{node}")
+    # every distinct strut (equal struts are one: actuator and sensor = collocated), with
+    # the positions [m] of its ends on the bare model (they stay put if the mesh is refined)
+    struts: list[ActiveStrut] = []
+    for t in acts + sens:
+        if isinstance(t, ActiveStrut) and not any(t == u for u in struts):
+            struts.append(t)
+    acts, sens = (tuple(next(u for u in struts if u == t) if isinstance(t, ActiveStrut)
+                        else t for t in g) for g in (acts, sens))
+    strut_ends = [(R.node_position(model, t.node),
+                   None if t.node2 is None else R.node_position(model, t.node2))
+                  for t in struts]
     fe = R.is_fe(model)
     ends = [x for p in patches_t for x in (p.start, p.end)]
     if fe and any(R.node_index(model, x) is None for x in ends):
@@ -347,6 +364,12 @@ def instrument(model, actuators=(), sensors=(), *, quantity: str | None = None,
                              "but is also driven as an actuator; use output 'charge'")
     o = np.flatnonzero(is_open)
     d = np.flatnonzero(~is_open)
+    # active struts: K + k_a b b^T (b the row of the strut's elongation)
+    strut_rows = [R.strut_row(model, x1, x2) for x1, x2 in strut_ends]
+    if struts:
+        Ua = np.column_stack([np.sqrt(t.stiffness) * b for t, b in zip(struts, strut_rows)])
+        K = K + sp.csr_matrix(Ua @ Ua.T)
+        changed = True
     # exact statics of the equipped cantilever: K = G^T G and K^-1 without factoring K
     if structure_model:
         factor, flex = np.asarray(model.curvature_matrix), model.flexibility
@@ -362,6 +385,9 @@ def instrument(model, actuators=(), sensors=(), *, quantity: str | None = None,
 
         def flex(load, c=c):
             return R.lumped_flexibility(c, load)
+    if struts:
+        factor = np.vstack([factor, Ua.T])
+        flex = _woodbury(flex, Ua)
     if o.size:
         Coo_inv = np.linalg.inv(Cel[np.ix_(o, o)])
         U = G[:, o] @ np.linalg.cholesky(Coo_inv)           # electrical stiffness U U^T
@@ -393,6 +419,8 @@ def instrument(model, actuators=(), sensors=(), *, quantity: str | None = None,
             col = int(np.flatnonzero(d == i)[0])
             B[:, j] = Gd_eff[:, col]
             act_patch_col[j] = col
+        elif isinstance(a, ActiveStrut):
+            B[:, j] = a.stiffness * a.input_gain * strut_rows[struts.index(a)]
         else:
             B[:, j] = R.point_row(model, a, 1 if isinstance(a, PointMoment) else 0)
     # map of input j -> driven-voltage column (for feed-through)
@@ -417,6 +445,10 @@ def instrument(model, actuators=(), sensors=(), *, quantity: str | None = None,
                 S[i] = G[:, ip] + row_c @ Pu
                 D[i] = (row_c @ Pd) @ Wd
                 # a short-circuited sensor has V = 0: its own capacitance term is moot
+        elif isinstance(s, ActiveStrut):
+            # F = k_a (delta - b^T u): the force of the strut (its own free elongation only)
+            S[i] = -s.stiffness * strut_rows[struts.index(s)]
+            D[i] = [s.stiffness * a.input_gain if a is s else 0.0 for a in acts]
         elif isinstance(s, StrainSensor):
             S[i], eps_axial = R.strain_rows(model, beam, pieces, patches_t, s)
             # axial strain: sum_p N_p V_p / EA at x
@@ -428,13 +460,14 @@ def instrument(model, actuators=(), sensors=(), *, quantity: str | None = None,
     outputs = tuple(s.output_channel(k) for s, k in zip(sens, orders))
     return Instrumentation(model, K, M, B, S, D, tuple(orders), inputs, outputs,
                            acts, sens, changed, factor=factor, flexibility=flex,
-                           electrical=bool(o.size))
+                           electrical=bool(o.size) or bool(struts))
 
 
 
 
 # ------------------------------------------------------------------ consumers
-_TRANSDUCER_TYPES = (PointForce, PointMoment, MotionSensor, StrainSensor, PiezoPatch)
+_TRANSDUCER_TYPES = (PointForce, PointMoment, MotionSensor, StrainSensor, PiezoPatch,
+                     ActiveStrut)
 
 
 def is_transducer(obj) -> bool:

@@ -23,6 +23,7 @@ __all__ = [
     "QUANTITIES",
     "TRANSDUCER_KINDS",
     "Accelerometer",
+    "ActiveStrut",
     "Channel",
     "DisplacementSensor",
     "MotionSensor",
@@ -403,10 +404,142 @@ class PiezoPatch:
                 "adds_stiffness": self.adds_stiffness, "output": self.output}
 
 
+# ------------------------------------------------------------------ active strut
+@dataclass(frozen=True)
+class ActiveStrut:
+    """An active strut (piezo stack or tendon) with a collocated force sensor.
+
+    A strut of axial stiffness k_a [N/m] acts along the translation of
+    ``node`` between the ground (or ``node2``) and the node. Its input is
+    its free elongation delta [m] (the extension of the unloaded strut; a
+    voltage [V] when ``elongation_per_volt`` is given: delta = n d33 V for a
+    stack of n layers); its output is the force it transmits, measured by a
+    force sensor in series [N]. Its stiffness enters the structure.
+
+    Parameters
+    ----------
+    node : int
+        Node (1..N) whose translation the strut acts on.
+    stiffness : float
+        k_a [N/m], > 0 (the axial stiffness of the strut and its sensor).
+    node2 : int, optional
+        The strut's other end; default None: the ground. Its elongation is
+        ``u(node) - u(node2)``.
+    elongation_per_volt : float, optional
+        n d33 [m/V], != 0: the input is a voltage V and delta = n d33 V.
+        Default None: the input is delta [m].
+    name : str
+        Default ``'strut at node <node>'``.
+
+    Notes
+    -----
+    **Derivation** (Preumont, *Vibration Control of Active Structures*,
+    3rd ed., Springer 2011, ch. 4, the active strut; Preumont, Dufour &
+    Malekian, J. Guid. Control Dyn. 15(2), 1992). Let ``b`` be the
+    displacement-row of the strut's elongation, ``Delta = b^T u`` (b = e_node,
+    or e_node - e_node2). The strut is a spring k_a in series with a free
+    elongation delta, so the force it transmits (compression positive, the
+    push on ``node`` in +y) is
+
+        F = k_a (delta - b^T u).
+
+    The structure (M, C, K: without the strut) is loaded by F along b:
+
+        M u'' + C u' + K u = b k_a (delta - b^T u)
+        =>  M u'' + C u' + (K + k_a b b^T) u = k_a b delta,
+
+    so the strut's stiffness enters K (K_a = K + k_a b b^T), the input
+    vector is ``k_a b`` and the force sensor reads ``y = -k_a b^T u + k_a
+    delta``: a plant with the feed-through k_a,
+
+        G(s) = F / delta = k_a - k_a^2 b^T (M s^2 + C s + K_a)^-1 b.
+
+    Its poles are the modes of the structure *with* the strut (K_a); its
+    zeros (F = 0: the strut transmits no force, the structure moves as if it
+    were not there) are the natural frequencies of the structure *without*
+    the strut (K). K_a - K = k_a b b^T has rank one and is positive
+    semi-definite, so (Cauchy interlacing of a rank-one update) the
+    undamped zeros z_i and poles w_i alternate, z_i <= w_i <= z_{i+1}: the
+    pattern integral force feedback needs (zeros *below* the poles). The
+    static gain is G(0) = k_a / (1 + k_a b^T K^-1 b) > 0 (the strut in series
+    with the structure's flexibility at the node), G(inf) = k_a. In modal
+    form (modes phi_i of (M, K_a), mass-normalised):
+    ``G = k_a - sum_i k_a^2 (b^T phi_i)^2 / (s^2 + 2 zeta_i w_i s + w_i^2)``.
+
+    The damping of the equipped model is the bare model's specification on
+    the new matrices (Rayleigh: beta K_a, so the strut gets the structure's
+    stiffness-proportional damping).
+
+    Examples
+    --------
+    >>> s = ActiveStrut(node=5, stiffness=500.0)
+    >>> s.input_channel.unit, s.output_channel().unit
+    ('m', 'N')
+    """
+
+    node: int
+    stiffness: float
+    node2: int | None = None
+    elongation_per_volt: float | None = None
+    name: str = ""
+
+    KIND = "strut"
+    is_actuator = True
+    is_sensor = True
+    quantity = None
+
+    def __post_init__(self) -> None:
+        set_ = object.__setattr__
+        set_(self, "node", check_int("node", self.node, 1))
+        k = check_finite("stiffness", self.stiffness)
+        if not k > 0:
+            raise ValueError(f"stiffness must be a finite number > 0 N/m (the strut's axial "
+                             f"stiffness k_a), got {self.stiffness!r}")
+        set_(self, "stiffness", k)
+        if self.node2 is not None:
+            set_(self, "node2", check_int("node2", self.node2, 1))
+            if self.node2 == self.node:
+                raise ValueError(f"node2 must differ from node = {self.node} (the strut's "
+                                 f"two ends), got {self.node2}")
+        if self.elongation_per_volt is not None:
+            g = check_finite("elongation_per_volt", self.elongation_per_volt)
+            if g == 0:
+                raise ValueError("elongation_per_volt must be non-zero (n d33 [m/V]), got 0")
+            set_(self, "elongation_per_volt", g)
+        if not isinstance(self.name, str):
+            raise ValueError(f"name must be a string, got {self.name!r}")
+        if not self.name:
+            end = "" if self.node2 is None else f"-{self.node2}"
+            set_(self, "name", f"strut at node {self.node}{end}")
+
+    @property
+    def input_gain(self) -> float:
+        """delta per unit input: 1, or n d33 [m/V] for a voltage input."""
+        return 1.0 if self.elongation_per_volt is None else self.elongation_per_volt
+
+    @property
+    def input_channel(self) -> Channel:
+        if self.elongation_per_volt is None:
+            return Channel(self.name, "elongation", "m")
+        return Channel(self.name, "voltage", "V")
+
+    def output_channel(self, order: int = 0) -> Channel:
+        return Channel(self.name, "force" + RATE_WORDS[order], _rate_unit("N", order))
+
+    def as_dict(self) -> dict:
+        d = {"kind": self.KIND, "name": self.name, "node": self.node,
+             "stiffness": self.stiffness}
+        if self.node2 is not None:
+            d["node2"] = self.node2
+        if self.elongation_per_volt is not None:
+            d["elongation_per_volt"] = self.elongation_per_volt
+        return d
+
+
 TRANSDUCER_KINDS = {
     "force": PointForce, "moment": PointMoment, "displacement": DisplacementSensor,
     "velocity": VelocitySensor, "accelerometer": Accelerometer, "strain": StrainSensor,
-    "patch": PiezoPatch,
+    "patch": PiezoPatch, "strut": ActiveStrut,
 }
 
 
@@ -417,7 +550,9 @@ def transducer_from_dict(data: dict, patch_defaults: dict | None = None):
     ----------
     data : dict
         ``kind`` one of 'force', 'moment', 'displacement', 'velocity',
-        'accelerometer', 'strain', 'patch', and that class's parameters.
+        'accelerometer', 'strain', 'patch', 'strut', and that class's parameters
+        (a strut: ``node``, ``stiffness`` [N/m], optional ``node2``,
+        ``elongation_per_volt`` [m/V]).
     patch_defaults : dict, optional
         Material and geometry defaults for patches (the study's patch material).
     """
