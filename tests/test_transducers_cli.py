@@ -169,3 +169,75 @@ def test_simulate_sensor_the_controller_cannot_read(capsys, tmp_path):
                  "--duration", "0.01"]) == 2
     err = capsys.readouterr().err
     assert "measures acceleration; the loop reads velocity" in err and err.count("\n") == 1
+
+
+# ------------------------------------------------------------------ active strut
+def test_frf_strut_force_per_elongation_matches_the_library(capsys):
+    """--actuator-strut NODE:KA: the strut and its force sensor (N per m of elongation),
+    read as the force whatever --quantity (its rate is improper)."""
+    from beamavc import LumpedBeam
+    from beamavc.transducers import ActiveStrut
+
+    d = _json(capsys, ["frf", "-N", "10", "--actuator-strut", "10:500", "--frequencies",
+                       "10,100", "--json"])
+    assert d["unit"] == "N/m" and d["input"] == {"name": "strut", "quantity": "elongation",
+                                                 "unit": "m"}
+    assert d["output"] == {"name": "strut", "quantity": "force", "unit": "N"}
+    assert d["model"]["transducers"] == [{"kind": "strut", "name": "strut", "node": 10,
+                                          "stiffness": 500.0}]
+    s = ActiveStrut(node=10, stiffness=500.0, name="strut")
+    ref = frequency_response(LumpedBeam(n_elements=10), 2 * math.pi * np.array([10.0, 100.0]),
+                             actuator=s, sensor=s)
+    np.testing.assert_allclose(d["magnitude"], ref.magnitude, rtol=1e-12)
+
+
+def test_margin_and_simulate_close_iff_on_the_strut(capsys, tmp_path):
+    """The loop commands close IFF g/s on a strut (collocated: stable for every g); the
+    study file's [[transducer]] kind 'strut' is the same strut; simulate equals the
+    library's simulate with that FeedbackLoop."""
+    from beamavc import LumpedBeam
+    from beamavc.control import FeedbackLoop
+    from beamavc.control.damping_laws import IntegralForceFeedback
+    from beamavc.simulation import simulate
+    from beamavc.transducers import ActiveStrut
+
+    d = _json(capsys, ["margin", "-N", "10", "--actuator-strut", "10:500", "--gain", "0.24",
+                       "--json"])
+    assert d["critical_gain"] is None and d["gain_unit"] == "m/(N s)"
+    assert d["loop"]["controller"].startswith("integral force feedback")
+    m = LumpedBeam(n_elements=10)
+    s = ActiveStrut(node=10, stiffness=500.0, name="leg")
+    loop = FeedbackLoop(m, IntegralForceFeedback(0.24), s, s)
+    zeta = [r["closed_damping"] for r in d["modes"]]
+    np.testing.assert_allclose(zeta, [r.closed_damping for r in loop.analysis().modes],
+                               rtol=1e-9)
+    f = tmp_path / "strut.toml"
+    f.write_text('[model]\nn_elements = 10\n[[transducer]]\nkind = "strut"\nname = "leg"\n'
+                 'node = 10\nstiffness = 500.0\n')
+    d = _json(capsys, ["simulate", "--config", str(f), "--actuator", "leg", "--sensor", "leg",
+                       "--gain", "0.24", "--duration", "0.2", "--json"])
+    ref = simulate(m, 0.2, 10000.0, controller=loop)
+    run = d["runs"][0]
+    assert run["sensor_peak"] == pytest.approx(np.max(np.abs(ref.sensor_signal)), rel=1e-9)
+    assert run["damping_ratio"] > 0.05 and d["gain_unit"] == "m/(N s)"
+
+
+@pytest.mark.parametrize("argv, msg", [
+    (["margin", "--actuator-strut", "12:500"], "--actuator-strut node must be in 1..5, got 12"),
+    (["margin", "--actuator-strut", "5:500", "--kp", "2"],
+     "--kp applies to velocity/PD feedback; a strut's force sensor"),
+    (["frf", "--actuator-strut", "5:500", "--actuator-patch", "0:0.1"],
+     "--actuator-strut and --actuator-patch are alternatives"),
+])
+def test_bad_strut_options_one_line_exit_2(capsys, argv, msg):
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert msg in err and err.count("\n") == 1
+
+
+@pytest.mark.parametrize("text", ["5", "5:0", "0:500", "5:-1", "a:b", "5:500:1", "5:nan"])
+def test_bad_strut_text_is_an_argparse_error(capsys, text):
+    with pytest.raises(SystemExit) as e:
+        main(["frf", "--actuator-strut", text])
+    assert e.value.code == 2
+    assert "argument --actuator-strut: expected NODE:KA" in capsys.readouterr().err

@@ -658,6 +658,22 @@ def span_arg(text: str):
                                          f"(e.g. 0:0.05), got {text!r}") from None
 
 
+def strut_arg(text: str):
+    """``NODE:KA`` of ``--actuator-strut``: a node (integer >= 1) and a stiffness [N/m] > 0."""
+    parts = str(text).split(":")
+    try:
+        if len(parts) != 2:
+            raise ValueError
+        node, ka = int(parts[0]), float(parts[1])
+        if node < 1 or not (math.isfinite(ka) and ka > 0):
+            raise ValueError
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected NODE:KA, a node >= 1 and the strut's "
+                                         f"stiffness > 0 in N/m (e.g. 10:500), got "
+                                         f"{text!r}") from None
+    return node, ka
+
+
 def add_transducer_options(group, role_help: str = "") -> None:
     """``--actuator-patch`` / ``--sensor-patch START:END``: patch pairs of the study's
     patch material ([patch] of the study file; default PZT)."""
@@ -671,6 +687,13 @@ def add_transducer_options(group, role_help: str = "") -> None:
                        help="sensor: a piezoelectric patch from START to END [m] (output: "
                             "charge [C]; its rate with --quantity velocity); the same span as "
                             "--actuator-patch is the same (self-sensing) patch")
+    group.add_argument("--actuator-strut", type=strut_arg, default=None, metavar="NODE:KA",
+                       help="actuator and sensor: an active strut (piezo stack) of axial "
+                            "stiffness KA [N/m] between the ground and node NODE (input: its "
+                            "free elongation [m]; output: the force in it [N], a collocated "
+                            "force sensor, unless --sensor/--sensor-patch name another); the "
+                            "loop commands close integral force feedback g/s on it (--gain: "
+                            "g [m/(N s)])")
     group.set_defaults(transducers=(), patch_values={})
 
 
@@ -708,6 +731,20 @@ def loop_transducers(args, model):
     if s_span is not None:
         sensor = actuator if (a_span is not None and list(a_span) == list(s_span)) else \
             PiezoPatch(*s_span, **material, name="sensor patch")
+    strut = getattr(args, "actuator_strut", None)
+    if strut is not None:
+        from ..transducers import ActiveStrut
+
+        if a_span is not None:
+            raise ValueError("--actuator-strut and --actuator-patch are alternatives (one "
+                             "actuator), got both")
+        node, ka = strut
+        if node > model.n_nodes:
+            raise ValueError(f"--actuator-strut node must be in 1..{model.n_nodes}, got "
+                             f"{node}")
+        actuator = ActiveStrut(node=node, stiffness=ka, name="strut")
+        if s_span is None and args.sensor is None:
+            sensor = actuator               # its collocated force sensor
     return actuator, sensor
 
 
@@ -740,6 +777,24 @@ def check_gain_option(option: str, value) -> float:
         if isinstance(value, (int, float)) and value < 0:
             msg += " (a negative T_D is positive feedback; the Python API allows it)"
         raise ValueError(msg) from None
+
+
+def strut_law(sensor, kp: float, gain: float):
+    """The loop commands' law on an active strut's force: IFF g/s (g = ``gain``), else None.
+
+    Velocity feedback cannot read a strut's force (its rate is improper: D = k_a);
+    ``--kp`` (PD) does not apply to it.
+    """
+    from ..transducers import ActiveStrut
+
+    if not isinstance(sensor, ActiveStrut):
+        return None
+    if kp:
+        raise ValueError(f"--kp applies to velocity/PD feedback; a strut's force sensor "
+                         f"closes integral force feedback (--gain g), got --kp {kp:g}")
+    from ..control.damping_laws import IntegralForceFeedback
+
+    return IntegralForceFeedback(gain)
 
 
 def quantity_option(args) -> str:

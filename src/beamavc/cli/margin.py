@@ -16,6 +16,7 @@ from ._options import (
     node_or_name,
     print_json,
     quantity_option,
+    strut_law,
 )
 
 
@@ -66,6 +67,8 @@ def loop_from_args(args, model, gain: float):
     if args.delay_samples and args.sample_time is None:
         raise ValueError(f"--delay-samples {args.delay_samples} needs --sample-time")
     controller = _study_law(args, model, gain)
+    if controller is None:
+        controller = strut_law(sensor, args.kp, gain)     # IFF on an active strut's force
     return make_loop(model, actuator, sensor, args.quantity,
                      args.kp if controller is None else 0.0, controller,
                      args.sample_time, args.delay_samples, gain=gain)

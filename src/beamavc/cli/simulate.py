@@ -15,6 +15,7 @@ from ._options import (
     node_or_name,
     print_json,
     quantity_option,
+    strut_law,
     write_csv,
 )
 
@@ -195,7 +196,8 @@ def compute(args):
                          f"{len(gains)} (run once per gain)")
 
     def make_loop(td):
-        ctrl = PDController(kp, td) if kp != 0.0 else VelocityFeedback(td)
+        ctrl = strut_law(sensor, kp, td) or (PDController(kp, td) if kp != 0.0 else
+                                             VelocityFeedback(td))
         if td == 0.0 and kp == 0.0 and not transducers:
             return None      # AVC off; transducers stay bonded to the beam (gain 0 loop)
         return FeedbackLoop(model, ctrl, actuator=actuator, sensor=sensor,
@@ -247,7 +249,8 @@ def compute(args):
         "participation_definition": "|alpha_n| / sum |alpha_m|, alpha_n = v_n^T M y0 (eq. 27)",
         "participation_candidates_percent": {k: v.tolist() for k, v in cands.items()},
         "initial": ic.label,
-        "actuator": name(actuator), "sensor": name(sensor), "sensor_type": sensor_type,
+        "actuator": name(actuator), "sensor": name(sensor),
+        "sensor_type": sensor_type if first is None else first.sensor_type,
         "quantity": sensor_type,
         "sample_time_s": ts, "delay_samples": delay, "duration_s": duration,
         "sample_rate_hz": rate, "disturbances": list(args.disturbance),
@@ -256,6 +259,7 @@ def compute(args):
     }
     if transducers:
         data["gain_unit"] = first.gain_split.gain_unit
+        data["gain_name"] = first.gain_split.gain_name
         data["loop"] = first.describe()
         u = first.plant.inputs[0]
         data["actuator_input"] = {"name": u.name, "quantity": u.quantity, "unit": u.unit}
@@ -324,6 +328,7 @@ def run(args) -> int:
                      fmt(r["rms_force_N"], ".4g"),
                      f"stopped at {r['stop_time_s']:.4g} s (|y| > beam length)"
                      if r["diverged"] else ""])
-    print(format_table([f"T_D [{unit}]", "stable", "growth [1/s]", "settling 5% [s]",
+    gname = "g" if data.get("gain_name") == "g" else "T_D"
+    print(format_table([f"{gname} [{unit}]", "stable", "growth [1/s]", "settling 5% [s]",
                         "log decr.", f"peak F [{u}]", f"rms F [{u}]", "note"], rows))
     return 0

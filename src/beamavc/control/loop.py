@@ -224,6 +224,11 @@ class FeedbackLoop:
         if self.has_transducers and parts.gain_unit == "N s/m":
             P = self.displacement_plant
             parts = parts._replace(gain_unit=f"{P.inputs[0].unit} s/{P.outputs[0].unit}")
+        elif self.has_transducers and parts.signals[0] in ("force", "strain", "charge",
+                                                            "voltage") and parts.fixed is None \
+                and parts.gain_unit == "-" and self.controller.quantity == "force":
+            P = self.displacement_plant          # IFF g/s: (input unit) / (signal unit s)
+            parts = parts._replace(gain_unit=f"{P.inputs[0].unit}/({P.outputs[0].unit} s)")
         return parts
 
     @cached_property

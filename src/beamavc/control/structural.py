@@ -96,7 +96,8 @@ def structural_stability(loop, actuator: int = 1, sensor: int | None = None,
     K = loop.kernel
     damped = bool(np.any(np.asarray(K.zeta) > 0)) if K.modal else True
     order = {"displacement": 0, "velocity": 1, "acceleration": 2}
-    ks = np.array([order[s] for s in K.signals])
+    # a force-type signal (an active strut's force, a patch's charge) is displacement-level
+    ks = np.array([order.get(s, 0) for s in K.signals])
     parts = loop.gain_split
     g = parts.gain
 

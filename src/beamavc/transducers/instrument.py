@@ -236,7 +236,8 @@ def instrument(model, actuators=(), sensors=(), *, quantity: str | None = None,
         Time derivative for sensors without their own quantity (strain,
         charge, voltage: 'velocity' reads strain rate, charge rate = current);
         sensors with their own quantity must agree with it. Default
-        'displacement'.
+        'displacement'. An :class:`ActiveStrut` is always read as its force
+        (order 0: its rate s k_a would make the plant improper).
     bonded : sequence of PiezoPatch
         Patches on the structure that are neither actuator nor sensor
         (short-circuited; they add stiffness and mass).
@@ -262,6 +263,9 @@ def instrument(model, actuators=(), sensors=(), *, quantity: str | None = None,
         check_choice("quantity", quantity, QUANTITIES))
     orders = []
     for s in sens:
+        if isinstance(s, ActiveStrut):
+            orders.append(0)       # the force itself: its rate is improper (D = k_a)
+            continue
         own = getattr(s, "ORDER", None) if isinstance(s, MotionSensor) else None
         if own is not None and k_req is not None and own != k_req:
             raise ValueError(f"sensor {s.name!r} measures {QUANTITIES[own]}, it cannot be read "
