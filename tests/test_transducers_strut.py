@@ -263,3 +263,26 @@ def test_iff_needs_a_force_type_plant():
     with pytest.raises(ValueError, match="plant must have a force-type sensor.*'velocity'"):
         tune_iff(ModalPlant.from_model(model, 5, 5, "velocity"), 1)
     assert IntegralForceFeedback(1.0).quantity == "force"
+
+
+def test_patch_with_its_capacitive_charge_has_its_zeros_above_the_poles():
+    """The documented reason the patch is not an IFF plant: q/V = C_p + G^T H G (the C_p V
+    the bridge removes, added back) has its zeros at the open-circuit frequencies (the
+    electrical stiffness of beamavc's open-circuit patch, another code path), above the
+    short-circuit poles; tune_iff refuses it."""
+    from beamavc.transducers import PointForce, blocked_capacitance
+
+    model = FEBeam(Beam(), n_elements=10)
+    p = PiezoPatch(0.0, 0.05, faces=2)
+    Cp = blocked_capacitance(model.beam, p)
+    bridged = ModalPlant.from_state_space(plant(model, p, p))      # all modes: no truncation
+    with_cv = bridged.replace(feedthrough=[[Cp]])
+    z = with_cv.undamped_zeros()
+    open_circuit = instrument(model, PointForce(node=10),
+                              PiezoPatch(0.0, 0.05, faces=2, output="voltage")).model
+    w_oc = open_circuit.modes().omega[:3]
+    np.testing.assert_allclose(z[:3], w_oc, rtol=1e-6)
+    assert np.all(z[:3] > bridged.omega[:3])
+    for P in (bridged, with_cv):
+        with pytest.raises(ValueError, match="no zero below it"):
+            tune_iff(P, 1)

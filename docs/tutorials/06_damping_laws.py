@@ -15,7 +15,6 @@ pair with the margins of `beamavc.control.allmargins`.
 # residue of mode i is r_i = phi_i(q) phi_i(r). A collocated pair at the free
 # end (node N) has positive residues and alternating poles and zeros.
 import numpy as np
-import scipy.linalg as sla
 
 from beamavc import Beam, LumpedBeam
 from beamavc.control import FeedbackLoop, VelocityFeedback
@@ -29,6 +28,8 @@ from beamavc.control.damping_laws import (
     tune_resonant,
 )
 from beamavc.control.modal_plant import ModalPlant
+from beamavc.statespace import plant as beam_plant
+from beamavc.transducers import ActiveStrut
 
 model = LumpedBeam(Beam(), n_elements=10)
 N = model.n_nodes
@@ -49,24 +50,18 @@ for mode in (1, 2):
 
 # %%
 # ## Integral force feedback (IFF)
-# IFF needs a force sensor: here an active strut of stiffness k_a between the
-# tip and the ground, with a force sensor in series. The force in the strut
-# is G(s) = k_a - k_a^2 sum_i phi_i^2 / (s^2 + w_i^2) (modes *with* the strut):
+# IFF needs a force sensor: here an active strut (`ActiveStrut`) of stiffness
+# k_a between the tip and the ground, with a force sensor in series. The force
+# in the strut is G(s) = k_a - k_a^2 sum_i phi_i^2 / (s^2 + w_i^2) (modes *with*
+# the strut):
 # the zeros lie *below* the poles. Preumont's optimum: g = w sqrt(w / z) / d,
 # zeta_max = (w - z) / (2 z), the damping *added* to an undamped mode (the
 # beam's own damping comes on top, which is why mode 2 ends above it).
 k_a = 500.0             # [N/m], a quarter of the tip stiffness 3 E I / L^3
-M = np.asarray(model.mass_matrix.toarray() if hasattr(model.mass_matrix, "toarray")
-               else model.mass_matrix)
-K = np.asarray(model.stiffness_matrix.toarray() if hasattr(model.stiffness_matrix, "toarray")
-               else model.stiffness_matrix).copy()
-j = model.dof(N)
-K[j, j] += k_a
-lam, V = sla.eigh(K, M)
-w = np.sqrt(lam[:6])
-phi = V[j, :6]
-strut = ModalPlant.from_residues(-k_a ** 2 * phi ** 2, w, model.damping.ratios(w),
-                                 feedthrough=k_a, quantity="force")
+# the strut is a transducer: its stiffness enters K, the plant has D = k_a
+# (tutorial 11 derives it and compares IFF with DVF)
+leg = ActiveStrut(node=N, stiffness=k_a)
+strut = ModalPlant.from_state_space(beam_plant(model, leg, leg, n_modes=6))
 for mode in (1, 2):
     c = tune_iff(strut, mode)
     n = tune_iff(strut, mode, method="numerical")

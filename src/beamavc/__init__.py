@@ -49,6 +49,7 @@ _EXPORTS = {
     "Actuator": "simulation",
     "FEBeam": "fem",
     "PiezoPatch": "transducers",
+    "ActiveStrut": "transducers",
     "PointForce": "transducers",
     "PointMoment": "transducers",
     "StrainSensor": "transducers",

@@ -60,7 +60,11 @@ real zero pair +-sigma (not minimum phase) although its oscillatory zeros
 alternate with the poles.
 A patch that is both actuator and sensor ("self-sensing") is read through a
 bridge that removes its own capacitive charge ``C V``, so its output is the
-deformation charge only.
+deformation charge only. (With ``C V`` kept, q/V = C + G^T (M s^2 + K)^-1 G
+has the feed-through C but its zeros at the open-circuit frequencies, above
+the poles: not the integral-force-feedback pattern either, so the bridge
+loses nothing IFF could use; the IFF form is the dual, charge drive and
+voltage sensing, not modelled. See the guide, "The active strut".)
 
 Open-circuited patches (voltage sensors) are condensed: ``V_o = -C_oo^-1
 (G_o^T u + C_od V_d)``, which adds the electrical stiffness
