@@ -214,8 +214,13 @@ def test_algebraic_loop_with_a_static_force_gain():
 def test_velocity_feedback_on_a_strut_is_refused():
     model = LumpedBeam(Beam(), n_elements=5)
     s = ActiveStrut(node=5, stiffness=500.0)
+    with pytest.raises(ValueError, match="VelocityFeedback reads the velocity of sensor "
+                                         "'strut at node 5', an ActiveStrut"):
+        FeedbackLoop(model, 1.0, s, s)
+    from beamavc.control._kernel import signal_rows
+
     with pytest.raises(ValueError, match="feed-through.*not a proper signal"):
-        FeedbackLoop(model, 1.0, s, s).poles()
+        signal_rows(plant(model, s, s), ("velocity",))
 
 
 def test_iff_refuses_the_self_sensing_patch():
@@ -286,3 +291,21 @@ def test_patch_with_its_capacitive_charge_has_its_zeros_above_the_poles():
     for P in (bridged, with_cv):
         with pytest.raises(ValueError, match="no zero below it"):
             tune_iff(P, 1)
+
+
+def test_iff_margins_on_the_strut_against_python_control():
+    """all_margins of the IFF loop (plant with D = k_a) against stability_margins of
+    L = P g/s built by python-control from the exported plant."""
+    from beamavc.control import all_margins
+
+    model = LumpedBeam(Beam(), n_elements=5)
+    s = ActiveStrut(node=5, stiffness=500.0)
+    P = plant(model, s, s)
+    g = 0.3
+    mm = all_margins(FeedbackLoop(model, IntegralForceFeedback(g), s, s))
+    L = control.ss(P.A, P.B, P.C, P.D) * control.tf([g], [1.0, 0.0])
+    gm, pm, _, _, wpc, _ = control.stability_margins(L, returnall=True)
+    assert gm.size == 0 and mm.gain_margin == np.inf
+    ours = [c for c in mm.crossings if c.kind == "gain_crossover"]
+    np.testing.assert_allclose([c.frequency_hz * 2 * np.pi for c in ours], wpc, rtol=1e-8)
+    np.testing.assert_allclose([c.value for c in ours], pm, rtol=1e-8)

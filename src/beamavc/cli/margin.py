@@ -227,8 +227,9 @@ def run(args) -> int:
     def what(t):
         return repr(t["name"]) if isinstance(t, dict) else t
 
+    strut = isinstance(lp["sensor"], dict) and lp["sensor"].get("kind") == "strut"
     print(f"Loop: actuator {what(lp['actuator'])}, sensor {what(lp['sensor'])} "
-          f"({lp['sensor_type']}"
+          f"({'force' if strut else lp['sensor_type']}"
           f"{', collocated' if lp['collocated'] else ''}), {lp['controller']}"
           + (f", Ts = {lp['sample_time']:g} s, delay {lp['delay_samples']}"
              if lp["sample_time"] else ""))

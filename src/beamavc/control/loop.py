@@ -161,6 +161,14 @@ class FeedbackLoop:
                              "LTIController or StructurallyStableController, got "
                              f"{type(self.controller).__name__}")
         check_loop_timing(self, " (a computation delay is counted in samples)")
+        if isinstance(sensor, ActiveStrut):
+            rates = [x for x in gain_split(self.controller, self.context).signals
+                     if x in ("velocity", "acceleration")]
+            if rates:
+                raise ValueError(f"controller {type(self.controller).__name__} reads the "
+                                 f"{rates[0]} of sensor {sensor.name!r}, an ActiveStrut: its "
+                                 f"force has a feed-through (D = k_a), so its rate is not a "
+                                 "proper signal; use IntegralForceFeedback (g/s on the force)")
 
     # ------------------------------------------------------------ pieces
     @property
