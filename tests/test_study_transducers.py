@@ -52,7 +52,7 @@ def test_template_still_loads():
      "transducer[0].end must be <= beam.length = 0.5 m"),
     ({"transducer": [{"name": "p", "kind": "pach"}]},
      "transducer[0].kind must be one of 'force', 'moment', 'displacement', 'velocity', "
-     "'accelerometer', 'strain', 'patch', got 'pach' (did you mean 'patch'?)"),
+     "'accelerometer', 'strain', 'patch', 'strut', got 'pach' (did you mean 'patch'?)"),
     ({"transducer": [{"kind": "patch", "start": 0.1, "end": 0.2}]},
      "transducer[0].name must be a non-empty string"),
     ({"transducer": [{"name": "p", "kind": "force", "node": 1},
