@@ -215,7 +215,7 @@ def test_velocity_feedback_on_a_strut_is_refused():
     model = LumpedBeam(Beam(), n_elements=5)
     s = ActiveStrut(node=5, stiffness=500.0)
     with pytest.raises(ValueError, match="VelocityFeedback reads the velocity of sensor "
-                                         "'strut at node 5', an ActiveStrut"):
+                                         "'strut at node 5' \\(ActiveStrut\\)"):
         FeedbackLoop(model, 1.0, s, s)
     from beamavc.control._kernel import signal_rows
 
@@ -309,3 +309,56 @@ def test_iff_margins_on_the_strut_against_python_control():
     ours = [c for c in mm.crossings if c.kind == "gain_crossover"]
     np.testing.assert_allclose([c.frequency_hz * 2 * np.pi for c in ours], wpc, rtol=1e-8)
     np.testing.assert_allclose([c.value for c in ours], pm, rtol=1e-8)
+
+
+# ------------------------------------------------------------------ the IFF dual: a patch
+def test_charge_driven_patch_read_by_its_voltage_is_the_iff_dual():
+    """V/Q = 1/C - G^T (M s^2 + C_s s + K + G G^T / C)^-1 G / C^2, built here from the
+    short-circuit equipped matrices (K, M, the load per volt G) and the blocked
+    capacitance C: feed-through 1/C, poles at the open-circuit frequencies, zeros at the
+    short-circuit ones (below); IFF closed form vs numerical; loop vs python-control."""
+    from beamavc.transducers import DisplacementSensor, blocked_capacitance
+
+    model = FEBeam(Beam(), n_elements=10)
+    pv = PiezoPatch(0.0, 0.05, faces=2)
+    pq = PiezoPatch(0.0, 0.05, faces=2, drive="charge", output="voltage")
+    sc = instrument(model, pv, pv)
+    K, M = sc.stiffness_matrix.toarray(), sc.mass_matrix.toarray()
+    G = sc.input_matrix[:, 0]
+    C = blocked_capacitance(model.beam, pv)
+    Koc = K + np.outer(G, G) / C
+    Cs = model.damping.alpha * M + model.damping.beta * Koc
+    w = np.geomspace(50.0, 20000.0, 15)
+    ref = np.array([1 / C - G @ np.linalg.solve(Koc + 1j * x * Cs - x * x * M, G) / C ** 2
+                    for x in w])
+    P = plant(model, pq, pq)
+    np.testing.assert_allclose(P.frequency_response(w)[:, 0, 0], ref, rtol=1e-7)
+    assert P.D[0, 0] == pytest.approx(1 / C, rel=1e-12)
+    assert P.inputs[0].unit == "C" and P.outputs[0].unit == "V"
+    mp = ModalPlant.from_state_space(P)
+    assert mp.quantity == "voltage"
+    w_sc = np.sqrt(sla.eigh(K, M, eigvals_only=True))[:3]
+    w_oc = instrument(model, pq, DisplacementSensor(node=10)).model.modes().omega[:3]
+    np.testing.assert_allclose(mp.omega[:3], w_oc, rtol=1e-10)
+    np.testing.assert_allclose(mp.undamped_zeros()[:3], w_sc, rtol=1e-7)
+    assert np.all(w_sc < w_oc)
+    c, n = tune_iff(mp, 1), tune_iff(mp, 1, method="numerical")
+    assert c.damping == pytest.approx(n.damping, rel=1e-4)
+    loop = FeedbackLoop(model, c.controller, pq, pq)
+    Kc = c.controller.realization()
+    cl = control.feedback(control.ss(P.A, P.B, P.C, P.D), control.ss(Kc.A, Kc.B, Kc.C, Kc.D))
+    assert _match(loop.poles(), cl.poles()) < 1e-10
+    assert loop.analysis().stable
+
+
+def test_bad_charge_drive():
+    model = FEBeam(Beam(), n_elements=10)
+    with pytest.raises(ValueError, match="drive must be one of"):
+        PiezoPatch(0.0, 0.05, drive="current")
+    p = PiezoPatch(0.0, 0.05, faces=2, drive="charge")        # output 'charge'
+    with pytest.raises(ValueError, match="is charge-driven: its charge is its input"):
+        instrument(model, p, p)
+    v = PiezoPatch(0.0, 0.05, faces=2, output="voltage")
+    with pytest.raises(ValueError, match="driven by a voltage; use output 'charge'"):
+        instrument(model, v, v)
+    assert transducer_from_dict(p.as_dict() | {"name": "x"}).drive == "charge"

@@ -23,7 +23,7 @@ force actuator at the same point of the same beam.
 # a rank-one stiffening interlaces them, z_i <= w_i <= z_{i+1}.
 import numpy as np
 
-from beamavc import ActiveStrut, Beam, LumpedBeam
+from beamavc import ActiveStrut, Beam, FEBeam, LumpedBeam, PiezoPatch
 from beamavc.control import FeedbackLoop
 from beamavc.control.damping_laws import (
     DirectVelocityFeedback,
@@ -119,14 +119,24 @@ assert dvf.damping > iff.damping
 # with the bridge of a self-sensing circuit, its zeros lie *above* its poles
 # (and without the bridge, q = C_p V + G^T u adds a feed-through C_p > 0 whose
 # zeros are the open-circuit frequencies, again above the short-circuit poles).
-# `tune_iff` refuses both in one line. (The dual, charge drive and voltage
-# sensing, V / Q = 1/C_p - ..., is the IFF form, as the strut.)
+# `tune_iff` refuses both in one line. The dual, charge drive and voltage
+# sensing, V / Q = 1/C_p - G^T (M s^2 + K + G G^T / C_p)^-1 G / C_p^2, is the
+# IFF form of the strut: poles at the open-circuit frequencies, zeros at the
+# short-circuit ones, feed-through 1/C_p.
 stack = ActiveStrut(node=N, stiffness=k_a, elongation_per_volt=2e-7)
 print("stack input:", plant(model, stack, stack).inputs[0].label)
 try:
     tune_iff(tip, 1)
 except ValueError as exc:
     print("refused:", exc)
+
+fe = FEBeam(Beam(), n_elements=10)
+pq = PiezoPatch(0.0, 0.05, faces=2, drive="charge", output="voltage")
+dual = tune_iff(plant(fe, pq, pq), 1)
+print(f"charge-driven patch pair at the clamp: zeta_1 = {dual.damping:.4f} "
+      f"(pole {dual.parameters['pole_rad_s'] / (2 * np.pi):.2f} Hz, zero "
+      f"{dual.parameters['zero_rad_s'] / (2 * np.pi):.2f} Hz: little strain energy in it)")
+assert dual.damping > 0
 
 # %%
 # ## On the command line

@@ -314,10 +314,13 @@ def _signal_names(pm: PlantMatrices) -> dict:
 def _check_proper(pm: PlantMatrices) -> None:
     if pm.order and np.any(pm.feedthrough):
         i, j = np.argwhere(pm.feedthrough != 0)[0]
-        raise ValueError(f"sensor {pm.outputs[i].name!r} reads the voltage of actuator "
-                         f"{pm.inputs[j].name!r} directly (axial-strain coupling of one-face "
-                         f"patches); its {pm.outputs[i].quantity} is not a proper state-space "
-                         "output; read it as 'displacement' or use patch pairs (faces=2)")
+        raise ValueError(f"sensor {pm.outputs[i].name!r} reads the {pm.inputs[j].quantity} "
+                         f"of actuator {pm.inputs[j].name!r} directly (a feed-through D: the "
+                         f"axial-strain coupling of one-face patches, a charge-driven patch's "
+                         f"own voltage); "
+                         f"its {pm.outputs[i].quantity} is not a proper state-space output; "
+                         "read it as 'displacement' (the signal itself) or, for patches, use "
+                         "pairs (faces=2)")
 
 
 def plant(model, actuator=1, sensor=None, quantity: str | int | None = None,

@@ -780,14 +780,17 @@ def check_gain_option(option: str, value) -> float:
 
 
 def strut_law(sensor, kp: float, gain: float):
-    """The loop commands' law on an active strut's force: IFF g/s (g = ``gain``), else None.
+    """The loop commands' law on an active strut's force (or a charge-driven patch's own
+    voltage, a study file's [[transducer]]): IFF g/s (g = ``gain``), else None.
 
     Velocity feedback cannot read a strut's force (its rate is improper: D = k_a);
     ``--kp`` (PD) does not apply to it.
     """
-    from ..transducers import ActiveStrut
+    from ..transducers import ActiveStrut, PiezoPatch
 
-    if not isinstance(sensor, ActiveStrut):
+    dual = isinstance(sensor, PiezoPatch) and sensor.drive == "charge" and \
+        sensor.output == "voltage"
+    if not (isinstance(sensor, ActiveStrut) or dual):
         return None
     if kp:
         raise ValueError(f"--kp applies to velocity/PD feedback; a strut's force sensor "

@@ -127,7 +127,7 @@ class FeedbackLoop:
 
     def __post_init__(self) -> None:
         from ..model import check_model
-        from ..transducers import ActiveStrut, MotionSensor, is_transducer
+        from ..transducers import MotionSensor, is_transducer, reads_own_feedthrough
 
         n = check_model("model", self.model).n_nodes
         if not is_transducer(self.actuator):
@@ -146,7 +146,8 @@ class FeedbackLoop:
         st = check_choice("sensor_type", st, QUANTITIES) if isinstance(st, str) else \
             QUANTITIES[quantity_order(st)]
         object.__setattr__(self, "sensor_type", st)
-        if isinstance(sensor, ActiveStrut):
+        own_d = reads_own_feedthrough(self.actuator, sensor)
+        if own_d:
             st = "displacement"      # a strut's force is read as it is (order 0; D = k_a)
             object.__setattr__(self, "sensor_type", st)
         if isinstance(sensor, MotionSensor) and sensor.quantity != st:
@@ -161,14 +162,16 @@ class FeedbackLoop:
                              "LTIController or StructurallyStableController, got "
                              f"{type(self.controller).__name__}")
         check_loop_timing(self, " (a computation delay is counted in samples)")
-        if isinstance(sensor, ActiveStrut):
+        if own_d:
             rates = [x for x in gain_split(self.controller, self.context).signals
                      if x in ("velocity", "acceleration")]
             if rates:
                 raise ValueError(f"controller {type(self.controller).__name__} reads the "
-                                 f"{rates[0]} of sensor {sensor.name!r}, an ActiveStrut: its "
-                                 f"force has a feed-through (D = k_a), so its rate is not a "
-                                 "proper signal; use IntegralForceFeedback (g/s on the force)")
+                                 f"{rates[0]} of sensor {sensor.name!r} "
+                                 f"({type(sensor).__name__}): its signal has a feed-through "
+                                 "(D = k_a of a strut, 1/C of a charge-driven patch), so its "
+                                 "rate is not a proper signal; use IntegralForceFeedback (g/s "
+                                 "on the signal)")
 
     # ------------------------------------------------------------ pieces
     @property
@@ -244,9 +247,9 @@ class FeedbackLoop:
         """Beam from the actuator force [N] to the sensor node's displacement (modal form)."""
         P = plant(self.model, self.actuator, self.sensor, "displacement",
                   n_modes=self.n_modes, level=True)
-        from ..transducers import ActiveStrut
+        from ..transducers import reads_own_feedthrough
 
-        if np.any(P.D) and not isinstance(self.sensor, ActiveStrut):
+        if np.any(P.D) and not reads_own_feedthrough(self.actuator, self.sensor):
             raise ValueError(f"sensor {self.sensor.name!r} reads the voltage of actuator "
                              f"{self.actuator.name!r} directly (axial coupling of one-face "
                              "patches on a common span); a feedback loop cannot use it: use "

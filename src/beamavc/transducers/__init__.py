@@ -45,7 +45,14 @@ eps33^T/eps0 = 2400, rho = 7.80e3 kg/m^3).
 
 from __future__ import annotations
 
-from .instrument import Instrumentation, has_transducers, instrument, is_transducer, resolve
+from .instrument import (
+    Instrumentation,
+    has_transducers,
+    instrument,
+    is_transducer,
+    reads_own_feedthrough,
+    resolve,
+)
 from .kinds import (
     EPSILON_0,
     FACES,
@@ -98,6 +105,7 @@ __all__ = [
     "has_transducers",
     "instrument",
     "is_transducer",
+    "reads_own_feedthrough",
     "resolve",
     "moment_per_volt",
     "transducer_from_dict",

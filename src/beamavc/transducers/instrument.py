@@ -30,7 +30,8 @@ from .kinds import (
 )
 from .laminate import check_patches, patch_pieces
 
-__all__ = ["Instrumentation", "has_transducers", "instrument", "is_transducer", "resolve"]
+__all__ = ["Instrumentation", "has_transducers", "instrument", "is_transducer",
+           "reads_own_feedthrough", "resolve"]
 
 # ------------------------------------------------------------------ instrument
 @dataclass(frozen=True, eq=False)
@@ -360,14 +361,23 @@ def instrument(model, actuators=(), sensors=(), *, quantity: str | None = None,
     G = np.column_stack([R.patch_load(model, beam, pieces, p) for p in patches_t]) \
         if patches_t else np.zeros((model.n_dof, 0))
     Cel = R.capacitance_matrix(beam, pieces, patches_t)
+    # open electrodes: patches read by their voltage, and charge-driven patches (q = Q)
+    charged = np.array([any(a is p for a in acts) and p.drive == "charge" for p in patches_t],
+                       dtype=bool)
     is_open = np.array([any(s is p for s in sens) and p.output == "voltage"
-                        for p in patches_t], dtype=bool)
+                        for p in patches_t], dtype=bool) | charged
     for i, p in enumerate(patches_t):
-        if is_open[i] and any(a is p for a in acts):
+        driven = any(a is p for a in acts)
+        if is_open[i] and driven and not charged[i]:
             raise ValueError(f"sensor {p.name!r} is read in open circuit (output 'voltage') "
-                             "but is also driven as an actuator; use output 'charge'")
+                             "but is also driven by a voltage; use output 'charge' (or "
+                             "drive 'charge': charge drive, voltage sensing)")
+        if charged[i] and any(t is p for t in sens) and p.output == "charge":
+            raise ValueError(f"sensor {p.name!r} is charge-driven: its charge is its input; "
+                             "read it by its voltage (output 'voltage')")
     o = np.flatnonzero(is_open)
     d = np.flatnonzero(~is_open)
+    qd = np.flatnonzero(charged)                 # charge inputs, among the open patches
     # active struts: K + k_a b b^T (b the row of the strut's elongation)
     strut_rows = [R.strut_row(model, x1, x2) for x1, x2 in strut_ends]
     if struts:
@@ -399,17 +409,22 @@ def instrument(model, actuators=(), sensors=(), *, quantity: str | None = None,
         changed = True
         factor = np.vstack([factor, U.T])
         flex = _woodbury(flex, U)
-        # V_o = Vu @ u + Vd @ V_d
+        # q_o = G_o^T u + C_oo V_o + C_od V_d = Q_o (0 unless charge-driven):
+        # V_o = Vu @ u + Vd @ V_d + Vq @ Q
         Vu = -Coo_inv @ G[:, o].T
         Vd = -Coo_inv @ Cel[np.ix_(o, d)]
+        Vq = Coo_inv[:, [int(np.flatnonzero(o == k)[0]) for k in qd]]
     else:
         Vu = np.zeros((0, model.n_dof))
         Vd = np.zeros((0, d.size))
-    # every patch voltage in terms of (u, V_d): V = Pu u + Pd V_d
+        Vq = np.zeros((0, 0))
+    # every patch voltage in terms of (u, V_d, Q): V = Pu u + Pd V_d + Pq Q
     Pu = np.zeros((len(patches_t), model.n_dof))
     Pd = np.zeros((len(patches_t), d.size))
+    Pq = np.zeros((len(patches_t), qd.size))
     Pu[o] = Vu
     Pd[o] = Vd
+    Pq[o] = Vq
     Pd[d, np.arange(d.size)] = 1.0
     # load of the driven patches, open patches condensed: (G_d + G_o Vd) V_d
     Gd_eff = G[:, d] + G[:, o] @ Vd
@@ -417,8 +432,15 @@ def instrument(model, actuators=(), sensors=(), *, quantity: str | None = None,
     m = len(acts)
     B = np.zeros((model.n_dof, m))
     act_patch_col = {}
+    Wq = np.zeros((qd.size, m))             # Q = Wq w (the charge inputs)
     for j, a in enumerate(acts):
-        if isinstance(a, PiezoPatch):
+        if isinstance(a, PiezoPatch) and charged[next(i for i, p in enumerate(patches_t)
+                                                      if p is a)]:
+            i = next(i for i, p in enumerate(patches_t) if p is a)
+            c = int(np.flatnonzero(qd == i)[0])
+            B[:, j] = G @ Pq[:, c]              # the load G V of the charge's voltages
+            Wq[c, j] = 1.0
+        elif isinstance(a, PiezoPatch):
             i = next(i for i, p in enumerate(patches_t) if p is a)
             col = int(np.flatnonzero(d == i)[0])
             B[:, j] = Gd_eff[:, col]
@@ -441,13 +463,13 @@ def instrument(model, actuators=(), sensors=(), *, quantity: str | None = None,
             if is_open[ip]:
                 r = int(np.flatnonzero(o == ip)[0])
                 S[i] = Vu[r]
-                D[i] = Vd[r] @ Wd
+                D[i] = Vd[r] @ Wd + Vq[r] @ Wq
             else:
                 # q = G^T u + C V, all patch voltages V = Pu u + Pd V_d, minus own C V (bridge)
                 row_c = Cel[ip].copy()
                 row_c[ip] = 0.0 if any(a is s for a in acts) else row_c[ip]
                 S[i] = G[:, ip] + row_c @ Pu
-                D[i] = (row_c @ Pd) @ Wd
+                D[i] = (row_c @ Pd) @ Wd + (row_c @ Pq) @ Wq
                 # a short-circuited sensor has V = 0: its own capacitance term is moot
         elif isinstance(s, ActiveStrut):
             # F = k_a (delta - b^T u): the force of the strut (its own free elongation only)
@@ -456,7 +478,7 @@ def instrument(model, actuators=(), sensors=(), *, quantity: str | None = None,
         elif isinstance(s, StrainSensor):
             S[i], eps_axial = R.strain_rows(model, beam, pieces, patches_t, s)
             # axial strain: sum_p N_p V_p / EA at x
-            D[i] = (eps_axial @ Pd) @ Wd
+            D[i] = (eps_axial @ Pd) @ Wd + (eps_axial @ Pq) @ Wq
             S[i] += eps_axial @ Pu
         else:
             S[i] = R.point_row(model, s, 0)
@@ -482,6 +504,20 @@ def is_transducer(obj) -> bool:
 def has_transducers(*groups) -> bool:
     """True when any of ``groups`` (a transducer, node or sequence of them) holds a transducer."""
     return any(is_transducer(x) for g in groups for x in _as_tuple(g))
+
+
+def reads_own_feedthrough(actuator, sensor) -> bool:
+    """True for an integral-force-feedback pair: the sensor reads a force-type signal with
+    a feed-through from its own input, at order 0 only.
+
+    An :class:`ActiveStrut` read by its force sensor (D = k_a), and a charge-driven
+    :class:`PiezoPatch` read by its own voltage (D = 1/C). A loop reads such a sensor as
+    it is (its rate is not proper).
+    """
+    if isinstance(sensor, ActiveStrut):
+        return True
+    return (isinstance(sensor, PiezoPatch) and sensor.drive == "charge"
+            and sensor.output == "voltage" and sensor == actuator)
 
 
 _NODE_SENSORS = {0: DisplacementSensor, 1: VelocitySensor, 2: Accelerometer}

@@ -49,6 +49,7 @@ PZT_DEFAULTS = {
 PZT_DESCRIPTION = D.PATCH_MATERIAL
 FACES = ("top", "bottom")
 PATCH_OUTPUTS = ("charge", "voltage")
+PATCH_DRIVES = ("voltage", "charge")
 RATE_WORDS = ("", " rate", " acceleration")
 QUANTITIES = ("displacement", "velocity", "acceleration")
 
@@ -292,6 +293,14 @@ class PiezoPatch:
         patch acting at ``z_c - 0``.
     output : {'charge', 'voltage'}
         As a sensor: short-circuit charge [C] or open-circuit voltage [V].
+    drive : {'voltage', 'charge'}
+        As an actuator: driven by a voltage [V] (default) or by a charge [C]
+        (a charge amplifier; the electrode is otherwise open). A
+        charge-driven patch read by its own voltage (``output='voltage'``) is
+        the integral-force-feedback dual of an active strut:
+        ``V/Q = 1/C - G^T (M s^2 + C_s s + K + G G^T/C)^-1 G / C^2``, poles at
+        the open-circuit frequencies, zeros at the short-circuit ones (below),
+        feed-through 1/C.
     name : str
         Default ``'patch <start>-<end> m'``.
 
@@ -315,6 +324,7 @@ class PiezoPatch:
     face: str = "top"
     adds_stiffness: bool = True
     output: str = "charge"
+    drive: str = "voltage"
     name: str = ""
 
     KIND = "patch"
@@ -359,6 +369,7 @@ class PiezoPatch:
         if not isinstance(self.adds_stiffness, bool):
             raise ValueError(f"adds_stiffness must be true or false, got {self.adds_stiffness!r}")
         set_(self, "output", check_choice("output", self.output, PATCH_OUTPUTS))
+        set_(self, "drive", check_choice("drive", self.drive, PATCH_DRIVES))
         if not self.name:
             set_(self, "name", f"patch {s:g}-{e:g} m")
 
@@ -389,6 +400,8 @@ class PiezoPatch:
 
     @property
     def input_channel(self) -> Channel:
+        if self.drive == "charge":
+            return Channel(self.name, "charge", "C")
         return Channel(self.name, "voltage", "V")
 
     def output_channel(self, order: int = 0) -> Channel:
@@ -401,7 +414,8 @@ class PiezoPatch:
                 "youngs_modulus": self.youngs_modulus, "density": self.density,
                 "d31": self.d31, "permittivity": self.permittivity,
                 "faces": self.faces, "face": self.face,
-                "adds_stiffness": self.adds_stiffness, "output": self.output}
+                "adds_stiffness": self.adds_stiffness, "output": self.output,
+                **({"drive": self.drive} if self.drive != "voltage" else {})}
 
 
 # ------------------------------------------------------------------ active strut

@@ -64,7 +64,8 @@ deformation charge only. (With ``C V`` kept, q/V = C + G^T (M s^2 + K)^-1 G
 has the feed-through C but its zeros at the open-circuit frequencies, above
 the poles: not the integral-force-feedback pattern either, so the bridge
 loses nothing IFF could use; the IFF form is the dual, charge drive and
-voltage sensing, not modelled. See the guide, "The active strut".)
+voltage sensing: ``drive='charge'``, ``output='voltage'``. See the guide,
+"The active strut".)
 
 Open-circuited patches (voltage sensors) are condensed: ``V_o = -C_oo^-1
 (G_o^T u + C_od V_d)``, which adds the electrical stiffness
