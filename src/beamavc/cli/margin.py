@@ -16,6 +16,7 @@ from ._options import (
     model_from_args,
     print_json,
     quantity_option,
+    strut_law,
 )
 
 
@@ -69,6 +70,8 @@ def loop_from_args(args, model, gain: float):
     if args.delay_samples and args.sample_time is None:
         raise ValueError(f"--delay-samples {args.delay_samples} needs --sample-time")
     controller = _study_law(args, model, gain)
+    if controller is None:
+        controller = strut_law(sensor, args.kp, gain)     # IFF on an active strut's force
     return make_loop(model, actuator, sensor, args.quantity,
                      args.kp if controller is None else 0.0, controller,
                      args.sample_time, args.delay_samples, gain=gain)
@@ -249,8 +252,9 @@ def run(args) -> int:
     def what(t):
         return repr(t["name"]) if isinstance(t, dict) else t
 
+    strut = isinstance(lp["sensor"], dict) and lp["sensor"].get("kind") == "strut"
     print(f"Loop: actuator {what(lp['actuator'])}, sensor {what(lp['sensor'])} "
-          f"({lp['sensor_type']}"
+          f"({'force' if strut else lp['sensor_type']}"
           f"{', collocated' if lp['collocated'] else ''}), {lp['controller']}"
           + (f", Ts = {lp['sample_time']:g} s, delay {lp['delay_samples']}"
              if lp["sample_time"] else ""))

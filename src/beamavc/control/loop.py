@@ -79,7 +79,9 @@ class FeedbackLoop:
         :class:`~beamavc.transducers.PointMoment`).
     sensor : int or transducer, optional
         Node r of the sensor (1..N), default N (the free end); or a
-        transducer (a patch's charge read as 'velocity' is the current).
+        transducer (a patch's charge read as 'velocity' is the current; an
+        :class:`~beamavc.transducers.ActiveStrut`'s force is read as it is,
+        with its feed-through k_a, whatever ``sensor_type``).
     sensor_type : {'displacement', 'velocity', 'acceleration'}
         Sensor quantity s^k y_r (section 3.1); it selects R(s) of Table 3.
     sample_time : float, optional
@@ -125,7 +127,7 @@ class FeedbackLoop:
 
     def __post_init__(self) -> None:
         from ..model import check_model
-        from ..transducers import MotionSensor, is_transducer
+        from ..transducers import MotionSensor, is_transducer, reads_own_feedthrough
 
         n = check_model("model", self.model).n_nodes
         if not is_transducer(self.actuator):
@@ -144,6 +146,10 @@ class FeedbackLoop:
         st = check_choice("sensor_type", st, QUANTITIES) if isinstance(st, str) else \
             QUANTITIES[quantity_order(st)]
         object.__setattr__(self, "sensor_type", st)
+        own_d = reads_own_feedthrough(self.actuator, sensor)
+        if own_d:
+            st = "displacement"      # a strut's force is read as it is (order 0; D = k_a)
+            object.__setattr__(self, "sensor_type", st)
         if isinstance(sensor, MotionSensor) and sensor.quantity != st:
             raise ValueError(f"sensor {sensor.name!r} measures {sensor.quantity}; the loop "
                              f"reads {st} (quantity = {st!r}), set quantity = "
@@ -156,6 +162,16 @@ class FeedbackLoop:
                              "LTIController or StructurallyStableController, got "
                              f"{type(self.controller).__name__}")
         check_loop_timing(self, " (a computation delay is counted in samples)")
+        if own_d:
+            rates = [x for x in gain_split(self.controller, self.context).signals
+                     if x in ("velocity", "acceleration")]
+            if rates:
+                raise ValueError(f"controller {type(self.controller).__name__} reads the "
+                                 f"{rates[0]} of sensor {sensor.name!r} "
+                                 f"({type(sensor).__name__}): its signal has a feed-through "
+                                 "(D = k_a of a strut, 1/C of a charge-driven patch), so its "
+                                 "rate is not a proper signal; use IntegralForceFeedback (g/s "
+                                 "on the signal)")
 
     # ------------------------------------------------------------ pieces
     @property
@@ -219,6 +235,11 @@ class FeedbackLoop:
         if self.has_transducers and parts.gain_unit == "N s/m":
             P = self.displacement_plant
             parts = parts._replace(gain_unit=f"{P.inputs[0].unit} s/{P.outputs[0].unit}")
+        elif self.has_transducers and parts.signals[0] in ("force", "strain", "charge",
+                                                            "voltage") and parts.fixed is None \
+                and parts.gain_unit == "-" and self.controller.quantity == "force":
+            P = self.displacement_plant          # IFF g/s: (input unit) / (signal unit s)
+            parts = parts._replace(gain_unit=f"{P.inputs[0].unit}/({P.outputs[0].unit} s)")
         return parts
 
     @cached_property
@@ -226,7 +247,9 @@ class FeedbackLoop:
         """Beam from the actuator force [N] to the sensor node's displacement (modal form)."""
         P = plant(self.model, self.actuator, self.sensor, "displacement",
                   n_modes=self.n_modes, level=True)
-        if np.any(P.D):
+        from ..transducers import reads_own_feedthrough
+
+        if np.any(P.D) and not reads_own_feedthrough(self.actuator, self.sensor):
             raise ValueError(f"sensor {self.sensor.name!r} reads the voltage of actuator "
                              f"{self.actuator.name!r} directly (axial coupling of one-face "
                              "patches on a common span); a feedback loop cannot use it: use "

@@ -18,6 +18,7 @@ from . import _rows as R
 from .kinds import (
     QUANTITIES,
     Accelerometer,
+    ActiveStrut,
     Channel,
     DisplacementSensor,
     MotionSensor,
@@ -29,7 +30,8 @@ from .kinds import (
 )
 from .laminate import check_patches, patch_pieces
 
-__all__ = ["Instrumentation", "has_transducers", "instrument", "is_transducer", "resolve"]
+__all__ = ["Instrumentation", "has_transducers", "instrument", "is_transducer",
+           "reads_own_feedthrough", "resolve"]
 
 # ------------------------------------------------------------------ instrument
 @dataclass(frozen=True, eq=False)
@@ -44,14 +46,16 @@ class Instrumentation:
     base : model
         The bare structure.
     stiffness_matrix, mass_matrix : scipy.sparse matrix (CSR, read-only)
-        K and M with the patches' stiffness and mass, the accelerometers' mass
-        and the electrical stiffness of open-circuited patches [SI].
+        K and M with the patches' stiffness and mass, the accelerometers' mass,
+        the electrical stiffness of open-circuited patches and the stiffness
+        k_a b b^T of active struts [SI].
     input_matrix : ndarray, shape (n_dof, m)
         B: load per unit input.
     output_matrix : ndarray, shape (p, n_dof)
         S: output per unit displacement-level state.
     feedthrough : ndarray, shape (p, m)
-        D: direct electrical (axial-strain) coupling from patch voltages.
+        D: direct electrical (axial-strain) coupling from patch voltages; the
+        stiffness k_a of an active strut read by its own force sensor [N/m].
     orders : tuple of int
         Time derivative of each output (0 displacement-like, 1 rate, 2 acceleration).
     inputs, outputs : tuple of Channel
@@ -72,7 +76,8 @@ class Instrumentation:
     structural_change: bool = False
     factor: np.ndarray | None = field(default=None, repr=False, kw_only=True)
     flexibility: object = field(default=None, repr=False, kw_only=True)
-    electrical: bool = field(default=False, kw_only=True)
+    electrical: bool = field(default=False, kw_only=True)   # open patches or struts: K
+                                                             # beyond the FE structure's
 
     def __post_init__(self) -> None:
         import scipy.sparse as sp
@@ -191,7 +196,7 @@ def _at_position(t, model):
     """A point transducer placed at a node, re-placed at that node's position [m]."""
     from dataclasses import replace
 
-    if getattr(t, "node", None) is None:
+    if getattr(t, "node", None) is None or isinstance(t, ActiveStrut):
         return t
     return replace(t, position=R.node_position(model, t.node), node=None)
 
@@ -232,7 +237,8 @@ def instrument(model, actuators=(), sensors=(), *, quantity: str | None = None,
         Time derivative for sensors without their own quantity (strain,
         charge, voltage: 'velocity' reads strain rate, charge rate = current);
         sensors with their own quantity must agree with it. Default
-        'displacement'.
+        'displacement'. An :class:`ActiveStrut` is always read as its force
+        (order 0: its rate s k_a would make the plant improper).
     bonded : sequence of PiezoPatch
         Patches on the structure that are neither actuator nor sensor
         (short-circuited; they add stiffness and mass).
@@ -244,12 +250,12 @@ def instrument(model, actuators=(), sensors=(), *, quantity: str | None = None,
     acts, sens, extra = _as_tuple(actuators), _as_tuple(sensors), _as_tuple(bonded)
     for a in acts:
         if not getattr(a, "is_actuator", False):
-            raise ValueError(f"actuator must be a PointForce, PointMoment or PiezoPatch, got "
-                             f"{type(a).__name__}")
+            raise ValueError(f"actuator must be a PointForce, PointMoment, PiezoPatch or "
+                             f"ActiveStrut, got {type(a).__name__}")
     for s in sens:
         if not getattr(s, "is_sensor", False):
             raise ValueError(f"sensor must be a DisplacementSensor, VelocitySensor, "
-                             f"Accelerometer, StrainSensor or PiezoPatch, got "
+                             f"Accelerometer, StrainSensor, PiezoPatch or ActiveStrut, got "
                              f"{type(s).__name__}")
     for x in extra:
         if not isinstance(x, PiezoPatch):
@@ -258,6 +264,9 @@ def instrument(model, actuators=(), sensors=(), *, quantity: str | None = None,
         check_choice("quantity", quantity, QUANTITIES))
     orders = []
     for s in sens:
+        if isinstance(s, ActiveStrut):
+            orders.append(0)       # the force itself: its rate is improper (D = k_a)
+            continue
         own = getattr(s, "ORDER", None) if isinstance(s, MotionSensor) else None
         if own is not None and k_req is not None and own != k_req:
             raise ValueError(f"sensor {s.name!r} measures {QUANTITIES[own]}, it cannot be read "
@@ -287,9 +296,22 @@ def instrument(model, actuators=(), sensors=(), *, quantity: str | None = None,
         if pos is not None and pos > L * (1 + 1e-12):
             raise ValueError(f"position of {t.name!r} must be <= the beam length L = {L:g} m, "
                              f"got {pos:g}")
-        node = getattr(t, "node", None)
-        if node is not None and node > model.n_nodes:
-            raise ValueError(f"node of {t.name!r} must be in 1..{model.n_nodes}, got {node}")
+        for attr in ("node", "node2"):
+            node = getattr(t, attr, None)
+            if node is not None and node > model.n_nodes:
+                raise ValueError(f"{attr} of {t.name!r} must be in 1..{model.n_nodes}, got "
+                                 f"{node}")
+    # every distinct strut (equal struts are one: actuator and sensor = collocated), with
+    # the positions [m] of its ends on the bare model (they stay put if the mesh is refined)
+    struts: list[ActiveStrut] = []
+    for t in acts + sens:
+        if isinstance(t, ActiveStrut) and not any(t == u for u in struts):
+            struts.append(t)
+    acts, sens = (tuple(next(u for u in struts if u == t) if isinstance(t, ActiveStrut)
+                        else t for t in g) for g in (acts, sens))
+    strut_ends = [(R.node_position(model, t.node),
+                   None if t.node2 is None else R.node_position(model, t.node2))
+                  for t in struts]
     fe = R.is_fe(model)
     ends = [x for p in patches_t for x in (p.start, p.end)]
     if fe and any(R.node_index(model, x) is None for x in ends):
@@ -339,14 +361,29 @@ def instrument(model, actuators=(), sensors=(), *, quantity: str | None = None,
     G = np.column_stack([R.patch_load(model, beam, pieces, p) for p in patches_t]) \
         if patches_t else np.zeros((model.n_dof, 0))
     Cel = R.capacitance_matrix(beam, pieces, patches_t)
+    # open electrodes: patches read by their voltage, and charge-driven patches (q = Q)
+    charged = np.array([any(a is p for a in acts) and p.drive == "charge" for p in patches_t],
+                       dtype=bool)
     is_open = np.array([any(s is p for s in sens) and p.output == "voltage"
-                        for p in patches_t], dtype=bool)
+                        for p in patches_t], dtype=bool) | charged
     for i, p in enumerate(patches_t):
-        if is_open[i] and any(a is p for a in acts):
+        driven = any(a is p for a in acts)
+        if is_open[i] and driven and not charged[i]:
             raise ValueError(f"sensor {p.name!r} is read in open circuit (output 'voltage') "
-                             "but is also driven as an actuator; use output 'charge'")
+                             "but is also driven by a voltage; use output 'charge' (or "
+                             "drive 'charge': charge drive, voltage sensing)")
+        if charged[i] and any(t is p for t in sens) and p.output == "charge":
+            raise ValueError(f"sensor {p.name!r} is charge-driven: its charge is its input; "
+                             "read it by its voltage (output 'voltage')")
     o = np.flatnonzero(is_open)
     d = np.flatnonzero(~is_open)
+    qd = np.flatnonzero(charged)                 # charge inputs, among the open patches
+    # active struts: K + k_a b b^T (b the row of the strut's elongation)
+    strut_rows = [R.strut_row(model, x1, x2) for x1, x2 in strut_ends]
+    if struts:
+        Ua = np.column_stack([np.sqrt(t.stiffness) * b for t, b in zip(struts, strut_rows)])
+        K = K + sp.csr_matrix(Ua @ Ua.T)
+        changed = True
     # exact statics of the equipped cantilever: K = G^T G and K^-1 without factoring K
     if structure_model:
         factor, flex = np.asarray(model.curvature_matrix), model.flexibility
@@ -362,6 +399,9 @@ def instrument(model, actuators=(), sensors=(), *, quantity: str | None = None,
 
         def flex(load, c=c):
             return R.lumped_flexibility(c, load)
+    if struts:
+        factor = np.vstack([factor, Ua.T])
+        flex = _woodbury(flex, Ua)
     if o.size:
         Coo_inv = np.linalg.inv(Cel[np.ix_(o, o)])
         U = G[:, o] @ np.linalg.cholesky(Coo_inv)           # electrical stiffness U U^T
@@ -369,17 +409,22 @@ def instrument(model, actuators=(), sensors=(), *, quantity: str | None = None,
         changed = True
         factor = np.vstack([factor, U.T])
         flex = _woodbury(flex, U)
-        # V_o = Vu @ u + Vd @ V_d
+        # q_o = G_o^T u + C_oo V_o + C_od V_d = Q_o (0 unless charge-driven):
+        # V_o = Vu @ u + Vd @ V_d + Vq @ Q
         Vu = -Coo_inv @ G[:, o].T
         Vd = -Coo_inv @ Cel[np.ix_(o, d)]
+        Vq = Coo_inv[:, [int(np.flatnonzero(o == k)[0]) for k in qd]]
     else:
         Vu = np.zeros((0, model.n_dof))
         Vd = np.zeros((0, d.size))
-    # every patch voltage in terms of (u, V_d): V = Pu u + Pd V_d
+        Vq = np.zeros((0, 0))
+    # every patch voltage in terms of (u, V_d, Q): V = Pu u + Pd V_d + Pq Q
     Pu = np.zeros((len(patches_t), model.n_dof))
     Pd = np.zeros((len(patches_t), d.size))
+    Pq = np.zeros((len(patches_t), qd.size))
     Pu[o] = Vu
     Pd[o] = Vd
+    Pq[o] = Vq
     Pd[d, np.arange(d.size)] = 1.0
     # load of the driven patches, open patches condensed: (G_d + G_o Vd) V_d
     Gd_eff = G[:, d] + G[:, o] @ Vd
@@ -387,12 +432,21 @@ def instrument(model, actuators=(), sensors=(), *, quantity: str | None = None,
     m = len(acts)
     B = np.zeros((model.n_dof, m))
     act_patch_col = {}
+    Wq = np.zeros((qd.size, m))             # Q = Wq w (the charge inputs)
     for j, a in enumerate(acts):
-        if isinstance(a, PiezoPatch):
+        if isinstance(a, PiezoPatch) and charged[next(i for i, p in enumerate(patches_t)
+                                                      if p is a)]:
+            i = next(i for i, p in enumerate(patches_t) if p is a)
+            c = int(np.flatnonzero(qd == i)[0])
+            B[:, j] = G @ Pq[:, c]              # the load G V of the charge's voltages
+            Wq[c, j] = 1.0
+        elif isinstance(a, PiezoPatch):
             i = next(i for i, p in enumerate(patches_t) if p is a)
             col = int(np.flatnonzero(d == i)[0])
             B[:, j] = Gd_eff[:, col]
             act_patch_col[j] = col
+        elif isinstance(a, ActiveStrut):
+            B[:, j] = a.stiffness * a.input_gain * strut_rows[struts.index(a)]
         else:
             B[:, j] = R.point_row(model, a, 1 if isinstance(a, PointMoment) else 0)
     # map of input j -> driven-voltage column (for feed-through)
@@ -409,18 +463,22 @@ def instrument(model, actuators=(), sensors=(), *, quantity: str | None = None,
             if is_open[ip]:
                 r = int(np.flatnonzero(o == ip)[0])
                 S[i] = Vu[r]
-                D[i] = Vd[r] @ Wd
+                D[i] = Vd[r] @ Wd + Vq[r] @ Wq
             else:
                 # q = G^T u + C V, all patch voltages V = Pu u + Pd V_d, minus own C V (bridge)
                 row_c = Cel[ip].copy()
                 row_c[ip] = 0.0 if any(a is s for a in acts) else row_c[ip]
                 S[i] = G[:, ip] + row_c @ Pu
-                D[i] = (row_c @ Pd) @ Wd
+                D[i] = (row_c @ Pd) @ Wd + (row_c @ Pq) @ Wq
                 # a short-circuited sensor has V = 0: its own capacitance term is moot
+        elif isinstance(s, ActiveStrut):
+            # F = k_a (delta - b^T u): the force of the strut (its own free elongation only)
+            S[i] = -s.stiffness * strut_rows[struts.index(s)]
+            D[i] = [s.stiffness * a.input_gain if a is s else 0.0 for a in acts]
         elif isinstance(s, StrainSensor):
             S[i], eps_axial = R.strain_rows(model, beam, pieces, patches_t, s)
             # axial strain: sum_p N_p V_p / EA at x
-            D[i] = (eps_axial @ Pd) @ Wd
+            D[i] = (eps_axial @ Pd) @ Wd + (eps_axial @ Pq) @ Wq
             S[i] += eps_axial @ Pu
         else:
             S[i] = R.point_row(model, s, 0)
@@ -428,13 +486,14 @@ def instrument(model, actuators=(), sensors=(), *, quantity: str | None = None,
     outputs = tuple(s.output_channel(k) for s, k in zip(sens, orders))
     return Instrumentation(model, K, M, B, S, D, tuple(orders), inputs, outputs,
                            acts, sens, changed, factor=factor, flexibility=flex,
-                           electrical=bool(o.size))
+                           electrical=bool(o.size) or bool(struts))
 
 
 
 
 # ------------------------------------------------------------------ consumers
-_TRANSDUCER_TYPES = (PointForce, PointMoment, MotionSensor, StrainSensor, PiezoPatch)
+_TRANSDUCER_TYPES = (PointForce, PointMoment, MotionSensor, StrainSensor, PiezoPatch,
+                     ActiveStrut)
 
 
 def is_transducer(obj) -> bool:
@@ -445,6 +504,20 @@ def is_transducer(obj) -> bool:
 def has_transducers(*groups) -> bool:
     """True when any of ``groups`` (a transducer, node or sequence of them) holds a transducer."""
     return any(is_transducer(x) for g in groups for x in _as_tuple(g))
+
+
+def reads_own_feedthrough(actuator, sensor) -> bool:
+    """True for an integral-force-feedback pair: the sensor reads a force-type signal with
+    a feed-through from its own input, at order 0 only.
+
+    An :class:`ActiveStrut` read by its force sensor (D = k_a), and a charge-driven
+    :class:`PiezoPatch` read by its own voltage (D = 1/C). A loop reads such a sensor as
+    it is (its rate is not proper).
+    """
+    if isinstance(sensor, ActiveStrut):
+        return True
+    return (isinstance(sensor, PiezoPatch) and sensor.drive == "charge"
+            and sensor.output == "voltage" and sensor == actuator)
 
 
 _NODE_SENSORS = {0: DisplacementSensor, 1: VelocitySensor, 2: Accelerometer}
