@@ -7,7 +7,7 @@ from collections.abc import Mapping
 
 import numpy as np
 
-__all__ = ["evaluate_point", "run_chunk"]
+__all__ = ["clear_caches", "evaluate_point", "run_chunk", "run_stability_chunk"]
 
 _MODEL_CACHE: dict = {}
 _MODEL_KEYS = ("beam.", "model.", "damping.")
@@ -98,32 +98,63 @@ def evaluate_point(spec: dict, overrides: Mapping) -> dict:
 def run_chunk(spec: dict, points: list) -> list[dict]:
     """Evaluate a chunk of ``(index, overrides)``; errors become the row's status.
 
-    Stability studies are evaluated in batches: the points of the chunk that
-    share everything but the controller gain share one loop, and their
-    closed-loop eigenvalues come from one stacked ``numpy.linalg.eigvals``
-    (see :func:`_stability_batch`); the rows are those of
-    :func:`evaluate_point` (to rounding).
+    Stability studies are evaluated in batches (:func:`run_stability_chunk`):
+    the points of the chunk that share everything but the controller gain
+    share one validation, one model and one loop, and the closed-loop
+    eigenvalues of every batch of the same state dimension come from one
+    stacked ``numpy.linalg.eigvals``; the rows are those of
+    :func:`evaluate_point` (to rounding: 1e-9 relative, see the tests).
+    Safe to call from several threads at once (the thread executor).
     """
-    import warnings
-
-    if spec["study"] == "stability" and len(points) > 1:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            return _run_stability_chunk(spec, points)
+    if spec["study"] == "stability" and points:
+        return run_stability_chunk(spec, points)
     rows = []
-    for index, overrides in points:
-        row = {"point": index, **overrides}
-        try:
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore")
+    with _QUIET:
+        for index, overrides in points:
+            row = {"point": index, **overrides}
+            try:
                 row.update(evaluate_point(spec, overrides))
-            row["status"] = "ok"
-        except (ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
-            row["status"] = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-        rows.append(row)
+                row["status"] = "ok"
+            except (ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
+                _error_row(row, exc)
+            rows.append(row)
     return rows
 
 
+class _Quiet:
+    """``warnings.catch_warnings`` + ``simplefilter('ignore')`` under one lock.
+
+    The warnings filters are process-global: two threads entering
+    ``catch_warnings`` at once can leave the wrong filters behind. The
+    Python-level part of a chunk runs under this lock (it holds the GIL
+    anyway); the numerical part (LAPACK, numpy loops: the GIL released)
+    runs outside it, in parallel.
+    """
+
+    def __init__(self):
+        import threading
+
+        self.lock = threading.RLock()
+
+    def __enter__(self):
+        import warnings
+
+        self.lock.acquire()
+        self.cm = warnings.catch_warnings()
+        self.cm.__enter__()
+        warnings.simplefilter("ignore")
+        return self
+
+    def __exit__(self, *exc):
+        try:
+            self.cm.__exit__(*exc)
+        finally:
+            self.lock.release()
+        return False
+
+
+_QUIET = _Quiet()
+_GAIN = "controller.gain"
 
 
 def _error_row(row: dict, exc: BaseException) -> dict:
@@ -131,79 +162,182 @@ def _error_row(row: dict, exc: BaseException) -> dict:
     return row
 
 
-def _run_stability_chunk(spec: dict, points: list) -> list[dict]:
-    """The stability rows of a chunk, batched per loop (see :func:`run_chunk`)."""
+def _batch_key(overrides: Mapping):
+    """Overrides with the gain's value blanked: points with equal keys share a loop."""
+    key = tuple(k if k == _GAIN else (k, v) for k, v in overrides.items())
+    try:
+        hash(key)
+    except TypeError:            # lists (tables of a [[transducer]] etc.): by repr
+        key = tuple(k if k == _GAIN else (k, repr(v)) for k, v in overrides.items())
+    return key
+
+
+class _Group:
+    """Points of a chunk that differ only in the controller gain (one loop)."""
+
+    __slots__ = ("overrides", "positions", "gains", "error", "loop", "A", "poles", "out")
+
+    def __init__(self, overrides):
+        self.overrides = overrides
+        self.positions, self.gains = [], []
+        self.error = self.loop = self.A = self.poles = self.out = None
+
+
+def _prepare_group(spec: dict, grp: _Group, checked: dict) -> None:
+    """Validate the group's shared values once; its model and loop (cached).
+
+    ``check_consistency`` does not read the value of ``controller.gain``
+    (a test holds this), so the verdict of one point is that of the group;
+    the gains are validated one by one (by value, cached). The checks run in
+    the order of :func:`evaluate_point`, so a point's status is the same.
+    """
     from ...study import KEYS, check_consistency, check_value, value_of
 
-    rows: dict = {}
+    values = dict(spec["base"])
+    before, after = None, None             # first error of an override before/after the gain
+    seen_gain = False
+    for path, v in grp.overrides.items():
+        if path == _GAIN:
+            seen_gain = True
+            continue
+        ck = (path, repr(v))
+        res = checked.get(ck)
+        if res is None:
+            try:
+                res = (True, check_value(KEYS[path], v))
+            except ValueError as exc:
+                res = (False, exc)
+            checked[ck] = res
+        if res[0]:
+            values[path] = res[1]
+        elif seen_gain:
+            after = after or res[1]
+        else:
+            before = before or res[1]
+    grp.error = (before, after, None)
+    if before is not None or after is not None:
+        return
+    gain_key = KEYS[_GAIN]
+    gains = []
+    for raw in grp.gains:                   # raw override values, None: the base value
+        if raw is None:
+            gains.append(None)
+            continue
+        ck = (_GAIN, repr(raw))
+        res = checked.get(ck)
+        if res is None:
+            try:
+                res = (True, check_value(gain_key, raw))
+            except ValueError as exc:
+                res = (False, exc)
+            checked[ck] = res
+        gains.append(res[1])                # the checked value or its error
+    grp.gains = gains
+    ok = [x for x in gains if not isinstance(x, BaseException)]
+    if not ok:
+        return                              # every point has a bad gain: its own error
+    try:
+        if ok[0] is not None:
+            values[_GAIN] = ok[0]
+        check_consistency(values)
+        model = _model(spec, values)
+
+        def g(path):
+            return value_of(values, path)
+
+        common = (g("loop.actuator"), g("loop.sensor"), g("loop.quantity"),
+                  g("sampling.sample_time"), g("sampling.delay_samples"))
+        base_gain = g(_GAIN)
+        grp.gains = [base_gain if x is None else x for x in gains]
+        grp.loop = _loop(model, g("controller.kp"), common)
+    except (ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
+        grp.error = (None, None, exc)       # after the gains' own errors (evaluate_point)
+        grp.loop = None
+        return
+    good = np.array([x for x in grp.gains if not isinstance(x, BaseException)], float)
+    try:
+        grp.A = _stacked_state_matrices(grp.loop, good)
+    except (ValueError, ArithmeticError, np.linalg.LinAlgError):
+        grp.A = None
+
+
+def run_stability_chunk(spec: dict, points: list) -> list[dict]:
+    """The stability rows of a chunk, batched per loop (see :func:`run_chunk`)."""
     groups: dict = {}
-    checked: dict = {}                   # grid values repeat: validate each once
-    for index, overrides in points:
+    for pos, (_, overrides) in enumerate(points):
+        key = _batch_key(overrides)
+        grp = groups.get(key)
+        if grp is None:
+            grp = groups[key] = _Group(overrides)
+        grp.positions.append(pos)
+        grp.gains.append(overrides.get(_GAIN))
+    checked: dict = {}                       # grid values repeat: validate each once
+    with _QUIET:
+        for grp in groups.values():
+            _prepare_group(spec, grp, checked)
+    # numerical part, outside the lock: stacked eigenvalues per state dimension, the
+    # vectorised pole-to-mode matching (LAPACK and large numpy loops release the GIL)
+    by_size: dict = {}
+    for grp in groups.values():
+        if grp.A is not None:
+            by_size.setdefault(grp.A.shape[1:], []).append(grp)
+    with np.errstate(all="ignore"):
+        for same in by_size.values():
+            try:
+                lam = np.linalg.eigvals(np.concatenate([grp.A for grp in same]))
+            except np.linalg.LinAlgError:
+                continue
+            i0 = 0
+            for grp in same:
+                grp.poles = lam[i0:i0 + grp.A.shape[0]]
+                i0 += grp.A.shape[0]
+        for grp in groups.values():
+            if grp.poles is not None:
+                try:
+                    grp.out = _stability_columns(grp.loop, grp.poles)
+                except (ValueError, ArithmeticError, np.linalg.LinAlgError):
+                    grp.out = None
+    rows: list = [None] * len(points)
+    with _QUIET:
+        for grp in groups.values():
+            _group_rows(grp, points, rows)
+    return rows
+
+
+_OUTPUTS = ("stable", "growth_rate", "min_damping", "f1_closed_hz", "zeta1_closed")
+
+
+def _group_rows(grp: _Group, points: list, rows: list) -> None:
+    before, after, late = grp.error
+    out = grp.out
+    k = 0                                     # position among the group's good gains
+    for pos, gain in zip(grp.positions, grp.gains):
+        index, overrides = points[pos]
         row = {"point": index, **overrides}
-        rows[index] = row
+        rows[pos] = row
+        if before is not None:
+            _error_row(row, before)
+            continue
+        if isinstance(gain, BaseException):
+            _error_row(row, gain)
+            continue
+        if after is not None:
+            _error_row(row, after)
+            continue
+        if late is not None:                  # consistency, model or loop
+            _error_row(row, late)
+            continue
+        res = None
+        if out is not None and out[0][k]:
+            res = {name: col[k] for name, col in zip(_OUTPUTS, out[1:])}
+        k += 1
         try:
-            values = dict(spec["base"])
-            for path, v in overrides.items():
-                ck = (path, repr(v))
-                if ck not in checked:
-                    checked[ck] = check_value(KEYS[path], v)
-                values[path] = checked[ck]
-            check_consistency(values)
-            model = _model(spec, values)
-
-            def g(path, values=values):
-                return value_of(values, path)
-
-            common = (g("loop.actuator"), g("loop.sensor"), g("loop.quantity"),
-                      g("sampling.sample_time"), g("sampling.delay_samples"))
-            kp = g("controller.kp")
-            key = (id(model), kp, common)
-            groups.setdefault(key, (model, kp, common, []))[3].append(
-                (index, float(g("controller.gain"))))
+            if res is None:                   # the per-point path
+                res = _stability_outputs(grp.loop.with_gain(gain).analysis())
+            row.update(res)
+            row["status"] = "ok"
         except (ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
             _error_row(row, exc)
-    batches = []
-    for model, kp, common, items in groups.values():
-        loop = _loop(model, kp, common)
-        gains = np.array([gain for _, gain in items])
-        try:
-            A = _stacked_state_matrices(loop.kernel, gains)
-        except (ValueError, ArithmeticError, np.linalg.LinAlgError):
-            A = None
-        batches.append((loop, items, gains, A))
-    # one stacked eigenvalue call for every batch of the same state dimension
-    by_size: dict = {}
-    for b in batches:
-        if b[3] is not None:
-            by_size.setdefault(b[3].shape[1], []).append(b)
-    poles_of: dict = {}
-    for group in by_size.values():
-        try:
-            lam = np.linalg.eigvals(np.concatenate([b[3] for b in group]))
-        except np.linalg.LinAlgError:
-            continue
-        i0 = 0
-        for b in group:
-            poles_of[id(b)] = lam[i0:i0 + b[2].size]
-            i0 += b[2].size
-    for b in batches:
-        loop, items, gains, _ = b
-        try:
-            out = _stability_batch(loop, gains, poles_of[id(b)]) if id(b) in poles_of \
-                else [None] * len(items)
-        except (ValueError, ArithmeticError, np.linalg.LinAlgError):
-            out = [None] * len(items)
-        for (index, gain), res in zip(items, out):
-            row = rows[index]
-            try:
-                if res is None:                      # the per-point path
-                    a = loop.with_gain(gain).analysis()
-                    res = _stability_outputs(a)
-                row.update(res)
-                row["status"] = "ok"
-            except (ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
-                _error_row(row, exc)
-    return [rows[index] for index, _ in points]
 
 
 def _stability_outputs(a) -> dict:
@@ -213,13 +347,20 @@ def _stability_outputs(a) -> dict:
             "f1_closed_hz": float(first.closed_hz), "zeta1_closed": float(first.closed_damping)}
 
 
-def _stacked_state_matrices(K, gains: np.ndarray) -> np.ndarray:
-    """A_cl(g) for every gain, (G, n, n): affine in g when it is (checked), else one by one.
+_AFFINE_CACHE: dict = {}
 
-    The affinity test uses fixed probe gains, never the batch's own: a point's
+
+def _affine_part(loop):
+    """(A0, dA) with A_cl(g) = A0 + g dA, or None when A_cl is not affine in g (cached).
+
+    The affinity test uses fixed probe gains, never a batch's own: a point's
     matrix (and so its row) does not depend on which other points share its
     batch, so a resumed sweep writes exactly the rows of an uninterrupted one.
     """
+    K = loop.kernel
+    hit = _AFFINE_CACHE.get(id(K))
+    if hit is not None and hit[0] is K:
+        return hit[1]
     A0, A1 = K.state_matrix(0.0), K.state_matrix(1.0)
     dA = A1 - A0
     affine = True
@@ -228,53 +369,87 @@ def _stacked_state_matrices(K, gains: np.ndarray) -> np.ndarray:
         scale = max(float(np.max(np.abs(Ap))), 1e-300)
         affine = affine and np.max(np.abs(A0 + probe * dA - Ap)) <= 64 * np.finfo(float).eps \
             * scale
-    if affine:
+    part = (A0, dA) if affine else None
+    if len(_AFFINE_CACHE) > 512:
+        _AFFINE_CACHE.clear()
+    _AFFINE_CACHE[id(K)] = (K, part)
+    return part
+
+
+def _stacked_state_matrices(loop, gains: np.ndarray) -> np.ndarray:
+    """A_cl(g) for every gain, (G, n, n): affine in g when it is (checked), else one by one."""
+    part = _affine_part(loop)
+    if part is not None:
+        A0, dA = part
         return A0[None] + gains[:, None, None] * dA[None]
-    return np.stack([K.state_matrix(float(g)) for g in gains])
+    return np.stack([loop.kernel.state_matrix(float(g)) for g in gains])
 
 
-def _stability_batch(loop, gains: np.ndarray, poles: np.ndarray | None = None) -> list:
-    """Stability outputs at many gains of one loop; None where the per-point path is needed.
+_MODE_CACHE: dict = {}
+
+
+def _open_loop_poles(loop):
+    """(omega [rad/s], open-loop s poles, their z = exp(s Ts) folded to Im >= 0) (cached)."""
+    P = loop.displacement_plant
+    hit = _MODE_CACHE.get(id(loop))
+    if hit is not None and hit[0] is loop:
+        return hit[1]
+    w = np.asarray(P.modes.omega)
+    z = np.asarray(P.damping_ratios)
+    ol = -z * w + 1j * w * np.sqrt(np.maximum(1 - z ** 2, 0)) + 0j
+    ol = np.where(z >= 1, -z * w + w * np.sqrt(np.maximum(z ** 2 - 1, 0)), ol)
+    zo = None
+    if loop.sample_time is not None:
+        zo = np.exp(ol * loop.sample_time)
+        zo = zo.real + 1j * np.abs(zo.imag)
+    if len(_MODE_CACHE) > 512:
+        _MODE_CACHE.clear()
+    _MODE_CACHE[id(loop)] = (loop, (ol, zo))
+    return ol, zo
+
+
+def _stability_columns(loop, poles: np.ndarray) -> tuple:
+    """Stability outputs of many closed-loop pole sets of one loop, as columns.
+
+    ``poles`` (G, n): the eigenvalues at G gains. Returns ``(valid, stable,
+    growth_rate, min_damping, f1_closed_hz, zeta1_closed)``, lists of length G;
+    ``valid[i]`` False where the per-point path is needed.
 
     Same definitions as :func:`beamavc.control.loop.analyse_poles` (growth rate,
     stability with the loop margin, closed-loop poles matched to the modes on
     distance): the matching is vectorised as each mode's nearest candidate, which
     *is* the optimal assignment whenever those nearest candidates are distinct
     (every row at its minimum); points where they are not go back to
-    :meth:`FeedbackLoop.analysis` (``None``).
+    :meth:`FeedbackLoop.analysis`.
     """
     from ... import stability
 
-    if poles is None:
-        poles = np.linalg.eigvals(_stacked_state_matrices(loop.kernel, gains))   # (G, n)
     Ts = loop.sample_time
-    P = loop.displacement_plant
-    w = np.asarray(P.modes.omega)
-    z = np.asarray(P.damping_ratios)
-    ol = -z * w + 1j * w * np.sqrt(np.maximum(1 - z ** 2, 0)) + 0j
-    ol = np.where(z >= 1, -z * w + w * np.sqrt(np.maximum(z ** 2 - 1, 0)), ol)
-    s = stability.z_to_s(poles, Ts) if Ts is not None else poles.astype(complex)
-    upper = s.imag >= -1e-12 * np.abs(s)
+    ol, zo = _open_loop_poles(loop)
     if Ts is not None:
         zc = poles.astype(complex)
+        s = stability.z_to_s(zc, Ts)
         zc = zc.real + 1j * np.abs(zc.imag)
-        zo = np.exp(ol * Ts)
-        zo = zo.real + 1j * np.abs(zo.imag)
         cost = np.abs(zo[None, :, None] - zc[:, None, :])             # (G, m, n)
-        rho = np.max(np.abs(poles), axis=1)
+        mag = np.abs(poles)
+        rho = np.max(mag, axis=1)
         with np.errstate(divide="ignore"):
             growth = np.where(rho > 0, np.log(rho) / Ts, -np.inf)
-        stable = np.all(np.abs(poles) < 1.0 - stability.LOOP_MARGIN, axis=1)
+        stable = np.all(mag < 1.0 - stability.LOOP_MARGIN, axis=1)
     else:
+        s = poles.astype(complex)
         cost = np.abs(ol[None, :, None] - s[:, None, :]) \
             / np.maximum(np.abs(ol), 1e-300)[None, :, None]
         growth = np.max(poles.real, axis=1)
         stable = np.all(poles.real < -stability.LOOP_MARGIN * np.abs(poles), axis=1)
+    upper = s.imag >= -1e-12 * np.abs(s)
     cost = np.where(upper[:, None, :], cost, np.inf)
     j = np.argmin(cost, axis=2)                                        # (G, m)
-    js = np.sort(j, axis=1)
-    unique = np.all(js[:, 1:] != js[:, :-1], axis=1) if j.shape[1] > 1 else \
-        np.ones(j.shape[0], bool)
+    if j.shape[1] > 1:
+        js = np.sort(j, axis=1)
+        unique = np.all(js[:, 1:] != js[:, :-1], axis=1)
+    else:
+        unique = np.ones(j.shape[0], bool)
     valid = unique & np.all(np.isfinite(np.take_along_axis(cost, j[:, :, None], 2)[..., 0]),
                             axis=1)
     lam = np.take_along_axis(s, j, axis=1)                             # (G, m)
@@ -290,13 +465,12 @@ def _stability_batch(loop, gains: np.ndarray, poles: np.ndarray | None = None) -
     with np.errstate(invalid="ignore", divide="ignore"):
         damp = np.where(np.isinf(lam.real), 1.0,
                         np.where(mag > 0, -lam.real / np.where(mag > 0, mag, 1.0), 0.0))
-    hz = mag / (2 * np.pi)
-    out = []
-    for i in range(gains.size):
-        if not valid[i]:
-            out.append(None)
-            continue
-        out.append({"stable": bool(stable[i]), "growth_rate": float(growth[i]),
-                    "min_damping": float(np.min(damp[i])), "f1_closed_hz": float(hz[i, 0]),
-                    "zeta1_closed": float(damp[i, 0])})
-    return out
+    return (valid.tolist(), stable.tolist(), growth.tolist(), np.min(damp, axis=1).tolist(),
+            (mag[:, 0] / (2 * np.pi)).tolist(), damp[:, 0].tolist())
+
+
+def clear_caches() -> None:
+    """Forget this process's cached models, loops and their derived data (benchmarks
+    time cold runs; a sweep needs no call to this)."""
+    for cache in (_MODEL_CACHE, _LOOP_CACHE, _AFFINE_CACHE, _MODE_CACHE):
+        cache.clear()

@@ -43,7 +43,10 @@ class SweepResult:
     elapsed : float
         Wall time of this run [s].
     workers : int
-        Worker processes used (0 = serially in this process).
+        Workers used: processes, threads or Dask workers (0 = serially in this
+        process).
+    executor : str
+        How the points ran: 'serial', 'processes', 'threads' or 'dask'.
     """
 
     sweep: Sweep
@@ -51,6 +54,7 @@ class SweepResult:
     computed: int
     elapsed: float
     workers: int
+    executor: str = "processes"
 
     @property
     def points_per_second(self) -> float:
@@ -93,6 +97,30 @@ def _batch_key(point) -> tuple:
     index, overrides = point
     return (tuple(sorted((k, repr(v)) for k, v in overrides.items()
                          if k != "controller.gain")), index)
+
+
+def batch_order(sweep: Sweep, pending: list[int]) -> list[tuple[int, dict]]:
+    """The points ``pending``, those that differ only in the controller gain next to each
+    other (a chunk then holds whole batches of one loop; rows are sorted at the end).
+
+    A grid axis ``controller.gain`` (not drawn at random) is ordered arithmetically:
+    by the point number with the gain's digit removed, then by the gain; otherwise
+    by the overrides' values.
+    """
+    gain = "controller.gain"
+    paths = [p for p, _ in sweep.grid]
+    if gain not in paths or gain in (p for p, _ in sweep.random) or not pending:
+        return sorted(sweep.points(pending), key=_batch_key)
+    k = paths.index(gain)
+    idx = np.asarray(pending, dtype=np.int64)
+    digits, _ = sweep.grid_digits(idx)
+    stride = math.prod(len(v) for _, v in sweep.grid[k + 1:]) * sweep.samples
+    order = np.lexsort((digits[k], idx - digits[k] * stride))
+    return sweep.points(idx[order].tolist())
+
+
+#: executors of :func:`run_sweep`
+EXECUTORS = ("auto", "processes", "threads")
 
 
 def _chunks(points: list, size: int) -> list[list]:
@@ -163,7 +191,8 @@ class worker_env:
 
 def run_sweep(sweep: Sweep, output: str | os.PathLike | None = None, workers: int | None = None,
               scheduler=None, chunk_size: int | None = None, restart: bool = False,
-              progress: Callable[[int, int, float], None] | None = None) -> SweepResult:
+              progress: Callable[[int, int, float], None] | None = None,
+              executor: str = "auto") -> SweepResult:
     """Evaluate every point of ``sweep``, in parallel, appending rows to ``output``.
 
     Parameters
@@ -174,17 +203,25 @@ def run_sweep(sweep: Sweep, output: str | os.PathLike | None = None, workers: in
         finished). If it exists and holds this sweep, finished points are
         skipped (resume); ``restart=True`` starts it over.
     workers : int, optional
-        Local worker processes (default: every core). Workers are fresh
-        interpreters with one BLAS thread each (a multi-threaded BLAS on these
-        small matrices can be 25x slower on a busy machine); 0 runs the points
-        serially in this process instead.
+        Local workers (default: every core); 0 runs the points serially in this
+        process instead. See ``executor``.
     scheduler : str or distributed.Client, optional
         Run on a Dask cluster instead: a scheduler address
         (``"tcp://host:8786"``) or a client (needs ``beamavc[dask]``).
     chunk_size : int, optional
-        Points per task (default: about 16 tasks per worker, <= 1000 points).
+        Points per task (default: about 16 tasks per worker process, <= 1000
+        points; 4 per thread, <= 5000 points).
     progress : callable(done, total, elapsed_s), optional
         Called after every finished chunk (the CLI draws a progress line).
+    executor : {'auto', 'processes', 'threads'}
+        How ``workers`` run locally. 'processes': fresh interpreters with one
+        BLAS thread each (a multi-threaded BLAS on these small matrices can be
+        25x slower on a busy machine); their start-up (~0.3-1 s) is paid per
+        call. 'threads': threads of this process, sharing its models and loops;
+        worth it when the work is in LAPACK and large numpy loops, which release
+        the GIL: the batched stability study (its Python part runs one thread
+        at a time). 'auto' (default): threads for study 'stability', processes
+        otherwise. The rows are the same whichever runs them.
 
     Returns
     -------
@@ -200,14 +237,16 @@ def run_sweep(sweep: Sweep, output: str | os.PathLike | None = None, workers: in
     release = lock_output(path) if path is not None else (lambda: None)
     try:
         return _run_locked(sweep, path, rows, done, workers, scheduler, chunk_size, restart,
-                           progress, t0)
+                           progress, t0, executor)
     finally:
         release()
 
 
 def _run_locked(sweep, path, rows, done, workers, scheduler, chunk_size, restart, progress,
-                t0) -> SweepResult:
-    from ..._validation import check_int
+                t0, executor) -> SweepResult:
+    from ..._validation import check_choice, check_int
+
+    executor = check_choice("executor", executor, EXECUTORS)
 
     if path is not None and path.is_dir():
         raise ValueError(f"output {str(path)!r} is a folder, expected a CSV file")
@@ -217,15 +256,20 @@ def _run_locked(sweep, path, rows, done, workers, scheduler, chunk_size, restart
     if workers is None:
         workers = os.cpu_count() or 1
     workers = check_int("workers", workers, 0)
+    if executor == "auto":
+        executor = "threads" if sweep.study == "stability" else "processes"
+    threads = executor == "threads" and scheduler is None and workers > 0
     if chunk_size is None:
-        chunk_size = max(1, min(1000, math.ceil(len(pending) / (16 * max(workers, 1)))))
+        per, cap = (4, 5000) if threads else (16, 1000)
+        chunk_size = max(1, min(cap, math.ceil(len(pending) / (per * max(workers, 1)))))
     chunk_size = check_int("chunk_size", chunk_size, 1)
     spec = sweep.to_dict()
-    points = sweep.points(pending)
     if spec["study"] == "stability":
         # points that differ only in the gain next to each other: a chunk then holds
         # whole batches of one loop (see evaluate.run_chunk); rows are sorted at the end
-        points = sorted(points, key=_batch_key)
+        points = batch_order(sweep, pending)
+    else:
+        points = sweep.points(pending)
     chunks = _chunks(points, chunk_size)
     sid, columns = sweep.sweep_id, sweep.columns
     n_done, total = len(done), sweep.n_points
@@ -252,16 +296,19 @@ def _run_locked(sweep, path, rows, done, workers, scheduler, chunk_size, restart
         if progress is not None:
             progress(n_done, total, time.perf_counter() - t0)
 
-    used = workers
+    used, how = workers, "processes"
     try:
         if progress is not None:
             progress(n_done, total, 0.0)
         if scheduler is not None:
-            used = run_dask(scheduler, spec, chunks, finish)
+            used, how = run_dask(scheduler, spec, chunks, finish), "dask"
         elif workers == 0 or not chunks:
-            used = 0
+            used, how = 0, "serial"
             for ch in chunks:
                 finish(run_chunk(spec, ch))
+        elif threads:
+            how = "threads"
+            run_threads(workers, spec, chunks, finish)
         else:
             from concurrent.futures import as_completed
 
@@ -279,7 +326,27 @@ def _run_locked(sweep, path, rows, done, workers, scheduler, chunk_size, restart
         if fh is not None:
             fh.close()
     rows.sort(key=lambda r: r["point"])
-    return SweepResult(sweep, rows, len(pending), time.perf_counter() - t0, used)
+    return SweepResult(sweep, rows, len(pending), time.perf_counter() - t0, used, how)
+
+
+def run_threads(workers: int, spec: dict, chunks: list, finish) -> None:
+    """Chunks on ``workers`` threads of this process; ``finish`` runs in this thread.
+
+    :func:`~.evaluate.run_chunk` is thread-safe: its Python part (validation,
+    models and loops, the rows) runs under one lock, its numerical part
+    (stacked eigenvalues, the pole matching) outside it, in parallel.
+    """
+    from concurrent.futures import ThreadPoolExecutor, as_completed
+
+    with ThreadPoolExecutor(max_workers=workers, thread_name_prefix="beamavc-sweep") as pool:
+        futures = [pool.submit(run_chunk, spec, ch) for ch in chunks]
+        try:
+            for fut in as_completed(futures):
+                finish(fut.result())
+        except BaseException:
+            for fut in futures:
+                fut.cancel()
+            raise
 
 
 #: seconds to wait for a Dask scheduler to answer

@@ -135,11 +135,31 @@ class Sweep:
                 values[path] = float(draws[s, j])
         return values
 
+    def grid_digits(self, indices) -> tuple[list[np.ndarray], np.ndarray]:
+        """Per grid axis the value index of each point, and each point's sample number."""
+        idx = np.asarray(indices, dtype=np.int64).reshape(-1)
+        rest, sample = np.divmod(idx, self.samples)
+        digits: list = [None] * len(self.grid)
+        for k in range(len(self.grid) - 1, -1, -1):
+            rest, digits[k] = np.divmod(rest, len(self.grid[k][1]))
+        return digits, sample
+
     def points(self, indices=None) -> list[tuple[int, dict]]:
-        """``[(index, overrides), ...]`` for ``indices`` (default all)."""
-        draws = self.random_values() if self.random else None
-        idx = range(self.n_points) if indices is None else indices
-        return [(int(i), self.point(i, draws)) for i in idx]
+        """``[(index, overrides), ...]`` for ``indices`` (default all); = :meth:`point`."""
+        idx = np.arange(self.n_points, dtype=np.int64) if indices is None else \
+            np.fromiter((int(i) for i in indices), dtype=np.int64)
+        if idx.size == 0:
+            return []
+        digits, sample = self.grid_digits(idx)
+        keys = [p for p, _ in self.grid]
+        cols = [[axis[i] for i in d.tolist()] for (_, axis), d in zip(self.grid, digits)]
+        if self.random:
+            draws = self.random_values()[sample]
+            keys += [p for p, _ in self.random]
+            cols += [draws[:, j].tolist() for j in range(len(self.random))]
+        if not cols:
+            return [(i, {}) for i in idx.tolist()]
+        return [(i, dict(zip(keys, vals))) for i, vals in zip(idx.tolist(), zip(*cols))]
 
 
 def _axis(where: str, spec, key) -> tuple:
