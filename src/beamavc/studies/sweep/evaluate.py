@@ -103,11 +103,19 @@ def run_chunk(spec: dict, points: list) -> list[dict]:
     share one validation, one model and one loop, and the closed-loop
     eigenvalues of every batch of the same state dimension come from one
     stacked ``numpy.linalg.eigvals``; the rows are those of
-    :func:`evaluate_point` (to rounding: 1e-9 relative, see the tests).
-    Safe to call from several threads at once (the thread executor).
+    :func:`evaluate_point` to rounding (1e-8 relative, see the tests).
+    Safe to call from several threads at once (the thread executor). The
+    calling thread uses one BLAS thread meanwhile (see :mod:`._blas`).
     """
-    if spec["study"] == "stability" and points:
-        return run_stability_chunk(spec, points)
+    from ._blas import single_blas_thread
+
+    with single_blas_thread():           # small matrices: one BLAS thread is fastest
+        if spec["study"] == "stability" and points:
+            return run_stability_chunk(spec, points)
+        return _run_points(spec, points)
+
+
+def _run_points(spec: dict, points: list) -> list[dict]:
     rows = []
     with _QUIET:
         for index, overrides in points:
