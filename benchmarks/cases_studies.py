@@ -13,7 +13,8 @@ rates; ``*_cpu_s`` the CPU time of each (all threads), and
 core (the 2-thread overlap only adds to it), an estimate of the quiet-machine
 number when the load average (``load_average``) says the run shared its cores.
 Also recorded: warm caches (a second sweep in the same session), 2 worker
-processes (``processes_points_per_s``, their start-up included), a Dask
+processes (``processes_points_per_s``: their start-up included;
+``processes_warm_points_per_s``: the session's persistent pool again), a Dask
 in-process cluster of 2 threads (``dask_points_per_s``, cluster start-up
 excluded) and the batched sweep serially (``batched_in_process_points_per_s``).
 ``max_row_difference``: the largest relative difference between the batched rows
@@ -43,6 +44,7 @@ import numpy as np
 from _harness import Result, best_time, case
 
 from beamavc.studies.sweep import run_sweep, sweep_from_dict
+from beamavc.studies.sweep.executors import shutdown_pools
 
 N_GAINS, N_PERIODS = 100, 100
 
@@ -149,6 +151,8 @@ def sweep_throughput(quick: bool = False) -> Result:
     clear_caches()
     batched_s, batched_cpu, batched = _timed(lambda: run_sweep(spec, workers=0))
     procs_s, _, procs = _timed(lambda: run_sweep(spec, workers=2, executor="processes"))
+    procs_warm_s, _, _ = _timed(lambda: run_sweep(spec, workers=2, executor="processes"))
+    shutdown_pools()
     dask = _dask_rate(spec)
     from beamavc.studies.sweep.evaluate import evaluate_point
 
@@ -184,6 +188,7 @@ def sweep_throughput(quick: bool = False) -> Result:
                          "batched_in_process_points_per_s": n / batched_s,
                          "batched_in_process_cpu_s": batched_cpu,
                          "processes_points_per_s": n / procs_s,
+                         "processes_warm_points_per_s": n / procs_warm_s,
                          "dask_points_per_s": dask,
                          "executors_identical": bool(same),
                          "max_row_difference": diff, "verdict_mismatches": verdicts,

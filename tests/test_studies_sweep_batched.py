@@ -265,3 +265,26 @@ def test_cli_options_columns_and_json_keys_unchanged(tmp_path, capsys):
     assert all(opt in text for opt in ("--workers", "-j", "--scheduler", "--chunk-size",
                                        "--quiet", "--csv", "--restart", "--parquet", "--x",
                                        "--y", "--plot", "--json", "--force"))
+
+
+def test_process_pool_persists_and_is_dropped_after_a_failure():
+    from beamavc.studies.sweep import executors
+
+    sweep = sweep_from_dict({"sweep": {"study": "modes", "modes": 1, "grid": {
+        "beam.density": {"start": 7000.0, "stop": 8000.0, "num": 8}}}})
+    first = run_sweep(sweep, workers=2, chunk_size=2)
+    pool = executors.shared_pool(2)
+    again = run_sweep(sweep, workers=2, chunk_size=3)
+    assert executors.shared_pool(2) is pool and first.executor == "processes"
+    assert [r["f1_hz"] for r in again.rows] == [r["f1_hz"] for r in first.rows]
+
+    def stop(done, total, elapsed):
+        if done:
+            raise RuntimeError("interrupted")
+
+    with pytest.raises(RuntimeError, match="interrupted"):
+        run_sweep(sweep, workers=2, chunk_size=1, progress=stop)
+    assert 2 not in executors._POOLS                    # a failed sweep ends its pool
+    assert run_sweep(sweep, workers=2).rows == first.rows
+    executors.shutdown_pools()
+    assert not executors._POOLS

@@ -23,8 +23,8 @@ def register(sub) -> None:
                    help="study file with a [sweep] table (study, grid, random, samples, seed)")
     r = p.add_argument_group("execution")
     r.add_argument("--workers", "-j", type=int, default=None, metavar="N",
-                   help="local worker processes (default: every core; 0 = serially in "
-                        "this process)")
+                   help="local workers (default: every core; threads for study "
+                        "'stability', processes otherwise; 0 = serially in this process)")
     r.add_argument("--scheduler", default=None, metavar="ADDRESS",
                    help="run on a Dask cluster, e.g. tcp://host:8786 (needs beamavc[dask])")
     r.add_argument("--chunk-size", type=int, default=None, metavar="K",

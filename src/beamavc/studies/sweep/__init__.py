@@ -26,9 +26,21 @@ so a rerun regenerates the same points). Results are tidy: one row per point
 with its swept parameters, the study's outputs and a ``status`` ('ok' or the
 one-line error of that point). :func:`run_sweep` appends rows to the CSV
 file as chunks finish, and a rerun on the same file skips finished points
-(resume). Execution: a local process pool (``concurrent.futures``; default: every
-core; ``workers=0``: serially in this process) or a Dask cluster
-(``scheduler="tcp://host:8786"`` or a ``distributed.Client``).
+(resume). Execution: local workers (default: every core; ``workers=0``: serially in
+this process) or a Dask cluster (``scheduler="tcp://host:8786"`` or a
+``distributed.Client``).
+
+Study ``stability`` is batched: the points of a chunk that differ only in
+``controller.gain`` share one validation, one model and one loop, their
+closed-loop state matrices are stacked (``A0 + g dA``) and their eigenvalues
+come from one ``numpy.linalg.eigvals`` call; the pole-to-mode matching is
+vectorised. Its rows equal those of :func:`evaluate_point` to 1e-8 relative
+(the rounding of the eigenvalues; measured 1.4e-9 on the benchmark's 10,000
+points, no verdict differs). Since that work is in LAPACK and large numpy loops,
+which release the GIL, its local workers are threads of this process by default
+(``executor="auto"``: no start-up, the models and loops shared); the other
+studies run on worker processes (``executor="processes"``). Every executor gives
+the same table.
 """
 
 from __future__ import annotations

@@ -310,23 +310,58 @@ def _run_locked(sweep, path, rows, done, workers, scheduler, chunk_size, restart
             how = "threads"
             run_threads(workers, spec, chunks, finish)
         else:
-            from concurrent.futures import as_completed
-
-            with process_pool(workers) as pool:
-                with worker_env():  # workers are spawned during submit()
-                    futures = [pool.submit(run_chunk, spec, ch) for ch in chunks]
-                try:
-                    for fut in as_completed(futures):
-                        finish(fut.result())
-                except BaseException:
-                    for fut in futures:
-                        fut.cancel()
-                    raise
+            run_processes(workers, spec, chunks, finish)
     finally:
         if fh is not None:
             fh.close()
     rows.sort(key=lambda r: r["point"])
     return SweepResult(sweep, rows, len(pending), time.perf_counter() - t0, used, how)
+
+
+_POOLS: dict = {}
+
+
+def shared_pool(workers: int):
+    """The persistent pool of ``workers`` processes of this session (made on first use).
+
+    Later sweeps with as many workers reuse it: no interpreter start-up, and the
+    workers keep their caches of models and loops. Shut down at exit, by
+    :func:`shutdown_pools`, or after a sweep that failed or was interrupted.
+    """
+    import atexit
+
+    pool = _POOLS.get(workers)
+    if pool is None or getattr(pool, "_broken", False) or getattr(pool, "_shutdown_thread",
+                                                                  False):
+        if not _POOLS:
+            atexit.register(shutdown_pools)
+        pool = _POOLS[workers] = process_pool(workers)
+    return pool
+
+
+def shutdown_pools() -> None:
+    """End the worker processes of :func:`shared_pool` (waits for running chunks)."""
+    while _POOLS:
+        _, pool = _POOLS.popitem()
+        pool.shutdown(wait=True, cancel_futures=True)
+
+
+def run_processes(workers: int, spec: dict, chunks: list, finish) -> None:
+    """Chunks on the session's pool of ``workers`` processes (:func:`shared_pool`)."""
+    from concurrent.futures import as_completed
+
+    pool = shared_pool(workers)
+    with worker_env():  # workers are spawned during submit()
+        futures = [pool.submit(run_chunk, spec, ch) for ch in chunks]
+    try:
+        for fut in as_completed(futures):
+            finish(fut.result())
+    except BaseException:
+        for fut in futures:
+            fut.cancel()
+        _POOLS.pop(workers, None)
+        pool.shutdown(wait=True, cancel_futures=True)
+        raise
 
 
 def run_threads(workers: int, spec: dict, chunks: list, finish) -> None:
