@@ -567,8 +567,10 @@ def _children(pid: int) -> list[int]:
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="needs /proc")
 def test_workers_die_with_the_parent(tmp_path):
     out = tmp_path / "w.csv"
+    f = _sweep_file(tmp_path, num=4000)   # critical_gain: on worker processes (stability: threads)
+    f.write_text(f.read_text().replace('"stability"', '"critical_gain"'))
     p = subprocess.Popen([sys.executable, "-m", "beamavc", "sweep",
-                          str(_sweep_file(tmp_path, num=4000)), "--csv", str(out), "-j", "2",
+                          str(f), "--csv", str(out), "-j", "2",
                           "-q"], env=ENV, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
         deadline = time.time() + 60

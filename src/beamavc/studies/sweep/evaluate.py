@@ -135,8 +135,8 @@ class _Quiet:
     The warnings filters are process-global: two threads entering
     ``catch_warnings`` at once can leave the wrong filters behind. The
     Python-level part of a chunk runs under this lock (it holds the GIL
-    anyway); the numerical part (LAPACK, numpy loops: the GIL released)
-    runs outside it, in parallel.
+    anyway); the stacked eigenvalue call (LAPACK: the GIL released) runs
+    outside it, in parallel.
     """
 
     def __init__(self):
@@ -283,30 +283,32 @@ def run_stability_chunk(spec: dict, points: list) -> list[dict]:
     with _QUIET:
         for grp in groups.values():
             _prepare_group(spec, grp, checked)
-    # numerical part, outside the lock: stacked eigenvalues per state dimension, the
-    # vectorised pole-to-mode matching (LAPACK and large numpy loops release the GIL)
+    # the stacked eigenvalues per state dimension, outside the lock: LAPACK releases the
+    # GIL, so other threads run meanwhile. Everything else holds the lock: many short
+    # numpy calls that release and retake the GIL would wait for it each time (convoy)
     by_size: dict = {}
     for grp in groups.values():
         if grp.A is not None:
             by_size.setdefault(grp.A.shape[1:], []).append(grp)
+    stacks = [(same, np.concatenate([grp.A for grp in same])) for same in by_size.values()]
     with np.errstate(all="ignore"):
-        for same in by_size.values():
+        solved = []
+        for same, A in stacks:
             try:
-                lam = np.linalg.eigvals(np.concatenate([grp.A for grp in same]))
+                solved.append((same, np.linalg.eigvals(A)))
             except np.linalg.LinAlgError:
                 continue
+    rows: list = [None] * len(points)
+    with _QUIET, np.errstate(all="ignore"):
+        for same, lam in solved:
             i0 = 0
             for grp in same:
                 grp.poles = lam[i0:i0 + grp.A.shape[0]]
                 i0 += grp.A.shape[0]
-        for grp in groups.values():
-            if grp.poles is not None:
                 try:
                     grp.out = _stability_columns(grp.loop, grp.poles)
                 except (ValueError, ArithmeticError, np.linalg.LinAlgError):
                     grp.out = None
-    rows: list = [None] * len(points)
-    with _QUIET:
         for grp in groups.values():
             _group_rows(grp, points, rows)
     return rows

@@ -368,8 +368,8 @@ def run_threads(workers: int, spec: dict, chunks: list, finish) -> None:
     """Chunks on ``workers`` threads of this process; ``finish`` runs in this thread.
 
     :func:`~.evaluate.run_chunk` is thread-safe: its Python part (validation,
-    models and loops, the rows) runs under one lock, its numerical part
-    (stacked eigenvalues, the pole matching) outside it, in parallel.
+    models and loops, the pole matching, the rows) runs under one lock, the
+    stacked eigenvalue call (LAPACK, the GIL released) outside it, in parallel.
     """
     from concurrent.futures import ThreadPoolExecutor, as_completed
 

@@ -8,6 +8,7 @@ import math
 import os
 from collections.abc import Mapping
 from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path
 
 import numpy as np
@@ -90,7 +91,7 @@ class Sweep:
             return ("stable", "growth_rate", "min_damping", "f1_closed_hz", "zeta1_closed")
         return ("critical_gain", "crossover_hz", "unstable_mode")
 
-    @property
+    @cached_property
     def columns(self) -> tuple[str, ...]:
         return ("sweep_id", "point", "sample") + self.parameters + self.outputs + ("status",)
 
@@ -102,9 +103,10 @@ class Sweep:
                 "seed": self.seed, "model": self.model, "fe_mass": self.fe_mass,
                 "modes": self.modes}
 
-    @property
+    @cached_property
     def sweep_id(self) -> str:
-        """Short hash of the sweep: a resumed file must hold the same sweep."""
+        """Short hash of the sweep: a resumed file must hold the same sweep (computed once:
+        a resume checks it on every row)."""
         text = json.dumps(self.to_dict(), sort_keys=True, default=str)
         return hashlib.sha256(text.encode()).hexdigest()[:12]
 
