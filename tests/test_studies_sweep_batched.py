@@ -134,7 +134,10 @@ def test_bad_points_keep_the_per_point_status():
              (1, {"controller.gain": 2.0, "loop.actuator": 9}),
              (2, {"controller.gain": -1.0, "loop.actuator": 1}),
              (3, {"controller.gain": 2.0, "loop.actuator": 1}),
-             (4, {"loop.actuator": 9, "controller.gain": -1.0})]
+             (4, {"loop.actuator": 9, "controller.gain": -1.0}),
+             (5, {"controller.gain": -1.0, "loop.quantity": "speed"}),
+             (6, {"controller.gain": 2.0, "loop.quantity": "speed"}),
+             (7, {"loop.quantity": "speed", "controller.gain": -1.0})]
     rows = run_stability_chunk(spec, chunk)
     for row, (_, o) in zip(rows, chunk):
         try:
@@ -145,6 +148,8 @@ def test_bad_points_keep_the_per_point_status():
         assert row["status"] == expected
     assert "controller.gain" in rows[0]["status"] and "loop.actuator" in rows[1]["status"]
     assert rows[3]["status"] == "ok"
+    assert "controller.gain" in rows[5]["status"] and "loop.quantity" in rows[6]["status"]
+    assert "loop.quantity" in rows[7]["status"]
 
 
 def test_consistency_check_does_not_read_the_gain():

@@ -223,7 +223,7 @@ def _prepare_group(spec: dict, grp: _Group, checked: dict) -> None:
         else:
             before = before or res[1]
     grp.error = (before, after, None)
-    if before is not None or after is not None:
+    if before is not None:
         return
     gain_key = KEYS[_GAIN]
     gains = []
@@ -242,8 +242,8 @@ def _prepare_group(spec: dict, grp: _Group, checked: dict) -> None:
         gains.append(res[1])                # the checked value or its error
     grp.gains = gains
     ok = [x for x in gains if not isinstance(x, BaseException)]
-    if not ok:
-        return                              # every point has a bad gain: its own error
+    if not ok or after is not None:
+        return                              # each point's error: its gain's, else `after`
     try:
         if ok[0] is not None:
             values[_GAIN] = ok[0]
