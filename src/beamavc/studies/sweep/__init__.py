@@ -46,9 +46,9 @@ the same table.
 from __future__ import annotations
 
 from .evaluate import evaluate_point
-from .executors import SweepResult, run_sweep
+from .executors import EXECUTORS, SweepResult, run_sweep, shutdown_pools
 from .schema import STUDIES, Sweep, load_sweep, sweep_from_dict
 from .store import write_parquet
 
-__all__ = ["STUDIES", "Sweep", "SweepResult", "evaluate_point", "load_sweep", "run_sweep",
-           "sweep_from_dict", "write_parquet"]
+__all__ = ["EXECUTORS", "STUDIES", "Sweep", "SweepResult", "evaluate_point", "load_sweep",
+           "run_sweep", "shutdown_pools", "sweep_from_dict", "write_parquet"]

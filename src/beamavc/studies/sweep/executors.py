@@ -17,7 +17,7 @@ from .evaluate import run_chunk
 from .schema import Sweep
 from .store import csv_value, lock_output, read_done
 
-__all__ = ["SweepResult", "run_sweep"]
+__all__ = ["EXECUTORS", "SweepResult", "run_sweep", "shutdown_pools"]
 
 def _sweepresult_summary(r) -> list:
     return [
