@@ -101,16 +101,34 @@ requestAnimationFrame(() => requestAnimationFrame(() => {
 window.__beamavc_anim = setInterval(frame, 50);
 """
 
-# latency probe for the end-to-end test and the status line: the server sets
-# status.tags = [count, server_ms] last in each update; two animation frames
-# later the plots have been painted
+# the end of every update: the server sets status.tags = [count, server_ms, step] last;
+# ``step`` is the gain step's new data (see _App._step) or null after a full redraw. A gain
+# step arrives as this one message: its columns are written into the sources in place
+# (one websocket message instead of one per source, no echo of the data ranges). Two
+# animation frames later the plots have been painted (the latency probe of the tests).
 _STAMP_JS = """
-const n = cb_obj.tags[0];
+const [n, ms, step] = cb_obj.tags;
 window.__beamavc_received_at = performance.now();
-window.__beamavc_busy = 0;
+if (step) {
+  const get = (m, k) => (m instanceof Map ? m.get(k) : m[k]);
+  const put = (src, cols) => {
+    if (cols == null) return;
+    const entries = cols instanceof Map ? cols.entries() : Object.entries(cols);
+    for (const [k, v] of entries) src.data[k] = v;
+    src.change.emit();
+  };
+  put(sources.mag, get(step, 'mag'));
+  put(sources.phase, get(step, 'phase'));
+  put(sources.poles, get(step, 'poles'));
+  put(sources.poles_s, get(step, 'poles_s'));
+  put(sources.decay, get(step, 'decay'));
+  put(sources.table, get(step, 'table'));
+  table.view.change.emit();      // DataTable redraws on a change of its view
+}
 requestAnimationFrame(() => requestAnimationFrame(() => {
   window.__beamavc_draws = n;
   window.__beamavc_drawn_at = performance.now();
+  window.__beamavc_busy = 0;     // the mode-shape animation resumes once this is painted
 }));
 """
 
@@ -128,6 +146,20 @@ document.body.appendChild(a);
 a.click();
 setTimeout(() => { URL.revokeObjectURL(a.href); a.remove(); }, 1000);
 """
+
+
+# the page: the roots of the document side by side as the single layout had them
+_TEMPLATE = """{% block contents %}
+<div style="display:flex; flex-direction:column; align-items:flex-start">
+{{ embed(roots.head) }}
+<div style="display:flex; flex-direction:row; align-items:flex-start">
+{{ embed(roots.controls) }}
+<div style="display:flex; flex-direction:column; align-items:flex-start">
+{{ embed(roots.verdict) }}
+{{ embed(roots.error) }}
+{{ embed(roots.plots) }}
+</div></div></div>
+{% endblock %}"""
 
 
 def _fig(title, **kw):
@@ -228,11 +260,12 @@ class _App:
                            height=40)
         self.error = Div(text="", name="error", css_classes=["bx-error"], width=1060,
                          height=30)
-        self.status = Div(text="", name="status", css_classes=["bx-status"], tags=[0, 0.0],
-                          visible=False)
-        self.status.js_on_change("tags", CustomJS(code=_STAMP_JS))
+        # update counter and carrier of a gain step's data: a model without a view (a Div
+        # would re-render and re-lay out on every change)
+        self.status = ColumnDataSource(data={}, name="status", tags=[0, 0.0, None])
 
-        busy = CustomJS(code="window.__beamavc_busy = performance.now();")
+        busy = CustomJS(args={"status": self.status},     # (keeps status in the document)
+                        code="window.__beamavc_busy = performance.now();")
         for w in (self.w_gain, self.w_gain_text, self.w_kp, self.w_n, self.w_mass, self.w_act,
                   self.w_sens, self.w_type, self.w_alpha, self.w_beta, self.w_ts, self.w_force,
                   self.w_dur):
@@ -296,7 +329,7 @@ class _App:
         tips = [("f [Hz]", "@f{0.00}"), ("ζ", "@zeta{0.0000}"), ("T_D", "@gain{0.00}")]
         for p, x, y, now in ((self.f_zeta, "zeta", "f", self.src_poles),
                              (self.f_splane, "re", "im", self.src_poles_s)):
-            r = p.scatter(x, y, source=self.src_locus, size=3, color=_C[5], alpha=0.6)
+            r = p.line(x, y, source=self.src_locus, line_width=2, color=_C[5], alpha=0.7)
             p.add_tools(HoverTool(renderers=[r], tooltips=tips))
             o = p.scatter(x, y, source=self.src_open, marker="x", size=9, color="black")
             c = p.scatter(x, y, source=now, size=9, color=_C[1], line_color="white")
@@ -401,8 +434,25 @@ class _App:
         bode = column(self.f_mag, self.f_phase)
         plots = gridplot([[bode, self.tabs], [self.f_decay, self.f_shapes]],
                          toolbar_location=None, merge_tools=False)
-        right = column(self.verdict, self.error, plots, self.table, self.status)
-        self.doc.add_root(column(head, row(controls, right)))
+        # separate roots, placed by the page template: a change of the verdict or of the
+        # message re-lays out that root only, not the plots (a full layout pass of the page
+        # cost about 20 ms of software rendering per changed Div)
+        head.name, controls.name = "head", "controls"
+        for root in (head, controls, self.verdict, self.error,
+                     column(plots, self.table, name="plots")):
+            self.doc.add_root(root)
+        self.doc.template = _TEMPLATE
+        self.status.js_on_change("tags", CustomJS(code=_STAMP_JS, args={
+            "table": self.table, "sources": {
+                "mag": self.src_mag, "phase": self.src_phase, "poles": self.src_poles,
+                "poles_s": self.src_poles_s, "decay": self.src_decay,
+                "table": self.src_table}}))
+        # the browser's automatic ranges (and zoom, pan) stay in the browser: not echoed
+        # to the server after every redraw
+        for f in (self.f_mag, self.f_phase, self.f_zeta, self.f_splane, self.f_decay,
+                  self.f_shapes):
+            f.x_range.syncable = False
+            f.y_range.syncable = False
         self.doc.title = "beamavc explorer"
         self.doc.js_on_event(DocumentReady, CustomJS(
             args={"nodes": self.src_nodes, "fine": self.src_fine, "toggle": self.w_anim,
@@ -490,11 +540,11 @@ class _App:
                               "Note: " + " · ".join(result.notes))
             else:
                 self._message("hint-msg", "#4a5560", "#f3f5f7", _HINT)
-            self._show(study, result)
+            step = self._show(study, result)
             self.updates += 1
             ms = (time.perf_counter() - t0) * 1e3
             self._show_verdict(study, result, ms)
-            self.status.tags = [self.updates, ms]
+            self.status.tags = [self.updates, ms, step]      # last: the browser's stamp
         finally:
             self.doc.unhold()
 
@@ -522,19 +572,59 @@ class _App:
             self.error.text = html
 
     # --------------------------------------------------------------------- view
-    def _show(self, study, r) -> None:
+    def _show(self, study, r) -> dict | None:
+        """Redraw for result ``r``; return a gain step's data for the browser, or None.
+
+        A change of the structure (anything but T_D) replaces every source; a gain step
+        returns only the columns that T_D changes (:meth:`_step`), which the browser writes
+        into its sources in place when it receives ``status.tags``.
+        """
         prev, first = self.study, self.result is None
         self.study, self.result = study, r
-        structure = first or structure_key(prev) != structure_key(study)
-        g0, g1 = (0.0 if first else prev.controller.gain), study.controller.gain
-        phase = structure or study.controller.kp != 0 or (g0 == 0) != (g1 == 0)
-        self._show_bode(r, phase)
-        self._show_poles(r, structure)
-        self._show_release(r, structure)
-        self._show_table(r, structure)
-        if structure:
-            self._show_widgets(study, r)
-            self._show_shapes(study, r)
+        if not first and structure_key(prev) == structure_key(study):
+            return self._step(prev, study, r)
+        self._show_bode(r)
+        self._show_poles(r)
+        self._show_release(r)
+        self._table_data(r)
+        self.table.view.tags = [self.updates]
+        self._show_widgets(study, r)
+        self._show_shapes(study, r)
+        return None
+
+    def _step(self, prev, study, r) -> dict:
+        """The columns a gain step changes: |L|, the current poles, the closed-loop release
+        test and the closed-loop columns of the modal table (and the phase if it moves).
+
+        The browser keeps the rest (frequency grid, locus, open loop, mode shapes). The
+        Python-side sources are not updated by a step: the next change of the structure
+        replaces them whole.
+        """
+        g0, g1 = prev.controller.gain, study.controller.gain
+        step = {"mag": {"mag": r.bode_magnitude_db},
+                "decay": {"closed": self._closed_column(r)[0]},
+                "table": {"f_closed": r.closed_frequencies_hz, "z_closed": r.closed_damping}}
+        # the phase of (k_P + j w T_D) H does not depend on T_D when k_P = 0
+        if study.controller.kp != 0 or (g0 == 0) != (g1 == 0):
+            step["phase"] = {"phase": r.bode_phase_deg}
+            self._phase_ticks(r)
+        cols = _pole_columns(r.poles)
+        step["poles"] = cols
+        if self.tabs.active == 1:     # the hidden tab catches up when shown
+            step["poles_s"] = cols
+        self._titles(r)
+        return step
+
+    def _titles(self, r) -> None:
+        title = ("Loop gain |T_D L0(jω)| (0 dB and -180°: Nyquist point -1)"
+                 if r.gain > 0 else "Loop gain shown for T_D = 1 N s/m (T_D = 0: loop open)")
+        if self.f_mag.title.text != title:
+            self.f_mag.title.text = title
+        title = "Release test (eq. 26): tip displacement after release"
+        if r.release.diverged:
+            title += f" — unstable, stopped at {r.release.stop_time_s:.3g} s"
+        if self.f_decay.title.text != title:
+            self.f_decay.title.text = title
 
     def _show_widgets(self, study, r) -> None:
         self._syncing = True
@@ -573,58 +663,50 @@ class _App:
             f"<span style='font-weight:400; color:#888; font-size:11px; margin-left:14px'>"
             f"(update {self.updates}: {ms:.0f} ms)</span></div>")
 
-    def _show_bode(self, r, phase: bool) -> None:
-        # the phase of (k_P + j w T_D) H does not depend on T_D when k_P = 0: keep it
-        if phase:   # (a new grid, or k_P != 0)
-            self.src_mag.data = {"f": r.bode_frequency_hz, "mag": r.bode_magnitude_db}
-        else:       # a gain step moves the magnitude only
-            self.src_mag.data["mag"] = r.bode_magnitude_db
-        title = ("Loop gain |T_D L0(jω)| (0 dB and -180°: Nyquist point -1)"
-                 if r.gain > 0 else "Loop gain shown for T_D = 1 N s/m (T_D = 0: loop open)")
-        if self.f_mag.title.text != title:
-            self.f_mag.title.text = title
-        if phase:
-            self.src_phase.data = {"f": r.bode_frequency_hz, "phase": r.bode_phase_deg}
-            p = r.bode_phase_deg[np.isfinite(r.bode_phase_deg)]
-            if p.size:
-                self.f_phase.yaxis.ticker.ticks = _phase_ticks(float(p.min()), float(p.max()))
+    def _show_bode(self, r) -> None:
+        self.src_mag.data = {"f": r.bode_frequency_hz, "mag": r.bode_magnitude_db}
+        self.src_phase.data = {"f": r.bode_frequency_hz, "phase": r.bode_phase_deg}
+        self._phase_ticks(r)
+        self._titles(r)
+
+    def _phase_ticks(self, r) -> None:
+        p = r.bode_phase_deg[np.isfinite(r.bode_phase_deg)]
+        if p.size:
+            ticks = _phase_ticks(float(p.min()), float(p.max()))
+            if list(self.f_phase.yaxis.ticker.ticks) != ticks:
+                self.f_phase.yaxis.ticker.ticks = ticks
 
     def _tab_changed(self, attr, old, new) -> None:
         if new == 1 and self.result is not None:
             self.src_poles_s.data = _pole_columns(self.result.poles)
 
-    def _show_poles(self, r, structure: bool) -> None:
-        # the hidden tab is not redrawn on every gain step; it catches up when shown
+    def _show_poles(self, r) -> None:
         cols = _pole_columns(r.poles)
         self.src_poles.data = cols
-        if self.tabs.active == 1 or structure:
-            self.src_poles_s.data = dict(cols)
-        if structure:
-            g = np.broadcast_to(r.locus_gains[:, None], r.locus_poles.shape)
-            self.src_locus.data = _pole_columns(r.locus_poles, g)
-            self.src_open.data = _pole_columns(r.locus_poles[0])
+        self.src_poles_s.data = dict(cols)
+        self.src_locus.data = _locus_columns(r.locus_poles, r.locus_gains[:, None])
+        self.src_open.data = _pole_columns(r.locus_poles[0])
 
-    def _show_release(self, r, structure: bool) -> None:
-        # in mm; an unstable response is clipped to a view around the initial deflection,
-        # and ends where the simulator stopped it (|y| > L), padded with gaps
+    @staticmethod
+    def _closed_column(r):
+        """The closed-loop tip displacement [mm] on the open loop's time axis, clipped to a
+        view around the initial deflection; an unstable run ends where the simulator
+        stopped it (|y| > L), padded with gaps. Also returns the clip limit and y(0) [m]."""
         t_open, y_open = r.release_open.time_s, r.tip_open
         y0 = abs(y_open[0]) if y_open.size and y_open[0] != 0 else 1e-3
         lim = 50 * y0
         closed = np.full(t_open.size, np.nan)
         n = min(t_open.size, r.tip_closed.size)
         closed[:n] = np.clip(r.tip_closed[:n], -lim, lim) * 1e3
-        if structure:
-            self.src_decay.data = {"t": t_open, "closed": closed,
-                                   "open": np.clip(y_open, -lim, lim) * 1e3}
-            self.f_decay.y_range.start = -1.3 * y0 * 1e3
-            self.f_decay.y_range.end = 1.3 * y0 * 1e3
-        else:
-            self.src_decay.data["closed"] = closed
-        title = "Release test (eq. 26): tip displacement after release"
-        if r.release.diverged:
-            title += f" — unstable, stopped at {r.release.stop_time_s:.3g} s"
-        if self.f_decay.title.text != title:
-            self.f_decay.title.text = title
+        return closed, lim, y0
+
+    def _show_release(self, r) -> None:
+        closed, lim, y0 = self._closed_column(r)
+        self.src_decay.data = {"t": r.release_open.time_s, "closed": closed,
+                               "open": np.clip(r.tip_open, -lim, lim) * 1e3}
+        self.f_decay.y_range.start = -1.3 * y0 * 1e3
+        self.f_decay.y_range.end = 1.3 * y0 * 1e3
+        self._titles(r)
 
     def _show_shapes(self, study, r) -> None:
         ns = r.shapes.shape[1]
@@ -650,16 +732,6 @@ class _App:
         for k, item in enumerate(self._shape_items, start=1):
             item.label = value(f"{k}: {r.frequencies_hz[k - 1]:.4g} Hz" if k <= ns else f"{k}: –")
             item.visible = k <= ns
-
-    def _show_table(self, r, structure: bool) -> None:
-        if structure:
-            self._table_data(r)
-        else:
-            self.src_table.data.update(f_closed=r.closed_frequencies_hz,
-                                       z_closed=r.closed_damping)
-        # BokehJS 3.x redraws the grid when its CDSView changes, not when only the
-        # source does: touch the view (a cheap grid refresh, not a re-render)
-        self.table.view.tags = [self.updates]
 
     def _table_data(self, r) -> None:
         fc = np.asarray(r.continuum_hz, dtype=float)
@@ -688,6 +760,25 @@ def _phase_ticks(lo: float, hi: float) -> list[float]:
     while (hi - lo) / step > 6:
         step *= 2
     return [k * step for k in range(math.floor(lo / step), math.ceil(hi / step) + 1)]
+
+
+def _locus_columns(poles, gain) -> dict:
+    """Columns of the root locus as one line per tracked branch (a column of ``poles``),
+    branches separated by a gap (NaN); the lower half-plane (the mirror image) is a gap.
+
+    One line glyph draws the whole locus: far cheaper to repaint than a marker per pole.
+    """
+    p = np.asarray(poles, dtype=complex).T                  # (branch, gain)
+    g = np.broadcast_to(np.asarray(gain, dtype=float), np.shape(poles)).T
+    gap = np.full((p.shape[0], 1), np.nan)
+    upper = p.imag >= 0
+    p = np.hstack([np.where(upper, p, np.nan), gap]).ravel()
+    g = np.hstack([np.where(upper, g, np.nan), gap]).ravel()
+    wn = np.abs(p)
+    ok = wn > 0                                            # False for the gaps (NaN)
+    zeta = np.where(ok, -p.real / np.where(ok, wn, 1.0), np.where(np.isnan(wn), np.nan, 1.0))
+    f = np.where(np.isnan(wn), np.nan, np.maximum(np.nan_to_num(wn) / (2 * math.pi), 1e-3))
+    return {"zeta": zeta, "f": f, "re": p.real, "im": p.imag / (2 * math.pi), "gain": g}
 
 
 def _pole_columns(p, gain=None) -> dict:

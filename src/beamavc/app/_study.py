@@ -320,6 +320,20 @@ def _cached(kind: str, key: tuple, make):
     return result
 
 
+_MODEL_SECTIONS = ("beam", "model", "damping")
+
+
+def _shared_model(study):
+    """``study`` with the model object of the last study with the same model sections.
+
+    The model caches its matrices and modes, so a gain step (or any change outside the
+    beam, model and damping tables) reuses them instead of solving the eigenproblem again;
+    a change of N, of the damping or of the beam gets a model of its own (a new key).
+    """
+    model = _cached("model", _key(study, _MODEL_SECTIONS), lambda: study.model)
+    return study if model is study.model else replace(study, model=model)
+
+
 def _structure(study) -> dict:
     loop = _cached("loop", _key(study, _LOOP_SECTIONS), lambda: _loop_part(study))
     release = _cached("release", _key(study, _RELEASE_SECTIONS), lambda: _release_part(study))
@@ -410,7 +424,7 @@ def compute(study) -> StudyResult:
     """
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        result = _compute(study)
+        result = _compute(_shared_model(study))
     notes = []
     for w in caught:
         if issubclass(w.category, RuntimeWarning) and not _is_library_warning(w.category):
