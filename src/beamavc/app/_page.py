@@ -110,20 +110,20 @@ _STAMP_JS = """
 const [n, ms, step] = cb_obj.tags;
 window.__beamavc_received_at = performance.now();
 if (step) {
-  const get = (m, k) => (m instanceof Map ? m.get(k) : m[k]);
-  const put = (src, cols) => {
-    if (cols == null) return;
-    const entries = cols instanceof Map ? cols.entries() : Object.entries(cols);
-    for (const [k, v] of entries) src.data[k] = v;
-    src.change.emit();
-  };
-  put(sources.mag, get(step, 'mag'));
-  put(sources.phase, get(step, 'phase'));
-  put(sources.poles, get(step, 'poles'));
-  put(sources.poles_s, get(step, 'poles_s'));
-  put(sources.decay, get(step, 'decay'));
-  put(sources.table, get(step, 'table'));
+  // step = [values, layout, verdict]: one float64 array, [source, column, start, stop]
+  // rows saying where each column is in it, and the verdict bar's HTML
+  const [values, layout] = step;
+  const touched = new Set();
+  for (const [name, column, start, stop] of layout) {
+    sources[name].data[column] = values.slice(start, stop);
+    touched.add(sources[name]);
+  }
+  for (const src of touched) src.change.emit();
   table.view.change.emit();      // DataTable redraws on a change of its view
+  // the verdict bar: new content without re-rendering the Div (and the page's layout)
+  verdict.setv({text: step[2]}, {silent: true});
+  const bar = Bokeh.index.find_one(verdict);
+  if (bar) bar.markup_el.innerHTML = step[2];
 }
 requestAnimationFrame(() => requestAnimationFrame(() => {
   window.__beamavc_draws = n;
@@ -443,7 +443,7 @@ class _App:
             self.doc.add_root(root)
         self.doc.template = _TEMPLATE
         self.status.js_on_change("tags", CustomJS(code=_STAMP_JS, args={
-            "table": self.table, "sources": {
+            "table": self.table, "verdict": self.verdict, "sources": {
                 "mag": self.src_mag, "phase": self.src_phase, "poles": self.src_poles,
                 "poles_s": self.src_poles_s, "decay": self.src_decay,
                 "table": self.src_table}}))
@@ -543,7 +543,12 @@ class _App:
             step = self._show(study, result)
             self.updates += 1
             ms = (time.perf_counter() - t0) * 1e3
-            self._show_verdict(study, result, ms)
+            html = self._verdict_html(study, result, ms)
+            if step is None:
+                self.verdict.text = html
+            else:           # the browser writes it into the verdict bar with the step's data
+                step.append(html)
+                _set_quietly(self.verdict, "text", html)
             self.status.tags = [self.updates, ms, step]      # last: the browser's stamp
         finally:
             self.doc.unhold()
@@ -601,19 +606,20 @@ class _App:
         replaces them whole.
         """
         g0, g1 = prev.controller.gain, study.controller.gain
-        step = {"mag": {"mag": r.bode_magnitude_db},
-                "decay": {"closed": self._closed_column(r)[0]},
-                "table": {"f_closed": r.closed_frequencies_hz, "z_closed": r.closed_damping}}
+        columns = [("mag", "mag", r.bode_magnitude_db),
+                   ("decay", "closed", self._closed_column(r)[0]),
+                   ("table", "f_closed", r.closed_frequencies_hz),
+                   ("table", "z_closed", r.closed_damping)]
         # the phase of (k_P + j w T_D) H does not depend on T_D when k_P = 0
         if study.controller.kp != 0 or (g0 == 0) != (g1 == 0):
-            step["phase"] = {"phase": r.bode_phase_deg}
+            columns.append(("phase", "phase", r.bode_phase_deg))
             self._phase_ticks(r)
-        cols = _pole_columns(r.poles)
-        step["poles"] = cols
-        if self.tabs.active == 1:     # the hidden tab catches up when shown
-            step["poles_s"] = cols
+        poles = _pole_columns(r.poles)
+        # the hidden tab catches up when shown
+        for name in ("poles", "poles_s") if self.tabs.active == 1 else ("poles",):
+            columns += [(name, k, v) for k, v in poles.items()]
         self._titles(r)
-        return step
+        return _pack(columns)
 
     def _titles(self, r) -> None:
         title = ("Loop gain |T_D L0(jω)| (0 dB and -180°: Nyquist point -1)"
@@ -638,7 +644,7 @@ class _App:
         finally:
             self._syncing = False
 
-    def _show_verdict(self, study, r, ms: float) -> None:
+    def _verdict_html(self, study, r, ms: float) -> str:
         ok = r.stable
         colour, bg = ("#0b6b2b", "#e3f4e8") if ok else ("#9c0006", "#fde2e1")
         c = r.critical
@@ -654,7 +660,7 @@ class _App:
         loop = (f"{ts}, q = {study.actuator_node} → r = {study.sensor}, "
                 f"{study.loop.quantity} sensor")
         grow = "" if ok else f" — growth rate {r.growth_rate:.3g} 1/s"
-        self.verdict.text = (
+        return (
             f"<div style='{_VERDICT_STYLE} color:{colour}; background:{bg}'>"
             f"<span id='state'>{'STABLE' if ok else 'UNSTABLE'}</span> at T_D = "
             f"<span id='gain'>{study.controller.gain:.6g}</span> N s/m{grow} &nbsp;·&nbsp; "
@@ -760,6 +766,25 @@ def _phase_ticks(lo: float, hi: float) -> list[float]:
     while (hi - lo) / step > 6:
         step *= 2
     return [k * step for k in range(math.floor(lo / step), math.ceil(hi / step) + 1)]
+
+
+def _set_quietly(model, attr: str, value) -> None:
+    """Set a property on the Python side only: the browser has been sent the same value
+    another way (a gain step's packet) and sets it there without a change event, so both
+    sides agree and no message or re-render is spent on it."""
+    model._property_values[attr] = value
+
+
+def _pack(columns) -> list:
+    """``[values, layout]``: the columns ``(source, column, array)`` in one float64 array
+    (one binary buffer on the websocket instead of one per column) and the rows
+    ``[source, column, start, stop]`` that say where each one is."""
+    layout, start = [], 0
+    for name, col, v in columns:
+        layout.append([name, col, start, start + len(v)])
+        start += len(v)
+    values = np.concatenate([np.asarray(v, dtype=float) for _, _, v in columns])
+    return [values, layout]
 
 
 def _locus_columns(poles, gain) -> dict:
