@@ -158,6 +158,44 @@ def test_gain_change_reuses_the_gain_independent_results(paper):
     assert structure_key(study_from_page({"kp": 1.0})) != structure_key(paper.study)
 
 
+def _damped_velocity_loop(n, gain, alpha, beta):
+    from beamavc.damping import RayleighDamping
+
+    model = LumpedBeam(n_elements=n, damping=RayleighDamping(alpha=alpha, beta=beta))
+    sys_ = plant(model, 1, n, "velocity")
+    return np.linalg.eigvals(sys_.A), np.linalg.eigvals(sys_.A - gain * sys_.B @ sys_.C)
+
+
+def test_model_cache_follows_n_and_damping_and_serves_no_stale_result():
+    """The model (and its modes) is shared across gain steps only: a change of N or of the
+    damping gets its own model, and every number matches a fresh reference."""
+    r1 = compute(study_from_page({"gain": 4.0}))
+    r2 = compute(study_from_page({"gain": 4.5}))
+    assert r2.study.model is r1.study.model                   # a gain step: modes reused
+    for values in ({"n_elements": 8, "sensor": 8, "gain": 4.5},
+                   {"alpha": 2.0, "beta": 1e-5, "gain": 4.5},
+                   {"gain": 4.5}):                            # and back to the first model
+        r = compute(study_from_page(values))
+        n = values.get("n_elements", 5)
+        alpha = values.get("alpha", PAGE_DEFAULTS["alpha"])
+        beta = values.get("beta", PAGE_DEFAULTS["beta"])
+        assert r.study.model.n_elements == n
+        assert r.study.model.damping.alpha == alpha and r.study.model.damping.beta == beta
+        # frequencies: generalized eigenvalues of (K, M) of a model built here
+        ref = LumpedBeam(n_elements=n)
+        w2 = sla.eigh(ref.stiffness_matrix.toarray(), ref.mass_matrix.toarray(), eigvals_only=True)
+        np.testing.assert_allclose(r.frequencies_hz, np.sqrt(w2) / (2 * math.pi), rtol=1e-9)
+        # open- and closed-loop damping: eigenvalues of A and A - T_D B C with that damping
+        ol, cl = _damped_velocity_loop(n, 4.5, alpha, beta)
+        np.testing.assert_allclose(r.open_damping, _mode_damping(ol)[1], rtol=1e-7, atol=1e-12)
+        np.testing.assert_allclose(r.closed_damping, _mode_damping(cl)[1], rtol=1e-7,
+                                   atol=1e-12)
+        f, _ = _mode_damping(cl)
+        np.testing.assert_allclose(r.closed_frequencies_hz, f, rtol=1e-9)
+    assert compute(study_from_page({"alpha": 2.0, "beta": 1e-5})).study.model is not \
+        r1.study.model
+
+
 # ------------------------------------------------------------------- inputs
 @pytest.mark.parametrize("values, message", [
     ({"gain": -1}, "controller.gain must be a finite number >= 0 N s/m, got -1"),
@@ -252,6 +290,60 @@ def test_document_updates_and_shows_errors():
     app._download("toml")
     assert app.holder.tags[1] == "beamavc-study.toml"
     assert tomllib.loads(app.holder.tags[3])["model"]["n_elements"] == 8
+
+
+@pytest.mark.skipif(not HAS_BOKEH, reason="needs the 'app' extra (bokeh)")
+def test_gain_step_sends_only_the_library_numbers_in_one_packet():
+    """A gain step is one change (status.tags): the columns it carries are the result's,
+    the closed-loop ones match the eigenvalues of A - T_D B C; a change of N redraws all."""
+    from bokeh.document import Document
+
+    from beamavc.app._page import _App
+
+    app = _App(Document())
+    mag0 = np.asarray(app.src_mag.data["mag"])
+    app.w_gain.value = 6.0                                      # a slider step
+    count, _ms, step = app.status.tags
+    assert count == app.updates == 2 and step is not None
+    values, layout, verdict = step
+    cols = {(name, col): values[a:b] for name, col, a, b in layout}
+    r = app.result
+    assert r.gain == 6.0 and "STABLE" in verdict and app.verdict.text == verdict
+    np.testing.assert_array_equal(cols["mag", "mag"], r.bode_magnitude_db)
+    np.testing.assert_allclose(cols["mag", "mag"], mag0 + 20 * np.log10(6.0 / 5.0), atol=1e-9)
+    _, A = _velocity_loop(5, 6.0)
+    f, z = _mode_damping(np.linalg.eigvals(A))
+    np.testing.assert_allclose(cols["table", "z_closed"], z, rtol=1e-8, atol=1e-12)
+    np.testing.assert_allclose(cols["table", "f_closed"], f, rtol=1e-10)
+    up = np.linalg.eigvals(A)
+    up = up[up.imag >= 0]
+    np.testing.assert_allclose(np.sort(cols["poles", "re"]), np.sort(up.real), rtol=1e-9)
+    closed = cols["decay", "closed"]
+    np.testing.assert_allclose(closed[:10], r.tip_closed[:10] * 1e3, rtol=1e-12)
+    assert ("phase", "phase") not in cols          # k_P = 0: the phase does not move
+    assert ("poles_s", "re") not in cols           # the hidden tab catches up when shown
+    app.w_n.value = 6                              # the structure: every source replaced
+    assert app.status.tags[2] is None and len(app.src_table.data["mode"]) == 6
+    np.testing.assert_array_equal(app.src_mag.data["mag"], app.result.bode_magnitude_db)
+
+
+@pytest.mark.skipif(not HAS_BOKEH, reason="needs the 'app' extra (bokeh)")
+def test_locus_lines_hold_every_upper_pole_of_each_branch():
+    from beamavc.app._page import _locus_columns, _pole_columns
+
+    r = compute(study_from_page({}))
+    P, g = r.locus_poles, r.locus_gains
+    cols = _locus_columns(P, g[:, None])
+    n_gain, n_branch = P.shape
+    assert cols["re"].size == n_branch * (n_gain + 1)       # one gap after each branch
+    for j in (0, 3, n_branch - 1):
+        seg = slice(j * (n_gain + 1), (j + 1) * (n_gain + 1))
+        up = P[:, j].imag >= 0
+        ref = _pole_columns(P[up, j], g[up])
+        for k in ("zeta", "f", "re", "im", "gain"):
+            got = cols[k][seg]
+            assert np.isnan(got[-1]) and np.isnan(got[:-1][~up]).all()
+            np.testing.assert_array_equal(got[:-1][up], ref[k])
 
 
 # ---------------------------------------------------------------- isolation

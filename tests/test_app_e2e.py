@@ -188,6 +188,17 @@ def test_gain_past_critical_turns_unstable(page):
     for _ in range(5):
         page.slider_step("ArrowRight")
     assert page.text("#state") == "UNSTABLE"      # 5 steps of 0.01 cross it
+    # a slider step writes its columns into the browser's sources: they are the library's
+    # (the Bode magnitude at this T_D) and the eigenvalues' (the closed-loop damping shown)
+    from beamavc.app._study import compute, study_from_page
+
+    gain = page.page.evaluate("Bokeh.documents[0].get_model_by_name('gain').value")
+    mag = page.page.evaluate("Array.from(Bokeh.documents[0].get_model_by_name('bode_mag')"
+                             ".renderers[0].data_source.data.mag)")
+    np.testing.assert_allclose(mag, compute(study_from_page({"gain": gain})).bode_magnitude_db,
+                               rtol=0, atol=1e-9)
+    np.testing.assert_allclose([float(r[7]) for r in page.table()],
+                               _mode_damping(_closed_loop_poles(5, gain)), atol=6e-6)
 
 
 def test_bad_input_shows_message_and_recovers(page):
@@ -233,7 +244,8 @@ def test_downloads_study_and_curves(page):
 
 
 def test_update_latency(page, tmp_path, record_property):
-    """Slider key press -> server -> repainted plots, N = 5 and N = 50 (target < 200 ms)."""
+    """Slider key press -> server -> repainted plots, N = 5 and N = 50 (target: median
+    < 80 ms at N = 50, issue 20; recorded, not asserted: the machine is shared)."""
     report = {}
     for n in (5, 50):
         if n != 5:
@@ -249,6 +261,6 @@ def test_update_latency(page, tmp_path, record_property):
     print("\napp update latency:", json.dumps({k: {"median_ms": round(v["median_ms"], 1),
                                                    "max_ms": round(v["max_ms"], 1)}
                                                for k, v in report.items()}), f"({path})")
-    # generous bound, robust on a loaded 2-core machine; the 200 ms target is reported
+    # generous bound, robust on a loaded 2-core machine; the 80 ms target is reported
     for v in report.values():
         assert v["median_ms"] < 1000

@@ -795,10 +795,10 @@ def _locus_columns(poles, gain) -> dict:
     """
     p = np.asarray(poles, dtype=complex).T                  # (branch, gain)
     g = np.broadcast_to(np.asarray(gain, dtype=float), np.shape(poles)).T
-    gap = np.full((p.shape[0], 1), np.nan)
+    nan = complex(math.nan, math.nan)
     upper = p.imag >= 0
-    p = np.hstack([np.where(upper, p, np.nan), gap]).ravel()
-    g = np.hstack([np.where(upper, g, np.nan), gap]).ravel()
+    p = np.hstack([np.where(upper, p, nan), np.full((p.shape[0], 1), nan)]).ravel()
+    g = np.hstack([np.where(upper, g, math.nan), np.full((g.shape[0], 1), math.nan)]).ravel()
     wn = np.abs(p)
     ok = wn > 0                                            # False for the gaps (NaN)
     zeta = np.where(ok, -p.real / np.where(ok, wn, 1.0), np.where(np.isnan(wn), np.nan, 1.0))
