@@ -401,3 +401,171 @@ def _rows_b2_split(Kl, Cl, Ml, shift, scale_c, mask, q0, r0, rhs, Ls, Ws, b, n, 
                 wi += Z0[i][:, None] * dr1[None]
                 wi += Z0[i][:, None] * R0[i]
             da1, dl1 = dl1, da1
+
+
+# ------------------------------------------------------------------ uniform chain
+#: smallest lumped beam the chain solve takes (below it the banded path is as fast)
+CHAIN_MIN_DOF = 16
+
+
+def _unipotent_power(k: int) -> np.ndarray:
+    """``J^k`` for J the 4 x 4 upper triangular matrix of ones (exact integers).
+
+    ``(J^k)_{i, i+d} = C(k + d - 1, d)``: J is one step of the cumulative
+    differences (y, del y, del^2 y, del^3 y) with del^3 y held.
+    """
+    from math import comb
+
+    out = np.zeros((4, 4))
+    for i in range(4):
+        out[i, i] = 1.0
+        for d in range(1, 4 - i):
+            out[i, i + d] = float(comb(k + d - 1, d)) if k > 0 else 0.0
+    return out
+
+
+class _Powers:
+    """``T^(2^j) = J^(2^j) + E_j`` for the interior step ``T = J + 1 eps^T`` (all frequencies).
+
+    The exact part J^k (integers) is never added to the deviation E_k: products
+    are formed as ``J^m E_n + E_m J^n + E_m E_n`` so the O(omega^2) dynamic part
+    keeps full relative precision however large J^k is (the static chain has no
+    rounding at all).
+    """
+
+    def __init__(self, eps: np.ndarray, kmax: int):
+        ones = np.ones(4)
+        self.J = [_unipotent_power(1)]
+        self.E = [ones[None, :, None] * eps[:, None, :]]          # (F, 4, 4): 1 eps^T
+        j = 1
+        while (1 << j) <= kmax:
+            Jp, Ep = self.J[-1], self.E[-1]
+            self.J.append(_unipotent_power(1 << j))
+            self.E.append(np.matmul(Jp, Ep) + np.matmul(Ep, Jp) + np.matmul(Ep, Ep))
+            j += 1
+
+    def apply(self, k: int, vs: np.ndarray, dv: np.ndarray):
+        """``T^k (vs + dv)`` as (exact static part, deviation): vs (4,), dv (F, 4)."""
+        j = 0
+        while k:
+            if k & 1:
+                Jj, Ej = self.J[j], self.E[j]
+                dv = dv @ Jj.T + np.einsum("fij,fj->fi", Ej, vs[None, :] + dv)
+                vs = Jj @ vs
+            k >>= 1
+            j += 1
+        return vs, dv
+
+
+def lumped_chain_solve(scale: float, dm: float, a: float, omega: np.ndarray, rayleigh,
+                       n: int, in_rows: np.ndarray, B: np.ndarray, out_rows: np.ndarray,
+                       S: np.ndarray) -> np.ndarray:
+    """``S Z(omega)^-1 B`` of the uniform lumped beam, O(log N) per frequency.
+
+    The lumped cantilever (:class:`beamavc.LumpedBeam`) has
+    ``K = scale D^T D`` (D the curvature operator), M tridiagonal with ``a``
+    off the diagonal, ``dm - 2 a`` on it and ``dm / 2 - a`` at the free end,
+    and C = alpha M + beta K. Every row away from the free end is the same
+    recurrence: in the backward differences ``X_n = (y, del y, del^2 y,
+    del^3 y)_n`` it is the step ``X_{c+2} = T X_{c+1} + 1 f_c / scale`` with
+    ``T = J + 1 eps^T``, J exact (ones on and above the diagonal),
+    ``eps = (mu / scale) (dm, -dm, a, 0)`` and
+    ``mu = (omega^2 - j omega alpha) / (1 + j omega beta)``. The clamp fixes
+    X_2 up to the curvature del^2 y_2 and its difference del^3 y_2; the two
+    free-end rows (moment and shear) give a 2 x 2 system for them. T^k comes
+    from repeated squaring with the exact part J^k kept apart from the
+    O(mu) deviation, so neither the N^4 condition of K (the static chain is
+    integer arithmetic) nor the length of the chain costs accuracy; what is
+    left is the physical sensitivity of the response (the resonance
+    amplification, and e^(kappa L) of the evanescent wave over the beam at
+    the highest frequencies: ~ 1e-8 at 2 kHz for the paper's beam).
+
+    Parameters
+    ----------
+    scale : float
+        K_delta / dL^2 [N/m].
+    dm, a : float
+        Element mass [kg] and the off-diagonal entry of M [kg] (dm / 4 - dJ / dL^2,
+        given separately so that the translational mass dm is not a difference).
+    omega : ndarray, shape (F,)
+        Angular frequencies [rad/s], >= 0.
+    rayleigh : tuple (alpha, beta)
+        Rayleigh coefficients [1/s], [s].
+    n : int
+        Number of nodes N (>= 4).
+    in_rows, B, out_rows, S
+        As :func:`shifted_band_solve` (0-based rows, any order).
+
+    Returns
+    -------
+    ndarray, shape (F, p, m), complex
+    """
+    w = np.asarray(omega, dtype=float)
+    alpha, beta = rayleigh
+    factor = 1.0 + 1j * w * beta
+    mu = (w * w - 1j * w * alpha) / factor
+    F = w.size
+    r = mu / scale
+    zf = np.zeros(F)
+    eps = np.stack([r * dm, -r * dm, r * a, zf], axis=1)                  # (F, 4)
+    pw = _Powers(eps, n)
+    ones = np.ones(4)
+    zero = np.zeros((F, 4), dtype=complex)
+    v2, v3 = np.array([3.0, 2.0, 1.0, 0.0]), np.array([-2.0, -1.0, 0.0, 1.0])
+    # free-end rows / scale on X_N, static (integer) + dynamic parts: the shear
+    # (row N-1 + row N) and the moment (row N); this pair keeps the 2 x 2 static
+    # system [[0, -1], [1, N - 2]] free of cancellation (det = 1)
+    R1s, R2s = np.array([0.0, 0.0, 0.0, -1.0]), np.array([0.0, 0.0, 1.0, 0.0])
+    R1d = np.stack([-1.5 * r * dm, r * (dm + a), -r * a, zf], axis=1)
+    R2d = np.stack([-0.5 * r * dm, r * a, zf, zf], axis=1)
+
+    def rows(vs, dv):                   # (R1 X, R2 X) for X = vs + dv
+        x = vs[None, :] + dv
+        return (R1s @ vs + dv @ R1s + np.einsum("fi,fi->f", R1d, x),
+                R2s @ vs + dv @ R2s + np.einsum("fi,fi->f", R2d, x))
+
+    a1, a2 = rows(*pw.apply(n - 2, v2, zero))      # column of c2 = del^2 y_2
+    b1, b2 = rows(*pw.apply(n - 2, v3, zero))      # column of c3 = del^3 y_2
+    det = a1 * b2 - b1 * a2
+    shape = {}
+
+    def clamp_solution(ro):             # (phi2, phi3) at 0-based row ro: y = c2 phi2 + c3 phi3
+        if ro not in shape:
+            if ro == 0:
+                shape[ro] = (1.0, -1.0)                 # y_1 = del^2 y_2 - del^3 y_2
+            elif ro == 1:
+                shape[ro] = (3.0, -2.0)
+            else:
+                (s2, d2), (s3, d3) = pw.apply(ro - 1, v2, zero), pw.apply(ro - 1, v3, zero)
+                shape[ro] = (s2[0] + d2[:, 0], s3[0] + d3[:, 0])
+        return shape[ro]
+
+    load = {}
+
+    def unit_load(q):                   # (c2, c3) for a unit force on 0-based row q
+        if q not in load:
+            if q <= n - 3:              # rows 1..N-2 drive the recurrence from X_{q+3} on
+                t1, t2 = rows(*pw.apply(n - 3 - q, ones, zero))
+                g1, g2 = -t1 / scale, -t2 / scale
+            elif q == n - 2:            # row N-1 enters the shear row only
+                g1, g2 = np.full(F, 1.0 / scale), np.zeros(F)
+            else:                       # row N: shear and moment rows
+                g1 = g2 = np.full(F, 1.0 / scale)
+            load[q] = ((g1 * b2 - b1 * g2) / det, (a1 * g2 - g1 * a2) / det)
+        return load[q]
+
+    # nodal receptances G[r, q]; by symmetry each is evaluated with the force on the
+    # row farther from the clamp, where the response is the clamp solution alone (a
+    # force near the clamp read at the tip would cancel ~N^2 between the particular
+    # and the homogeneous solution)
+    in_rows = [int(i) for i in in_rows]
+    out_rows = [int(i) for i in out_rows]
+    G = np.empty((F, len(out_rows), len(in_rows)), dtype=complex)
+    for j, ro in enumerate(out_rows):
+        for i, q in enumerate(in_rows):
+            lo, hi = min(ro, q), max(ro, q)
+            c2, c3 = unit_load(hi)
+            p2, p3 = clamp_solution(lo)
+            G[:, j, i] = c2 * p2 + c3 * p3
+    out = np.einsum("pr,frq,qm->fpm", S, G, B)
+    return out / factor[:, None, None]
