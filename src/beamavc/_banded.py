@@ -406,6 +406,9 @@ def _rows_b2_split(Kl, Cl, Ml, shift, scale_c, mask, q0, r0, rhs, Ls, Ws, b, n, 
 # ------------------------------------------------------------------ uniform chain
 #: smallest lumped beam the chain solve takes (below it the banded path is as fast)
 CHAIN_MIN_DOF = 16
+#: largest kappa L (evanescent wavenumber x length) the chain solve takes: its
+#: error grows like ~0.05 eps e^(kappa L), ~2e-8 here (the paper's beam: ~2.2 kHz)
+CHAIN_KAPPA_L = 22.0
 
 
 def _unipotent_power(k: int) -> np.ndarray:
@@ -569,3 +572,69 @@ def lumped_chain_solve(scale: float, dm: float, a: float, omega: np.ndarray, ray
             G[:, j, i] = c2 * p2 + c3 * p3
     out = np.einsum("pr,frq,qm->fpm", S, G, B)
     return out / factor[:, None, None]
+
+
+def _chain_determinant(scale: float, dm: float, a: float, omega: np.ndarray,
+                       n: int) -> np.ndarray:
+    """The 2 x 2 free-end determinant of the undamped chain (real, polynomial in omega^2).
+
+    Up to a constant factor it is ``det(K - omega^2 M) / scale^N``: the step of the
+    recurrence divides by the constant coefficient of del^4 y only, so it has no
+    poles and its zeros are the natural frequencies, each simple.
+    """
+    w = np.asarray(omega, dtype=float)
+    r = (w * w) / scale
+    zf = np.zeros(w.size)
+    pw = _Powers(np.stack([r * dm, -r * dm, r * a, zf], axis=1).astype(complex), n)
+    zero = np.zeros((w.size, 4), dtype=complex)
+    R1s, R2s = np.array([0.0, 0.0, 0.0, -1.0]), np.array([0.0, 0.0, 1.0, 0.0])
+    R1d = np.stack([-1.5 * r * dm, r * (dm + a), -r * a, zf], axis=1)
+    R2d = np.stack([-0.5 * r * dm, r * a, zf, zf], axis=1)
+
+    def rows(vs, dv):
+        x = vs[None, :] + dv
+        return (R1s @ vs + dv @ R1s + np.einsum("fi,fi->f", R1d, x),
+                R2s @ vs + dv @ R2s + np.einsum("fi,fi->f", R2d, x))
+
+    a1, a2 = rows(*pw.apply(n - 2, np.array([3.0, 2.0, 1.0, 0.0]), zero))
+    b1, b2 = rows(*pw.apply(n - 2, np.array([-2.0, -1.0, 0.0, 1.0]), zero))
+    return (a1 * b2 - b1 * a2).real
+
+
+def chain_omega_max(scale: float, dm: float, n: int) -> float:
+    """Highest frequency [rad/s] the chain solve takes: kappa L <= :data:`CHAIN_KAPPA_L`.
+
+    kappa is the Euler-Bernoulli evanescent wavenumber, ``kappa dL = (omega^2 dm /
+    scale)^(1/4)`` (rotary inertia only lowers it); the shooting loses
+    ~ e^(kappa L) eps to the growing evanescent wave.
+    """
+    return (CHAIN_KAPPA_L / n) ** 2 * float(np.sqrt(scale / dm))
+
+
+def lumped_chain_natural_frequencies(scale: float, dm: float, a: float, n: int,
+                                     omega_max: float) -> np.ndarray:
+    """The natural frequencies up to ``omega_max`` of the uniform lumped beam [rad/s].
+
+    Zeros of :func:`_chain_determinant`, bracketed on a grid of 40 points per
+    mode spacing (in the mode index x of the Euler-Bernoulli estimate
+    ``omega ~ (x pi / N)^2 sqrt(scale / dm)``, x ~ k - 1/2) and refined by
+    bisection to the last bit. For ``omega_max`` up to :func:`chain_omega_max`
+    (the low, well separated modes).
+    """
+    unit = (np.pi / n) ** 2 * np.sqrt(scale / dm)
+    x = np.arange(0.3, np.sqrt(omega_max / unit) + 0.025, 0.025)
+    grid = np.concatenate([[0.0], np.minimum(unit * x * x, omega_max)])
+    d = _chain_determinant(scale, dm, a, grid, n)
+    idx = np.flatnonzero(np.sign(d[1:]) * np.sign(d[:-1]) < 0)
+    lo, hi = grid[idx], grid[idx + 1]
+    dlo = d[idx]
+    for _ in range(80):
+        if np.all(hi - lo <= 2 * np.finfo(float).eps * hi):
+            break
+        mid = 0.5 * (lo + hi)
+        dmid = _chain_determinant(scale, dm, a, mid, n)
+        left = np.sign(dmid) == np.sign(dlo)
+        lo = np.where(left, mid, lo)
+        dlo = np.where(left, dmid, dlo)
+        hi = np.where(left, hi, mid)
+    return 0.5 * (lo + hi)

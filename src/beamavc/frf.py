@@ -498,11 +498,108 @@ def _receptance(pm, w, method, n_modes, residual) -> np.ndarray:
                              f"matrix of all {pm.model.n_dof} modes; the modal sum "
                              f"(method='modal') is exact for modal damping: use it")
 
+        chain = _chain_response(pm, w)
+        if chain is not None:
+            return chain
         return second_order_system(pm).frequency_response(w)
     H = _modal_receptance(pm.model, w, pm.input_matrix, pm.output_matrix, n_modes, residual)
     H = H + pm.feedthrough[None]
     k = pm.order
     return H * ((1j * w) ** k)[:, None, None] if k else H
+
+
+#: the uniform-chain solve takes at most this many (sensor, actuator) node pairs
+CHAIN_MAX_PAIRS = 4096
+#: frequencies per block of the uniform-chain solve (bounds its working storage)
+CHAIN_BLOCK = 4096
+
+
+@dataclass(frozen=True)
+class _ChainModes:
+    """The natural frequencies of the metadata of a direct response (no shapes)."""
+
+    omega: np.ndarray
+
+    @property
+    def count(self) -> int:
+        return int(self.omega.size)
+
+
+def _chain_metadata(structure, omega):
+    """Natural frequencies up to max(omega) from the chain determinant, or None."""
+    from ._banded import chain_omega_max, lumped_chain_natural_frequencies
+
+    par = _chain_parameters(structure)
+    if par is None or omega is None:
+        return None
+    try:
+        top = float(np.max(np.asarray(omega, dtype=float)))
+    except (TypeError, ValueError):
+        return None
+    scale, dm, a = par
+    limit = chain_omega_max(scale, dm, structure.n_dof)
+    if not np.isfinite(top) or top > limit:
+        return None
+    wn = lumped_chain_natural_frequencies(scale, dm, a, structure.n_dof, limit)
+    keep = np.flatnonzero(wn <= top)
+    wn = wn[:min(wn.size, keep.size + 1, DIRECT_METADATA_MODES)]  # + the next one above
+    return _ChainModes(readonly(wn)) if wn.size else None
+
+
+def _chain_parameters(model):
+    """(scale, dm, a) of a LumpedBeam the chain solve takes, else None."""
+    from ._banded import CHAIN_MIN_DOF
+    from .damping import RayleighDamping
+    from .lumped import LumpedBeam
+
+    if type(model) is not LumpedBeam or not isinstance(model.damping, RayleighDamping) \
+            or model.n_dof < CHAIN_MIN_DOF:
+        return None
+    # K = scale D^T D, M with a off the diagonal and the element mass dm
+    return (model.joint_stiffness / model.element_length ** 2, model.element_mass,
+            model.mass_coefficients[0])
+
+
+def _chain_response(pm, w):
+    """The direct response of a uniform lumped beam by the chain solve, or None.
+
+    Applies to :class:`~beamavc.LumpedBeam` (exactly that class) with Rayleigh
+    damping from :data:`beamavc._banded.CHAIN_MIN_DOF` nodes on, for up to
+    :data:`CHAIN_MAX_PAIRS` (sensor row, actuator row) pairs, at the
+    frequencies up to :func:`beamavc._banded.chain_omega_max`; the other
+    frequencies and models take the banded elimination of
+    :meth:`~beamavc.statespace.SecondOrderSystem.frequency_response`.
+    """
+    from ._banded import chain_omega_max, lumped_chain_solve
+
+    model = pm.model
+    par = _chain_parameters(model)
+    if par is None:
+        return None
+    Bf = np.asarray(pm.input_matrix, dtype=float)
+    S = np.asarray(pm.output_matrix, dtype=float)
+    in_rows = np.flatnonzero(np.any(Bf != 0, axis=1))
+    out_rows = np.flatnonzero(np.any(S != 0, axis=0))
+    if in_rows.size * out_rows.size > CHAIN_MAX_PAIRS:
+        return None
+    scale, dm, a = par
+    ray = (model.damping.alpha, model.damping.beta)
+    inside = np.flatnonzero(w <= chain_omega_max(scale, dm, model.n_dof))
+    G = np.empty((w.size, S.shape[0], Bf.shape[1]), dtype=complex)
+    for f0 in range(0, inside.size, CHAIN_BLOCK):
+        sel = inside[f0:f0 + CHAIN_BLOCK]
+        G[sel] = lumped_chain_solve(scale, dm, a, w[sel], ray, model.n_dof, in_rows,
+                                    Bf[in_rows], out_rows, S[:, out_rows])
+    k = pm.order
+    G[inside] += np.asarray(pm.feedthrough)[None]
+    if k:
+        G[inside] *= ((1j * w[inside]) ** k)[:, None, None]
+    if inside.size < w.size:              # above the chain's range: the banded path
+        from .statespace import second_order_system
+
+        rest = np.setdiff1d(np.arange(w.size), inside)
+        G[rest] = second_order_system(pm).frequency_response(w[rest])
+    return G
 
 
 def _modal_receptance(model, w, Bf, S, n_modes, residual) -> np.ndarray:
@@ -604,8 +701,12 @@ def frequency_response(model, omega=None, actuator=1, sensor=None,
         modes = structure.modes(check_int("n_modes", n_modes, 1, structure.n_dof))
     elif method == "direct" and structure.n_dof > DIRECT_METADATA_MODES:
         # the direct solve needs no modes: keep a few for the resonance metadata
-        # (and the default grid), not all N (an N x N eigenproblem)
-        modes = structure.modes(DIRECT_METADATA_MODES)
+        # (and the default grid), not all N (an N x N eigenproblem); a uniform
+        # lumped beam gives those within the asked range as zeros of its chain
+        # determinant (no eigen-solver)
+        modes = _chain_metadata(structure, omega)
+        if modes is None:
+            modes = structure.modes(DIRECT_METADATA_MODES)
     else:
         if structure.n_dof > DENSE_MODES_LIMIT:
             from ._memory import check_dense_memory
