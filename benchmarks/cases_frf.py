@@ -141,19 +141,35 @@ def frf_n200(quick: bool) -> Result:
 def frf_n100000_direct(quick: bool) -> Result:
     """N = 100,000: 1,000 frequencies (1 Hz - 2 kHz), H_{N,1} displacement, method='direct'.
 
-    ours: ``frequency_response(..., method='direct')`` (the banded LDL^T across all
-    frequencies). ``ours_error``: against the modal sum of the lowest 60 modes with the
-    exact static residual; ``reference_noise``: how much that sum moves from 30 to 60
-    modes (its own accuracy: it converges slowly at the top of the range for a force
-    next to the clamp), ``ours_error_below_500hz`` where it is converged.
-    ``static_error``: Re H at omega = 1e-6 rad/s against the exact K^-1 (cumulative
-    sums; Im H there is the physical damping term, O(omega alpha)).
-    peer: an independent sparse LU (``scipy.sparse.linalg.splu`` of K + j w C - w^2 M,
-    every 50th frequency, time scaled to 1,000), ``peer_error`` against the same sum.
+    ours: ``frequency_response(..., method='direct')``: for the uniform lumped beam the
+    chain solve (``beamavc._banded.lumped_chain_solve``, O(log N) per frequency) with
+    the metadata natural frequencies from its determinant. ``ours_error``: against the
+    modal sum of the lowest 60 modes with the exact static residual;
+    ``reference_noise``: how much that sum moves from 30 to 60 modes (it converges
+    slowly at the top of the range for a force next to the clamp).
+    ``ours_error_reference`` / ``modal_error_reference`` / ``banded_error_reference``:
+    ours, the 60-mode sum and the general banded LDL^T (``banded_path_s``: today's
+    direct path, ``SecondOrderSystem.frequency_response``, timed in the same run)
+    against two references independent of all three at ``reference_points``
+    frequencies: iterative refinement in curvature coordinates with longdouble
+    residuals (``tests/reference_frf.py``; only where it converged) and the
+    transfer-matrix solve in 50-digit mpmath (``reference_agreement``: the two
+    references against each other). ``static_error``: Re H at omega = 1e-6 rad/s
+    against the exact K^-1 (cumulative sums). peer: an independent sparse LU
+    (``scipy.sparse.linalg.splu`` of K + j w C - w^2 M, every 50th frequency, time
+    scaled to 1,000), ``peer_error`` against the same modal sum, ``peer_error_reference``
+    against the references.
     """
+    import sys
     import time
+    from pathlib import Path
 
     import scipy.sparse.linalg as spl
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+    from reference_frf import lumped_chain_mp, lumped_receptance_ld
+
+    from beamavc.statespace import second_order
 
     N, F = 100_000, 1000
     w = 2 * math.pi * np.geomspace(1.0, 2000.0, F)
@@ -163,7 +179,11 @@ def frf_n100000_direct(quick: bool) -> Result:
     def ours():
         return frequency_response(model, w, 1, N, "displacement", method="direct").response
 
-    t_ours, h = best_time(ours, repeat=1, min_time=0.0)
+    t_ours, h = best_time(ours, repeat=3, min_time=0.0)
+    so = second_order(model, 1, N, "displacement")
+    t = time.perf_counter()
+    h_banded = so.frequency_response(w)[:, 0, 0]
+    t_banded = time.perf_counter() - t
     t = time.perf_counter()
     ref = frequency_response(model, w, 1, N, "displacement", n_modes=60,
                              residual=True).response
@@ -185,6 +205,21 @@ def frf_n100000_direct(quick: bool) -> Result:
                          for wi in w[idx]])
 
     t_peer, h_peer = best_time(peer, repeat=1, min_time=0.0)
+    # high-precision references: every 100th frequency and the grid points next to the
+    # first two resonances (where the banded elimination is worst)
+    wn = frequency_response(model, w, 1, N, "displacement", method="direct").natural_frequencies
+    near = [int(np.argmin(np.abs(w - x))) for x in wn[:2]]
+    pts = np.unique(np.concatenate([np.arange(0, F, 100), near, [F - 1]]))
+    h_mp = lumped_chain_mp(model, w[pts], 0, N - 1)
+    Y, conv, _ = lumped_receptance_ld(model, w[pts], q=0, steps=6)
+    h_ld = Y[-1].astype(complex)
+    sub = np.flatnonzero(conv)
+
+    def vs_ref(x):
+        return max(_rel(x, h_mp), _rel(x[sub], h_ld[sub]) if sub.size else 0.0)
+
+    in_peer = np.isin(pts, idx)
+    peer_pts = np.searchsorted(idx, pts[in_peer])
     return Result(t_ours, _rel(h, ref), "scipy splu per frequency (every 50th)",
                   t_peer * F / idx.size, _rel(h_peer, ref[idx]),
                   extra={"n_elements": N, "n_frequencies": F, "modal_sum_modes": 60,
@@ -193,4 +228,14 @@ def frf_n100000_direct(quick: bool) -> Result:
                          "ours_error_median": float(np.median(np.abs(h - ref) / np.abs(ref))),
                          "static_error": float(abs(h0.real - static) / abs(static)),
                          "peer_frequencies_timed": int(idx.size), "peer_s_measured": t_peer,
-                         "ours_vs_peer": _rel(h[idx], h_peer)})
+                         "ours_vs_peer": _rel(h[idx], h_peer),
+                         "banded_path_s": t_banded, "speedup_vs_banded": t_banded / t_ours,
+                         "reference_points": int(pts.size),
+                         "reference_ld_converged": int(sub.size),
+                         "reference_agreement": _rel(h_ld[sub], h_mp[sub]) if sub.size
+                         else None,
+                         "ours_error_reference": vs_ref(h[pts]),
+                         "modal_error_reference": vs_ref(ref[pts]),
+                         "banded_error_reference": vs_ref(h_banded[pts]),
+                         "peer_error_reference": _rel(h_peer[peer_pts], h_mp[in_peer])
+                         if in_peer.any() else None})

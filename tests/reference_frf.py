@@ -58,8 +58,10 @@ def lumped_receptance_ld(model, omega, q: int = 0, steps: int = 8, tol: float = 
                          verbose: bool = False):
     """Full response vectors y(omega) (N, F) for a unit force on dof q (0-based).
 
-    Returns (Y, history): Y clongdouble, history the relative size of each
-    correction (max over frequencies), to show the refinement converged.
+    Returns (Y, converged, history): Y clongdouble, converged a mask of the
+    frequencies whose last correction was below 1e-13 of the solution (where it
+    is not, the preconditioner was not good enough and Y is not a reference),
+    history the relative size of each correction (max over frequencies).
     """
     import scipy.sparse as sp
     import scipy.sparse.linalg as spl
@@ -79,10 +81,9 @@ def lumped_receptance_ld(model, omega, q: int = 0, steps: int = 8, tol: float = 
         t = _rcs(_rcs(2 * wv) - wv)                     # (T S^-2)^T wv
         return (dm / 4) * t + jr * _rcs(v)
 
-    # double-precision preconditioner: LU of Z~ = s P - mu M (P = D^T D integer)
+    # double-precision preconditioner (see below); M as the model assembles it
     D = sp.diags([np.ones(N), -2.0 * np.ones(N - 1), np.ones(N - 2)], [0, -1, -2],
                  shape=(N, N), format="csc")
-    P = (D.T @ D).tocsc()
     dmf, jrf, sf = float(dm), float(jr), float(s)
     A = dmf / 4 - jrf
     B = np.full(N, dmf / 2 + 2 * jrf)
@@ -113,13 +114,14 @@ def lumped_receptance_ld(model, omega, q: int = 0, steps: int = 8, tol: float = 
         U += dU
         relf = np.max(np.abs(dU), axis=0) / np.max(np.abs(U), axis=0)
         rel = float(np.max(relf))
+        last = relf
         if verbose:
             print(relf.astype(float))
         history.append(rel)
         if rel < tol:
             break
     Y = _cs(_cs(U))
-    return Y / (1 + 1j * w * beta)[None, :], history
+    return Y / (1 + 1j * w * beta)[None, :], last < 1e-13, history
 
 
 def rayleigh_beam_receptance(beam, alpha, beta, omega, x_force, x_response,
@@ -179,4 +181,57 @@ def rayleigh_beam_receptance(beam, alpha, beta, omega, x_force, x_response,
             else:
                 val = sum(c[4 + j] * mp.exp(ks[j] * (xr - L)) for j in range(4))
             out.append(complex(val))
+    return np.array(out)
+
+
+def lumped_chain_mp(model, omega, q: int, r: int, dps: int = 50):
+    """H_{r+1, q+1} of the lumped beam by the transfer matrix in differences, in mpmath.
+
+    The interior rows of ``(K + j w C - w^2 M) y = e_q`` are one recurrence for
+    X_n = (y, del y, del^2 y, del^3 y)_n (backward differences): X_{c+2} = T X_{c+1}
+    + 1 f_c / s, ``T = J + 1 eps^T``; the clamp leaves the curvature and its
+    difference at node 2 free, the two free-end rows fix them. Here T^(N-2) is a
+    plain ``dps``-digit matrix power of the model's definition (no splitting):
+    the reference for the double-precision chain solve and, with
+    :func:`lumped_receptance_ld` (another formulation), for the banded paths.
+    """
+    import mpmath as mp
+
+    N = model.n_elements
+    s, dm, jr = lumped_parameters(model)
+    out = []
+    with mp.workdps(dps):
+        s, dm, jr = mp.mpf(str(s)), mp.mpf(str(dm)), mp.mpf(str(jr))
+        A = dm / 4 - jr
+        al, be = mp.mpf(model.damping.alpha), mp.mpf(model.damping.beta)
+        lo, hi = min(q, r), max(q, r)        # reciprocity: force on the farther row
+        for wv in np.atleast_1d(omega):
+            wv = mp.mpf(float(wv))
+            mu = (wv * wv - 1j * wv * al) / (1 + 1j * wv * be)
+            e = [mu * dm / s, -mu * dm / s, mu * A / s, 0]
+            T = mp.matrix(4, 4)
+            for i in range(4):
+                for j in range(4):
+                    T[i, j] = (1 if j >= i else 0) + e[j]
+            v2, v3, one = mp.matrix([3, 2, 1, 0]), mp.matrix([-2, -1, 0, 1]), mp.matrix([1] * 4)
+            R1 = mp.matrix([[-mu * dm / s, mu * dm / s, -1 - mu * A / s, -1]])   # row N-1
+            R2 = mp.matrix([[-mu * dm / (2 * s), mu * A / s, 1, 0]])           # row N
+            TN = T ** (N - 2)
+            a1, a2 = (R1 * TN * v2)[0], (R2 * TN * v2)[0]
+            b1, b2 = (R1 * TN * v3)[0], (R2 * TN * v3)[0]
+            if hi <= N - 3:
+                P = T ** (N - 3 - hi) * one
+                g1, g2 = -(R1 * P)[0] / s, -(R2 * P)[0] / s
+            else:
+                g1, g2 = (1 / s, 0) if hi == N - 2 else (0, 1 / s)
+            det = a1 * b2 - b1 * a2
+            c2, c3 = (g1 * b2 - b1 * g2) / det, (a1 * g2 - g1 * a2) / det
+            if lo == 0:
+                y = c2 - c3
+            elif lo == 1:
+                y = 3 * c2 - 2 * c3
+            else:
+                Tl = T ** (lo - 1)
+                y = (Tl * (c2 * v2 + c3 * v3))[0]
+            out.append(complex(y / (1 + 1j * wv * be)))
     return np.array(out)

@@ -404,8 +404,9 @@ def _rows_b2_split(Kl, Cl, Ml, shift, scale_c, mask, q0, r0, rhs, Ls, Ws, b, n, 
 
 
 # ------------------------------------------------------------------ uniform chain
-#: smallest lumped beam the chain solve takes (below it the banded path is as fast)
-CHAIN_MIN_DOF = 16
+#: smallest lumped beam the chain solve takes: below it the banded LDL^T (eps N^2
+#: amplification) is as accurate and fast enough
+CHAIN_MIN_DOF = 1000
 #: largest kappa L (evanescent wavenumber x length) the chain solve takes: its
 #: error grows like ~0.05 eps e^(kappa L), ~2e-8 here (the paper's beam: ~2.2 kHz)
 CHAIN_KAPPA_L = 22.0
