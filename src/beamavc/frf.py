@@ -13,23 +13,30 @@ the paper). Two independent evaluations:
   (mass-normalised shapes, eq. 18). Optionally truncated to the lowest m
   modes, with the static residual ``K^-1 - sum_{n<=m} v_n v_n^T / omega_n^2``
   added back (exact K^-1 from ``model.static_deflection``).
-* ``method='direct'``: one banded solve of the dynamic stiffness
-  ``(K + j omega C - omega^2 M) Y = F`` per frequency (eq. 16-17), followed by
-  one step of iterative refinement with the residual in extended precision,
-  so the result is accurate although cond(K) ~ N^4. For many frequencies on
-  a large banded model (beyond the refinement's memory budget) the solve is
-  a complex-symmetric banded LDL^T run once across all frequencies (O(N b^2)
-  per frequency, nothing of size N x N); for the lumped beam it carries the
-  deviation from the exact factorisation of its integer stiffness pattern,
-  which removes the eps cond(K) ~ eps N^4 error of any double-precision LU
-  (scipy's splu included). What is left grows like eps N^2 times the
-  resonance amplification: measured at N = 100,000 (H_{N,1}), 3e-6 at 1 Hz
-  and up to 4e-2 at the second resonance against converged modal sums; at
-  that size use the modal sum (``n_modes`` with ``residual=True``) when
-  accuracy matters (see
-  :meth:`beamavc.statespace.SecondOrderSystem.frequency_response`). Modal
-  damping gives a dense C: that case takes the dense LU (memory-checked);
-  use the modal sum there.
+* ``method='direct'``: a solve of the dynamic stiffness
+  ``(K + j omega C - omega^2 M) Y = F`` per frequency (eq. 16-17), no modes.
+  The uniform lumped beam (:class:`~beamavc.LumpedBeam` with Rayleigh damping,
+  from 1000 elements on) takes the chain solve of
+  :func:`beamavc._banded.lumped_chain_solve`: every interior row is the same
+  recurrence, solved as a transfer matrix in backward differences whose
+  static part is exact integer arithmetic and whose powers come from
+  repeated squaring, O(log N) per frequency (1,000 frequencies at
+  N = 100,000 in ~0.1 s). Its relative error is ~1e-12 + 2e-16 e^(kappa L)
+  (kappa L ~ 20 at 2 kHz for the paper's beam), checked against a longdouble
+  refinement in curvature coordinates and a 50-digit transfer-matrix solve;
+  it takes frequencies up to kappa L = 22 (~2.3 kHz here). Everything else
+  (FE and matrix models, higher frequencies, many nodes) takes the banded
+  solve of :meth:`beamavc.statespace.SecondOrderSystem.frequency_response`
+  (banded LU with extended-precision refinement, or the complex-symmetric
+  LDL^T across all frequencies); for the lumped beam that elimination carries
+  the deviation from the exact factorisation of its integer stiffness
+  pattern, and what is left grows like eps N^2 times the resonance
+  amplification: at N = 100,000 (H_{N,1}) 2e-6 at 1 Hz and 3.6e-2 next to
+  the second resonance against the references. The modal sum with 60 modes
+  and the static residual is accurate to ~1e-8 at low frequency there and
+  loses accuracy towards the top of the range (2.6e-3 at 2 kHz for a force
+  next to the clamp), where it has not converged. Modal damping gives a dense
+  C: that case takes the dense LU (memory-checked); use the modal sum there.
 
 Velocity and acceleration responses are ``(j omega)^k`` times the receptance
 (k = 1, 2; section 3.1): mobility and accelerance.

@@ -575,8 +575,12 @@ class SecondOrderSystem:
         no damping via the pivoted LU). For the lumped beam it carries the
         deviation from the exact LDL^T of the integer pattern of K, so the
         eps cond(K) error is gone; its remaining error grows like eps N^2
-        times the resonance amplification (N = 100,000: ~3e-6 at 1 Hz, up to
-        4e-2 at a resonance). Other banded models (FE) get eps cond(K) there.
+        times the resonance amplification (N = 100,000: ~2e-6 at 1 Hz, up to
+        3.6e-2 next to the second resonance against longdouble and 50-digit
+        references: this elimination, not the modal sum, is what is off).
+        :func:`beamavc.frequency_response` with ``method='direct'`` gives the
+        lumped beam the chain solve instead (``beamavc._banded``), accurate
+        to ~1e-12 there. Other banded models (FE) get eps cond(K) here.
 
         Parameters
         ----------
