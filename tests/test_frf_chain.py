@@ -24,9 +24,9 @@ from beamavc._banded import chain_omega_max, lumped_chain_natural_frequencies
 from beamavc.damping import RayleighDamping
 
 HZ = np.array([1.0, 16.0, 100.0, 105.0, 300.0, 700.0, 1500.0, 1900.0])
-# stated accuracy: 1e-12 + 2e-16 e^(kappa L): eps times the resonance amplification,
-# plus the growing evanescent wave over the beam (kappa L ~ 20 at 2 kHz: 1e-7)
-TOL_HIGH = 1e-7
+# stated accuracy: ~eps times the resonance amplification (measured <= 1e-14 for H_{N,1}
+# and <= 3e-14 for interior pairs up to 2 kHz); the banded LDL^T is off by eps N^2
+TOL_HIGH = 1e-11
 
 
 def _rel(a, b):
@@ -34,10 +34,8 @@ def _rel(a, b):
 
 
 def _tol(model, w):
-    """1e-12 + 2e-16 e^(kappa L), kappa the Euler-Bernoulli evanescent wavenumber."""
-    kl = model.beam.length * (np.asarray(w) ** 2 * model.beam.mass_per_length
-                              / model.beam.flexural_rigidity) ** 0.25
-    return 1e-12 + 2e-16 * np.exp(kl)
+    """1e-11 at every frequency (the chain has no e^(kappa L) growth left)."""
+    return np.full(np.shape(w), TOL_HIGH)
 
 
 @pytest.mark.parametrize("n", [2000, 20000])
@@ -46,7 +44,7 @@ def test_tip_receptance_matches_longdouble_and_mp_references(n):
     w = 2 * np.pi * HZ
     h = frequency_response(model, w, 1, n, "displacement", method="direct").response
     h_mp = lumped_chain_mp(model, w, 0, n - 1)
-    assert np.all(_rel(h, h_mp) < _tol(model, w))
+    assert np.all(_rel(h, h_mp) < 1e-13)
     Y, conv, _ = lumped_receptance_ld(model, w, q=0, steps=10)
     assert conv.sum() >= 6                                  # the refinement converged
     h_ld = Y[-1].astype(complex)
@@ -69,16 +67,17 @@ def test_interior_mimo_velocity_against_longdouble_reference():
             assert np.all(_rel(G[:, i, j], ref) < _tol(model, w))
 
 
-def test_above_the_chain_range_takes_the_banded_path():
+def test_up_to_40_khz_and_above_the_chain_range():
     n = 2000
     model = LumpedBeam(n_elements=n)
     top = chain_omega_max(model.joint_stiffness / model.element_length ** 2,
                           model.element_mass, n)
-    w = np.array([0.5 * top, 1.3 * top])
+    w = np.array([2 * np.pi * 40e3, 0.9 * top, 1.1 * top])
+    assert w[0] < top
     h = frequency_response(model, w, 1, n, "displacement", method="direct").response
-    h_mp = lumped_chain_mp(model, w, 0, n - 1)
-    assert _rel(h[0], h_mp[0]) < TOL_HIGH
-    assert _rel(h[1], h_mp[1]) < 1e-4             # the banded LDL^T (eps N^2 growth)
+    h_mp = lumped_chain_mp(model, w, 0, n - 1, dps=90)
+    assert np.all(_rel(h[:2], h_mp[:2]) < 1e-12)
+    assert _rel(h[2], h_mp[2]) < 1e-3             # the banded LDL^T takes it (eps N^2 growth)
 
 
 @pytest.mark.parametrize("n", [16, 40])
@@ -91,7 +90,7 @@ def test_chain_matches_full_modal_sum_and_dense_solve(n, monkeypatch):
     nodes = [1, n // 2, n]
     G = receptance_matrix(model, w, nodes, nodes, method="direct")
     modal = receptance_matrix(model, w, nodes, nodes)           # all modes, dense eigh
-    tol = 1e-10 + _tol(model, w)[:, None, None]
+    tol = 1e-10
     assert np.all(_rel(G, modal) < tol)
     K, C, M = (as_dense(a) for a in (model.stiffness_matrix, model.damping_matrix,
                                      model.mass_matrix))
@@ -120,12 +119,13 @@ def test_natural_frequency_metadata_from_the_chain_determinant():
     r = frequency_response(model, w, 1, n, method="direct")
     modes = model.modes(r.natural_frequencies.size)
     assert r.natural_frequencies.size == 7               # six below 1.5 kHz + the next one
-    assert np.max(_rel(r.natural_frequencies, modes.omega)) < 1e-8
+    assert np.max(_rel(r.natural_frequencies, modes.omega)) < 1e-10
     assert np.allclose(r.damping_ratios, model.damping.ratios(modes.omega), rtol=1e-8)
     scale = model.joint_stiffness / model.element_length ** 2
     wn = lumped_chain_natural_frequencies(scale, model.element_mass,
-                                          model.mass_coefficients[0], n, 2 * np.pi * 400)
-    assert np.max(_rel(wn, modes.omega[:3])) < 1e-10
+                                          model.mass_coefficients[0], n, 2 * np.pi * 1e4)
+    ref = model.modes(wn.size + 1).omega                # none missed below 10 kHz
+    assert ref[-1] > 2 * np.pi * 1e4 and np.max(_rel(wn, ref[:-1])) < 1e-10
 
 
 def test_concentrated_mass_and_no_damping(monkeypatch):
@@ -159,7 +159,7 @@ def test_random_lumped_beams_against_longdouble_reference(n, h, alpha, beta, xq,
     G = receptance_matrix(model, w, q + 1, r + 1, method="direct")[:, 0, 0]
     Y, conv, _ = lumped_receptance_ld(model, w, q=q, steps=8)
     ref = Y[r].astype(complex)
-    assert np.all(_rel(G[conv], ref[conv]) < 1e-7)
+    assert np.all(_rel(G[conv], ref[conv]) < 1e-10)
     assert conv.any()
 
 

@@ -407,9 +407,9 @@ def _rows_b2_split(Kl, Cl, Ml, shift, scale_c, mask, q0, r0, rhs, Ls, Ws, b, n, 
 #: smallest lumped beam the chain solve takes: below it the banded LDL^T (eps N^2
 #: amplification) is as accurate and fast enough
 CHAIN_MIN_DOF = 1000
-#: largest kappa L (evanescent wavenumber x length) the chain solve takes: its
-#: error grows like ~0.05 eps e^(kappa L), ~2e-8 here (the paper's beam: ~2.2 kHz)
-CHAIN_KAPPA_L = 22.0
+#: largest kappa L (evanescent wavenumber x length) the chain solve takes, the range
+#: it is tested over (the paper's beam: ~50 kHz; mode 32 has kappa L ~ 99)
+CHAIN_KAPPA_L = 100.0
 
 
 def _unipotent_power(k: int) -> np.ndarray:
@@ -461,6 +461,53 @@ class _Powers:
         return vs, dv
 
 
+_PAIRS = ((0, 1), (0, 2), (0, 3), (1, 2), (1, 3), (2, 3))
+
+
+def _unipotent_power_int(k: int) -> list:
+    """``J^k`` as Python integers (exact minors for :func:`_wedge_matrix`)."""
+    from math import comb
+
+    return [[(comb(k + j - i - 1, j - i) if k > 0 else 0) if j > i else int(j == i)
+             for j in range(4)] for i in range(4)]
+
+
+def _wedge_matrix(m) -> np.ndarray:
+    """Second compound (all 2 x 2 minors) of an integer 4 x 4 matrix, exactly."""
+    return np.array([[float(m[i][k] * m[j][l] - m[i][l] * m[j][k]) for (k, l) in _PAIRS]
+                     for (i, j) in _PAIRS])
+
+
+def _wedge(x, y):
+    """``x ^ y`` (components over :data:`_PAIRS`) of 4-vectors (..., 4)."""
+    return np.stack([x[..., k] * y[..., l] - x[..., l] * y[..., k] for (k, l) in _PAIRS],
+                    axis=-1)
+
+
+class _CompoundPowers(_Powers):
+    """Powers of the second compound of T (acts on 2-planes of solutions), split as in
+    :class:`_Powers`. A pair of clamp solutions grows like e^(kappa x) each, but their
+    2 x 2 minors only like e^(kappa x): the free-end determinant read from the compound
+    has no e^(kappa L) cancellation. The compound of ``J + 1 eps^T`` is linear in eps:
+    ``[ij, kl] = ^2 J + eps_l (J_ik - J_jk) + eps_k (J_jl - J_il)``.
+    """
+
+    def __init__(self, eps: np.ndarray, kmax: int):
+        J1 = _unipotent_power_int(1)
+        D = np.zeros((eps.shape[0], 6, 6), dtype=complex)
+        for a, (i, j) in enumerate(_PAIRS):
+            for b, (k, l) in enumerate(_PAIRS):
+                D[:, a, b] = (eps[:, l] * (J1[i][k] - J1[j][k])
+                              + eps[:, k] * (J1[j][l] - J1[i][l]))
+        self.J, self.E = [_wedge_matrix(J1)], [D]
+        j = 1
+        while (1 << j) <= kmax:
+            Jp, Ep = self.J[-1], self.E[-1]
+            self.J.append(_wedge_matrix(_unipotent_power_int(1 << j)))
+            self.E.append(np.matmul(Jp, Ep) + np.matmul(Ep, Jp) + np.matmul(Ep, Ep))
+            j += 1
+
+
 def lumped_chain_solve(scale: float, dm: float, a: float, omega: np.ndarray, rayleigh,
                        n: int, in_rows: np.ndarray, B: np.ndarray, out_rows: np.ndarray,
                        S: np.ndarray) -> np.ndarray:
@@ -476,13 +523,18 @@ def lumped_chain_solve(scale: float, dm: float, a: float, omega: np.ndarray, ray
     ``eps = (mu / scale) (dm, -dm, a, 0)`` and
     ``mu = (omega^2 - j omega alpha) / (1 + j omega beta)``. The clamp fixes
     X_2 up to the curvature del^2 y_2 and its difference del^3 y_2; the two
-    free-end rows (moment and shear) give a 2 x 2 system for them. T^k comes
-    from repeated squaring with the exact part J^k kept apart from the
-    O(mu) deviation, so neither the N^4 condition of K (the static chain is
-    integer arithmetic) nor the length of the chain costs accuracy; what is
-    left is the physical sensitivity of the response (the resonance
-    amplification, and e^(kappa L) of the evanescent wave over the beam at
-    the highest frequencies: ~ 1e-8 at 2 kHz for the paper's beam).
+    free-end rows (shear and moment) fix them. T^k comes from repeated
+    squaring with the exact part J^k kept apart from the O(mu) deviation, so
+    neither the N^4 condition of K (the static chain is integer arithmetic)
+    nor the length of the chain costs accuracy. Every quantity that would
+    cancel is read as a 2 x 2 minor from the second compound of T
+    (:class:`_CompoundPowers`): the free-end determinant, and for a force on
+    an interior row the minor of the clamp solution vanishing at the sensor
+    with the force's particular solution; by symmetry the force is put on the
+    row farther from the clamp. What is left is ~ eps times the physical
+    sensitivity (the resonance amplification): measured <= 1e-14 for H_{N,1}
+    up to 50 kHz at N = 1000..100,000 and <= 5e-12 for interior pairs,
+    against a 80-digit transfer-matrix solve (``tests/reference_frf.py``).
 
     Parameters
     ----------
@@ -528,35 +580,44 @@ def lumped_chain_solve(scale: float, dm: float, a: float, omega: np.ndarray, ray
         return (R1s @ vs + dv @ R1s + np.einsum("fi,fi->f", R1d, x),
                 R2s @ vs + dv @ R2s + np.einsum("fi,fi->f", R2d, x))
 
-    a1, a2 = rows(*pw.apply(n - 2, v2, zero))      # column of c2 = del^2 y_2
-    b1, b2 = rows(*pw.apply(n - 2, v3, zero))      # column of c3 = del^3 y_2
-    det = a1 * b2 - b1 * a2
+    # the free-end determinant det [R1; R2] T^(N-2) [v2, v3] from the compound
+    cp = _CompoundPowers(eps, n)
+    RRs = _wedge(R1s, R2s)
+    RRd = _wedge(R1s[None] + R1d, R2s[None] + R2d) - RRs[None]
+
+    def wedge_rows(vs, dv):             # <R1 ^ R2, X> for a 2-plane X = vs + dv
+        return RRs @ vs + dv @ RRs + np.einsum("fi,fi->f", RRd, vs[None, :] + dv)
+
+    det = wedge_rows(*cp.apply(n - 2, _wedge(v2, v3), np.zeros((F, 6), dtype=complex)))
     shape = {}
 
-    def clamp_solution(ro):             # (phi2, phi3) at 0-based row ro: y = c2 phi2 + c3 phi3
-        if ro not in shape:
-            if ro == 0:
-                shape[ro] = (1.0, -1.0)                 # y_1 = del^2 y_2 - del^3 y_2
-            elif ro == 1:
-                shape[ro] = (3.0, -2.0)
+    def vanishing_at(lo):
+        """(row b, state X_b) of the clamp solution with y_lo = 0."""
+        if lo not in shape:
+            if lo == 0:                 # y_1 = del^2 y_2 - del^3 y_2: X_2 = 1
+                shape[lo] = (1, ones.copy(), zero)
+            elif lo == 1:               # y_2 = 3 del^2 y_2 - 2 del^3 y_2
+                shape[lo] = (1, np.array([0.0, 1.0, 2.0, 3.0]), zero)
             else:
-                (s2, d2), (s3, d3) = pw.apply(ro - 1, v2, zero), pw.apply(ro - 1, v3, zero)
-                shape[ro] = (s2[0] + d2[:, 0], s3[0] + d3[:, 0])
-        return shape[ro]
+                # X_lo = y(v2) U(v3) - y(v3) U(v2): component i is the minor (0, i) of
+                # the clamp 2-plane at row lo, read from the compound (no cancellation)
+                ws, wd = cp.apply(lo - 1, _wedge(v2, v3), np.zeros((F, 6), dtype=complex))
+                shape[lo] = (lo, np.concatenate([[0.0], ws[:3]]),
+                             np.concatenate([np.zeros((F, 1), complex), wd[:, :3]], axis=1))
+        return shape[lo]
 
-    load = {}
-
-    def unit_load(q):                   # (c2, c3) for a unit force on 0-based row q
-        if q not in load:
-            if q <= n - 3:              # rows 1..N-2 drive the recurrence from X_{q+3} on
-                t1, t2 = rows(*pw.apply(n - 3 - q, ones, zero))
-                g1, g2 = -t1 / scale, -t2 / scale
-            elif q == n - 2:            # row N-1 enters the shear row only
-                g1, g2 = np.full(F, 1.0 / scale), np.zeros(F)
-            else:                       # row N: shear and moment rows
-                g1 = g2 = np.full(F, 1.0 / scale)
-            load[q] = ((g1 * b2 - b1 * g2) / det, (a1 * g2 - g1 * a2) / det)
-        return load[q]
+    def receptance(lo, hi):             # y_lo for a unit force on row hi >= lo
+        b, zs, dz = vanishing_at(lo)
+        if hi <= n - 3:
+            # -(R1 P)(R2 Q) + (R2 P)(R1 Q), P = T^(N-3-hi) 1, Q = T^(N-1-b) X_b: a minor,
+            # propagated as the 2-plane 1 ^ T^(hi+2-b) X_b from row hi to the free end
+            us, du = pw.apply(hi + 2 - b, zs, dz)
+            num = -wedge_rows(*cp.apply(n - 3 - hi, _wedge(ones, us),
+                                        _wedge(ones[None], du)))
+        else:
+            t1, t2 = rows(*pw.apply(n - 1 - b, zs, dz))
+            num = t2 if hi == n - 2 else t2 - t1
+        return num / (scale * det)
 
     # nodal receptances G[r, q]; by symmetry each is evaluated with the force on the
     # row farther from the clamp, where the response is the clamp solution alone (a
@@ -565,49 +626,41 @@ def lumped_chain_solve(scale: float, dm: float, a: float, omega: np.ndarray, ray
     in_rows = [int(i) for i in in_rows]
     out_rows = [int(i) for i in out_rows]
     G = np.empty((F, len(out_rows), len(in_rows)), dtype=complex)
-    for j, ro in enumerate(out_rows):
-        for i, q in enumerate(in_rows):
-            lo, hi = min(ro, q), max(ro, q)
-            c2, c3 = unit_load(hi)
-            p2, p3 = clamp_solution(lo)
-            G[:, j, i] = c2 * p2 + c3 * p3
+    for jr, ro in enumerate(out_rows):
+        for iq, q in enumerate(in_rows):
+            G[:, jr, iq] = receptance(min(ro, q), max(ro, q))
     out = np.einsum("pr,frq,qm->fpm", S, G, B)
     return out / factor[:, None, None]
 
 
 def _chain_determinant(scale: float, dm: float, a: float, omega: np.ndarray,
                        n: int) -> np.ndarray:
-    """The 2 x 2 free-end determinant of the undamped chain (real, polynomial in omega^2).
+    """The free-end determinant of the undamped chain (real, polynomial in omega^2).
 
     Up to a constant factor it is ``det(K - omega^2 M) / scale^N``: the step of the
     recurrence divides by the constant coefficient of del^4 y only, so it has no
-    poles and its zeros are the natural frequencies, each simple.
+    poles and its zeros are the natural frequencies, each simple. Read from the
+    second compound (:class:`_CompoundPowers`), so without e^(kappa L) cancellation.
     """
     w = np.asarray(omega, dtype=float)
     r = (w * w) / scale
     zf = np.zeros(w.size)
-    pw = _Powers(np.stack([r * dm, -r * dm, r * a, zf], axis=1).astype(complex), n)
-    zero = np.zeros((w.size, 4), dtype=complex)
+    eps = np.stack([r * dm, -r * dm, r * a, zf], axis=1).astype(complex)
     R1s, R2s = np.array([0.0, 0.0, 0.0, -1.0]), np.array([0.0, 0.0, 1.0, 0.0])
     R1d = np.stack([-1.5 * r * dm, r * (dm + a), -r * a, zf], axis=1)
     R2d = np.stack([-0.5 * r * dm, r * a, zf, zf], axis=1)
-
-    def rows(vs, dv):
-        x = vs[None, :] + dv
-        return (R1s @ vs + dv @ R1s + np.einsum("fi,fi->f", R1d, x),
-                R2s @ vs + dv @ R2s + np.einsum("fi,fi->f", R2d, x))
-
-    a1, a2 = rows(*pw.apply(n - 2, np.array([3.0, 2.0, 1.0, 0.0]), zero))
-    b1, b2 = rows(*pw.apply(n - 2, np.array([-2.0, -1.0, 0.0, 1.0]), zero))
-    return (a1 * b2 - b1 * a2).real
+    RRs = _wedge(R1s, R2s)
+    RRd = _wedge(R1s[None] + R1d, R2s[None] + R2d) - RRs[None]
+    v23 = _wedge(np.array([3.0, 2.0, 1.0, 0.0]), np.array([-2.0, -1.0, 0.0, 1.0]))
+    vs, dv = _CompoundPowers(eps, n).apply(n - 2, v23, np.zeros((w.size, 6), complex))
+    return (RRs @ vs + dv @ RRs + np.einsum("fi,fi->f", RRd, vs[None, :] + dv)).real
 
 
 def chain_omega_max(scale: float, dm: float, n: int) -> float:
     """Highest frequency [rad/s] the chain solve takes: kappa L <= :data:`CHAIN_KAPPA_L`.
 
     kappa is the Euler-Bernoulli evanescent wavenumber, ``kappa dL = (omega^2 dm /
-    scale)^(1/4)`` (rotary inertia only lowers it); the shooting loses
-    ~ e^(kappa L) eps to the growing evanescent wave.
+    scale)^(1/4)`` (rotary inertia only lowers it).
     """
     return (CHAIN_KAPPA_L / n) ** 2 * float(np.sqrt(scale / dm))
 
