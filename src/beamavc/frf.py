@@ -21,10 +21,14 @@ the paper). Two independent evaluations:
   recurrence, solved as a transfer matrix in backward differences whose
   static part is exact integer arithmetic and whose powers come from
   repeated squaring, O(log N) per frequency (1,000 frequencies at
-  N = 100,000 in ~0.1 s). Its relative error is ~1e-12 + 2e-16 e^(kappa L)
-  (kappa L ~ 20 at 2 kHz for the paper's beam), checked against a longdouble
-  refinement in curvature coordinates and a 50-digit transfer-matrix solve;
-  it takes frequencies up to kappa L = 22 (~2.3 kHz here). Everything else
+  N = 100,000 in ~0.1 s). Every quantity that would cancel (the free-end
+  determinant, the minors of a clamp solution with a load's) is read from the
+  second compound of the transfer matrix, so its relative error is ~eps times
+  the resonance amplification: <= 3e-15 for H_{N,1} and interior pairs from
+  1 Hz to 50 kHz at N = 1000..100,000, against a longdouble refinement in
+  curvature coordinates and an 80-digit transfer-matrix solve. It takes
+  frequencies up to kappa L = 100 (~48 kHz here, kappa the evanescent
+  wavenumber). Everything else
   (FE and matrix models, higher frequencies, many nodes) takes the banded
   solve of :meth:`beamavc.statespace.SecondOrderSystem.frequency_response`
   (banded LU with extended-precision refinement, or the complex-symmetric
