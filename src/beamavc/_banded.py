@@ -408,8 +408,9 @@ def _rows_b2_split(Kl, Cl, Ml, shift, scale_c, mask, q0, r0, rhs, Ls, Ws, b, n, 
 #: amplification) is as accurate and fast enough
 CHAIN_MIN_DOF = 1000
 #: largest kappa L (evanescent wavenumber x length) the chain solve takes, the range
-#: it is tested over (the paper's beam: ~50 kHz; mode 32 has kappa L ~ 99)
-CHAIN_KAPPA_L = 100.0
+#: it is tested over (the paper's beam: ~1.2 MHz; mode 32 has kappa L ~ 99; the
+#: powers overflow near kappa L ~ 700)
+CHAIN_KAPPA_L = 500.0
 
 
 def _unipotent_power(k: int) -> np.ndarray:
@@ -532,9 +533,9 @@ def lumped_chain_solve(scale: float, dm: float, a: float, omega: np.ndarray, ray
     an interior row the minor of the clamp solution vanishing at the sensor
     with the force's particular solution; by symmetry the force is put on the
     row farther from the clamp. What is left is ~ eps times the physical
-    sensitivity (the resonance amplification): measured <= 1e-14 for H_{N,1}
-    up to 50 kHz at N = 1000..100,000 and <= 5e-12 for interior pairs,
-    against a 80-digit transfer-matrix solve (``tests/reference_frf.py``).
+    sensitivity (the resonance amplification): measured <= 9e-15 for H_{N,1}
+    and interior pairs from 1 Hz to 1.2 MHz (kappa L = 500) at N = 1000..100,000,
+    against a 260-digit transfer-matrix solve (``tests/reference_frf.py``).
 
     Parameters
     ----------

@@ -24,10 +24,10 @@ the paper). Two independent evaluations:
   N = 100,000 in ~0.1 s). Every quantity that would cancel (the free-end
   determinant, the minors of a clamp solution with a load's) is read from the
   second compound of the transfer matrix, so its relative error is ~eps times
-  the resonance amplification: <= 3e-15 for H_{N,1} and interior pairs from
-  1 Hz to 50 kHz at N = 1000..100,000, against a longdouble refinement in
-  curvature coordinates and an 80-digit transfer-matrix solve. It takes
-  frequencies up to kappa L = 100 (~48 kHz here, kappa the evanescent
+  the resonance amplification: <= 9e-15 for H_{N,1} and interior pairs from
+  1 Hz to 1.2 MHz at N = 1000..100,000, against a longdouble refinement in
+  curvature coordinates and a 260-digit transfer-matrix solve. It takes
+  frequencies up to kappa L = 500 (~1.2 MHz here, kappa the evanescent
   wavenumber). Everything else
   (FE and matrix models, higher frequencies, many nodes) takes the banded
   solve of :meth:`beamavc.statespace.SecondOrderSystem.frequency_response`
@@ -537,23 +537,34 @@ class _ChainModes:
 
 
 def _chain_metadata(structure, omega):
-    """Natural frequencies up to max(omega) from the chain determinant, or None."""
+    """Natural frequencies from the chain determinant (no eigen-solver), or None.
+
+    Those up to max(omega) and the next one, or the lowest
+    :data:`DIRECT_METADATA_MODES` without omega (they set the default grid).
+    """
     from ._banded import chain_omega_max, lumped_chain_natural_frequencies
 
     par = _chain_parameters(structure)
-    if par is None or omega is None:
-        return None
-    try:
-        top = float(np.max(np.asarray(omega, dtype=float)))
-    except (TypeError, ValueError):
+    if par is None:
         return None
     scale, dm, a = par
     limit = chain_omega_max(scale, dm, structure.n_dof)
-    if not np.isfinite(top) or top > limit:
-        return None
+    if omega is None:
+        count, top = DIRECT_METADATA_MODES, limit / 2.0
+    else:
+        try:
+            top = float(np.max(np.asarray(omega, dtype=float)))
+        except (TypeError, ValueError):
+            return None
+        if not np.isfinite(top) or top > limit:
+            return None
+        count = None
     wn = lumped_chain_natural_frequencies(scale, dm, a, structure.n_dof, limit)
-    keep = np.flatnonzero(wn <= top)
-    wn = wn[:min(wn.size, keep.size + 1, DIRECT_METADATA_MODES)]  # + the next one above
+    if count is None:
+        count = min(int(np.count_nonzero(wn <= top)) + 1, DIRECT_METADATA_MODES)
+    elif wn.size < count or wn[count - 1] > top:
+        return None                      # the default grid would leave the chain's range
+    wn = wn[:count]
     return _ChainModes(readonly(wn)) if wn.size else None
 
 

@@ -580,7 +580,7 @@ class SecondOrderSystem:
         references: this elimination, not the modal sum, is what is off).
         :func:`beamavc.frequency_response` with ``method='direct'`` gives the
         lumped beam the chain solve instead (``beamavc._banded``), accurate
-        to ~eps times the resonance amplification there (<= 3e-15). Other
+        to ~eps times the resonance amplification there (<= 9e-15). Other
         banded models (FE) get eps cond(K) here.
 
         Parameters
