@@ -520,7 +520,7 @@ def _receptance(pm, w, method, n_modes, residual) -> np.ndarray:
 
 
 #: the uniform-chain solve takes at most this many (sensor, actuator) node pairs
-CHAIN_MAX_PAIRS = 4096
+CHAIN_MAX_PAIRS = 256
 #: frequencies per block of the uniform-chain solve (bounds its working storage)
 CHAIN_BLOCK = 4096
 
