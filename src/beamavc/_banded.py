@@ -23,6 +23,8 @@ frequencies (omega = 0, undamped models) to a pivoted banded LU.
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 from ._arrays import is_sparse
@@ -413,19 +415,15 @@ CHAIN_MIN_DOF = 1000
 CHAIN_KAPPA_L = 500.0
 
 
+@functools.lru_cache(maxsize=128)
 def _unipotent_power(k: int) -> np.ndarray:
     """``J^k`` for J the 4 x 4 upper triangular matrix of ones (exact integers).
 
     ``(J^k)_{i, i+d} = C(k + d - 1, d)``: J is one step of the cumulative
     differences (y, del y, del^2 y, del^3 y) with del^3 y held.
     """
-    from math import comb
-
-    out = np.zeros((4, 4))
-    for i in range(4):
-        out[i, i] = 1.0
-        for d in range(1, 4 - i):
-            out[i, i + d] = float(comb(k + d - 1, d)) if k > 0 else 0.0
+    out = np.array(_unipotent_power_int(k), dtype=float)
+    out.flags.writeable = False
     return out
 
 
@@ -473,10 +471,27 @@ def _unipotent_power_int(k: int) -> list:
              for j in range(4)] for i in range(4)]
 
 
-def _wedge_matrix(m) -> np.ndarray:
-    """Second compound (all 2 x 2 minors) of an integer 4 x 4 matrix, exactly."""
-    return np.array([[float(m[i][k] * m[j][l] - m[i][l] * m[j][k]) for (k, l) in _PAIRS]
-                     for (i, j) in _PAIRS])
+@functools.lru_cache(maxsize=128)
+def _wedge_matrix(k: int) -> np.ndarray:
+    """Second compound (all 2 x 2 minors) of J^k, exactly (integer minors)."""
+    m = _unipotent_power_int(k)
+    out = np.array([[float(m[i][k_] * m[j][l] - m[i][l] * m[j][k_]) for (k_, l) in _PAIRS]
+                    for (i, j) in _PAIRS])
+    out.flags.writeable = False
+    return out
+
+
+@functools.lru_cache(maxsize=1)
+def _compound_step() -> np.ndarray:
+    """C[k, ij, kl]: the compound of ``J + 1 eps^T`` minus that of J is ``eps_k C[k]``."""
+    J1 = _unipotent_power_int(1)
+    C = np.zeros((4, 6, 6))
+    for a, (i, j) in enumerate(_PAIRS):
+        for b, (k, l) in enumerate(_PAIRS):
+            C[l, a, b] += J1[i][k] - J1[j][k]
+            C[k, a, b] += J1[j][l] - J1[i][l]
+    C.flags.writeable = False
+    return C
 
 
 def _wedge(x, y):
@@ -494,17 +509,12 @@ class _CompoundPowers(_Powers):
     """
 
     def __init__(self, eps: np.ndarray, kmax: int):
-        J1 = _unipotent_power_int(1)
-        D = np.zeros((eps.shape[0], 6, 6), dtype=complex)
-        for a, (i, j) in enumerate(_PAIRS):
-            for b, (k, l) in enumerate(_PAIRS):
-                D[:, a, b] = (eps[:, l] * (J1[i][k] - J1[j][k])
-                              + eps[:, k] * (J1[j][l] - J1[i][l]))
-        self.J, self.E = [_wedge_matrix(J1)], [D]
+        self.J = [_wedge_matrix(1)]
+        self.E = [np.einsum("fk,kab->fab", eps, _compound_step())]
         j = 1
         while (1 << j) <= kmax:
             Jp, Ep = self.J[-1], self.E[-1]
-            self.J.append(_wedge_matrix(_unipotent_power_int(1 << j)))
+            self.J.append(_wedge_matrix(1 << j))
             self.E.append(np.matmul(Jp, Ep) + np.matmul(Ep, Jp) + np.matmul(Ep, Ep))
             j += 1
 
@@ -684,7 +694,7 @@ def lumped_chain_natural_frequencies(scale: float, dm: float, a: float, n: int,
     lo, hi = grid[idx], grid[idx + 1]
     dlo = d[idx]
     for _ in range(80):
-        if np.all(hi - lo <= 2 * np.finfo(float).eps * hi):
+        if np.all(hi - lo <= 4 * np.finfo(float).eps * hi):
             break
         mid = 0.5 * (lo + hi)
         dmid = _chain_determinant(scale, dm, a, mid, n)

@@ -548,9 +548,12 @@ def _chain_metadata(structure, omega):
     if par is None:
         return None
     scale, dm, a = par
-    limit = chain_omega_max(scale, dm, structure.n_dof)
+    n = structure.n_dof
+    limit = chain_omega_max(scale, dm, n)
     if omega is None:
-        count, top = DIRECT_METADATA_MODES, limit / 2.0
+        # the lowest DIRECT_METADATA_MODES, the default grid ending at 1.5 times the last
+        count = DIRECT_METADATA_MODES
+        hi = min(limit / 2.0, 1.2 * (np.pi * (count + 0.5) / n) ** 2 * np.sqrt(scale / dm))
     else:
         try:
             top = float(np.max(np.asarray(omega, dtype=float)))
@@ -558,11 +561,16 @@ def _chain_metadata(structure, omega):
             return None
         if not np.isfinite(top) or top > limit:
             return None
-        count = None
-    wn = lumped_chain_natural_frequencies(scale, dm, a, structure.n_dof, limit)
+        count, hi = None, min(limit, 2.0 * top + 1.0)
+    while True:                          # grid only as far as needed (its cost ~ range)
+        wn = lumped_chain_natural_frequencies(scale, dm, a, n, hi)
+        enough = wn.size >= count if count is not None else bool(np.any(wn > top))
+        if enough or hi >= (limit / 2.0 if omega is None else limit):
+            break
+        hi = min(2.0 * hi, limit / 2.0 if omega is None else limit)
     if count is None:
         count = min(int(np.count_nonzero(wn <= top)) + 1, DIRECT_METADATA_MODES)
-    elif wn.size < count or wn[count - 1] > top:
+    elif wn.size < count:
         return None                      # the default grid would leave the chain's range
     wn = wn[:count]
     return _ChainModes(readonly(wn)) if wn.size else None
