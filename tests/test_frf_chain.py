@@ -148,13 +148,18 @@ def test_concentrated_mass_and_no_damping(monkeypatch):
        st.floats(0.0, 1e-4), st.floats(0.02, 0.98), st.floats(0.02, 0.98),
        st.floats(0.05, 0.9))
 def test_random_lumped_beams_against_longdouble_reference(n, h, alpha, beta, xq, xr, xw):
-    """Any node pair, thickness and Rayleigh damping: chain = curvature-coordinate ld."""
+    """Any node pair, thickness and Rayleigh damping: chain = curvature-coordinate ld.
+
+    Up to kappa L ~ 100: beyond, a response far from the load is e^(-kappa x) below the
+    local one and the ld refinement (not the chain: 1.6e-15 against a 320-digit solve
+    at kappa L = 354) loses its relative accuracy there.
+    """
     if alpha == 0.0 and beta == 0.0:
         beta = 1e-5
     model = LumpedBeam(Beam(thickness=h), n_elements=n, damping=RayleighDamping(alpha, beta))
     top = chain_omega_max(model.joint_stiffness / model.element_length ** 2,
                           model.element_mass, n)
-    w = np.array([xw * top, 0.013 * top])
+    w = np.array([xw * top / 25.0, 0.013 * top])             # kappa L <= 95
     q, r = int(xq * (n - 1)), int(xr * (n - 1))
     G = receptance_matrix(model, w, q + 1, r + 1, method="direct")[:, 0, 0]
     Y, conv, _ = lumped_receptance_ld(model, w, q=q, steps=8)
@@ -203,3 +208,16 @@ def test_default_grid_metadata_from_the_chain():
     idx = np.linspace(0, r.omega.size - 1, 7).astype(int)
     h_mp = lumped_chain_mp(model, r.omega[idx], 0, n - 1, dps=120)
     assert np.all(_rel(r.response[idx], h_mp) < 1e-12)
+
+
+def test_far_from_the_load_at_high_frequency_against_mp():
+    """A response e^(-133) below the local one (kappa L ~ 354): still ~eps relative."""
+    n = 1000
+    model = LumpedBeam(Beam(thickness=0.015625), n_elements=n,
+                       damping=RayleighDamping(0.0, 1e-5))
+    top = chain_omega_max(model.joint_stiffness / model.element_length ** 2,
+                          model.element_mass, n)
+    w = np.array([0.04 * top, 0.5 * top])
+    G = receptance_matrix(model, w, 500, 875, method="direct")[:, 0, 0]
+    ref = lumped_chain_mp(model, w, 499, 874, dps=320)
+    assert np.all(_rel(G, ref) < 1e-13)
