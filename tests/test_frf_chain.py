@@ -221,3 +221,16 @@ def test_far_from_the_load_at_high_frequency_against_mp():
     G = receptance_matrix(model, w, 500, 875, method="direct")[:, 0, 0]
     ref = lumped_chain_mp(model, w, 499, 874, dps=320)
     assert np.all(_rel(G, ref) < 1e-13)
+
+
+def test_converges_to_the_rayleigh_beam_at_first_order():
+    """Tip receptance vs the continuum (closed form in mpmath): error ~ c / N."""
+    from reference_frf import rayleigh_beam_receptance
+
+    w = 2 * np.pi * np.array([1.0, 103.9, 700.0])
+    beam = LumpedBeam().beam
+    hc = rayleigh_beam_receptance(beam, 0.159, 4.11e-5, w, beam.length, beam.length)
+    err = [_rel(frequency_response(LumpedBeam(n_elements=n), w, n, n,
+                                   method="direct").response, hc) for n in (1000, 10000)]
+    assert np.all(err[1] < 2e-3)
+    assert np.all((err[0] / err[1] > 9.0) & (err[0] / err[1] < 11.0))
