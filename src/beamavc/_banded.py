@@ -23,6 +23,8 @@ frequencies (omega = 0, undamped models) to a pivoted banded LU.
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 from ._arrays import is_sparse
@@ -401,3 +403,303 @@ def _rows_b2_split(Kl, Cl, Ml, shift, scale_c, mask, q0, r0, rhs, Ls, Ws, b, n, 
                 wi += Z0[i][:, None] * dr1[None]
                 wi += Z0[i][:, None] * R0[i]
             da1, dl1 = dl1, da1
+
+
+# ------------------------------------------------------------------ uniform chain
+#: smallest lumped beam the chain solve takes: below it the banded LDL^T (eps N^2
+#: amplification) is as accurate and fast enough
+CHAIN_MIN_DOF = 1000
+#: largest kappa L (evanescent wavenumber x length) the chain solve takes, the range
+#: it is tested over (the paper's beam: ~1.2 MHz; mode 32 has kappa L ~ 99; the
+#: powers overflow near kappa L ~ 700)
+CHAIN_KAPPA_L = 500.0
+
+
+@functools.lru_cache(maxsize=128)
+def _unipotent_power(k: int) -> np.ndarray:
+    """``J^k`` for J the 4 x 4 upper triangular matrix of ones (exact integers).
+
+    ``(J^k)_{i, i+d} = C(k + d - 1, d)``: J is one step of the cumulative
+    differences (y, del y, del^2 y, del^3 y) with del^3 y held.
+    """
+    out = np.array(_unipotent_power_int(k), dtype=float)
+    out.flags.writeable = False
+    return out
+
+
+class _Powers:
+    """``T^(2^j) = J^(2^j) + E_j`` for the interior step ``T = J + 1 eps^T`` (all frequencies).
+
+    The exact part J^k (integers) is never added to the deviation E_k: products
+    are formed as ``J^m E_n + E_m J^n + E_m E_n`` so the O(omega^2) dynamic part
+    keeps full relative precision however large J^k is (the static chain has no
+    rounding at all).
+    """
+
+    def __init__(self, eps: np.ndarray, kmax: int):
+        ones = np.ones(4)
+        self.J = [_unipotent_power(1)]
+        self.E = [ones[None, :, None] * eps[:, None, :]]          # (F, 4, 4): 1 eps^T
+        j = 1
+        while (1 << j) <= kmax:
+            Jp, Ep = self.J[-1], self.E[-1]
+            self.J.append(_unipotent_power(1 << j))
+            self.E.append(np.matmul(Jp, Ep) + np.matmul(Ep, Jp) + np.matmul(Ep, Ep))
+            j += 1
+
+    def apply(self, k: int, vs: np.ndarray, dv: np.ndarray):
+        """``T^k (vs + dv)`` as (exact static part, deviation): vs (4,), dv (F, 4)."""
+        j = 0
+        while k:
+            if k & 1:
+                Jj, Ej = self.J[j], self.E[j]
+                dv = dv @ Jj.T + np.einsum("fij,fj->fi", Ej, vs[None, :] + dv)
+                vs = Jj @ vs
+            k >>= 1
+            j += 1
+        return vs, dv
+
+
+_PAIRS = ((0, 1), (0, 2), (0, 3), (1, 2), (1, 3), (2, 3))
+
+
+def _unipotent_power_int(k: int) -> list:
+    """``J^k`` as Python integers (exact minors for :func:`_wedge_matrix`)."""
+    from math import comb
+
+    return [[(comb(k + j - i - 1, j - i) if k > 0 else 0) if j > i else int(j == i)
+             for j in range(4)] for i in range(4)]
+
+
+@functools.lru_cache(maxsize=128)
+def _wedge_matrix(k: int) -> np.ndarray:
+    """Second compound (all 2 x 2 minors) of J^k, exactly (integer minors)."""
+    m = _unipotent_power_int(k)
+    out = np.array([[float(m[i][k_] * m[j][l] - m[i][l] * m[j][k_]) for (k_, l) in _PAIRS]
+                    for (i, j) in _PAIRS])
+    out.flags.writeable = False
+    return out
+
+
+@functools.lru_cache(maxsize=1)
+def _compound_step() -> np.ndarray:
+    """C[k, ij, kl]: the compound of ``J + 1 eps^T`` minus that of J is ``eps_k C[k]``."""
+    J1 = _unipotent_power_int(1)
+    C = np.zeros((4, 6, 6))
+    for a, (i, j) in enumerate(_PAIRS):
+        for b, (k, l) in enumerate(_PAIRS):
+            C[l, a, b] += J1[i][k] - J1[j][k]
+            C[k, a, b] += J1[j][l] - J1[i][l]
+    C.flags.writeable = False
+    return C
+
+
+def _wedge(x, y):
+    """``x ^ y`` (components over :data:`_PAIRS`) of 4-vectors (..., 4)."""
+    return np.stack([x[..., k] * y[..., l] - x[..., l] * y[..., k] for (k, l) in _PAIRS],
+                    axis=-1)
+
+
+class _CompoundPowers(_Powers):
+    """Powers of the second compound of T (acts on 2-planes of solutions), split as in
+    :class:`_Powers`. A pair of clamp solutions grows like e^(kappa x) each, but their
+    2 x 2 minors only like e^(kappa x): the free-end determinant read from the compound
+    has no e^(kappa L) cancellation. The compound of ``J + 1 eps^T`` is linear in eps:
+    ``[ij, kl] = ^2 J + eps_l (J_ik - J_jk) + eps_k (J_jl - J_il)``.
+    """
+
+    def __init__(self, eps: np.ndarray, kmax: int):
+        self.J = [_wedge_matrix(1)]
+        self.E = [np.einsum("fk,kab->fab", eps, _compound_step())]
+        j = 1
+        while (1 << j) <= kmax:
+            Jp, Ep = self.J[-1], self.E[-1]
+            self.J.append(_wedge_matrix(1 << j))
+            self.E.append(np.matmul(Jp, Ep) + np.matmul(Ep, Jp) + np.matmul(Ep, Ep))
+            j += 1
+
+
+def lumped_chain_solve(scale: float, dm: float, a: float, omega: np.ndarray, rayleigh,
+                       n: int, in_rows: np.ndarray, B: np.ndarray, out_rows: np.ndarray,
+                       S: np.ndarray) -> np.ndarray:
+    """``S Z(omega)^-1 B`` of the uniform lumped beam, O(log N) per frequency.
+
+    The lumped cantilever (:class:`beamavc.LumpedBeam`) has
+    ``K = scale D^T D`` (D the curvature operator), M tridiagonal with ``a``
+    off the diagonal, ``dm - 2 a`` on it and ``dm / 2 - a`` at the free end,
+    and C = alpha M + beta K. Every row away from the free end is the same
+    recurrence: in the backward differences ``X_n = (y, del y, del^2 y,
+    del^3 y)_n`` it is the step ``X_{c+2} = T X_{c+1} + 1 f_c / scale`` with
+    ``T = J + 1 eps^T``, J exact (ones on and above the diagonal),
+    ``eps = (mu / scale) (dm, -dm, a, 0)`` and
+    ``mu = (omega^2 - j omega alpha) / (1 + j omega beta)``. The clamp fixes
+    X_2 up to the curvature del^2 y_2 and its difference del^3 y_2; the two
+    free-end rows (shear and moment) fix them. T^k comes from repeated
+    squaring with the exact part J^k kept apart from the O(mu) deviation, so
+    neither the N^4 condition of K (the static chain is integer arithmetic)
+    nor the length of the chain costs accuracy. Every quantity that would
+    cancel is read as a 2 x 2 minor from the second compound of T
+    (:class:`_CompoundPowers`): the free-end determinant, and for a force on
+    an interior row the minor of the clamp solution vanishing at the sensor
+    with the force's particular solution; by symmetry the force is put on the
+    row farther from the clamp. What is left is ~ eps times the physical
+    sensitivity (the resonance amplification): measured <= 9e-15 for H_{N,1}
+    and interior pairs from 1 Hz to 1.2 MHz (kappa L = 500) at N = 1000..100,000,
+    against a 260-digit transfer-matrix solve (``tests/reference_frf.py``).
+
+    Parameters
+    ----------
+    scale : float
+        K_delta / dL^2 [N/m].
+    dm, a : float
+        Element mass [kg] and the off-diagonal entry of M [kg] (dm / 4 - dJ / dL^2,
+        given separately so that the translational mass dm is not a difference).
+    omega : ndarray, shape (F,)
+        Angular frequencies [rad/s], >= 0.
+    rayleigh : tuple (alpha, beta)
+        Rayleigh coefficients [1/s], [s].
+    n : int
+        Number of nodes N (>= 4).
+    in_rows, B, out_rows, S
+        As :func:`shifted_band_solve` (0-based rows, any order).
+
+    Returns
+    -------
+    ndarray, shape (F, p, m), complex
+    """
+    w = np.asarray(omega, dtype=float)
+    alpha, beta = rayleigh
+    factor = 1.0 + 1j * w * beta
+    mu = (w * w - 1j * w * alpha) / factor
+    F = w.size
+    r = mu / scale
+    zf = np.zeros(F)
+    eps = np.stack([r * dm, -r * dm, r * a, zf], axis=1)                  # (F, 4)
+    pw = _Powers(eps, n)
+    ones = np.ones(4)
+    zero = np.zeros((F, 4), dtype=complex)
+    v2, v3 = np.array([3.0, 2.0, 1.0, 0.0]), np.array([-2.0, -1.0, 0.0, 1.0])
+    # free-end rows / scale on X_N, static (integer) + dynamic parts: the shear
+    # (row N-1 + row N) and the moment (row N); this pair keeps the 2 x 2 static
+    # system [[0, -1], [1, N - 2]] free of cancellation (det = 1)
+    R1s, R2s = np.array([0.0, 0.0, 0.0, -1.0]), np.array([0.0, 0.0, 1.0, 0.0])
+    R1d = np.stack([-1.5 * r * dm, r * (dm + a), -r * a, zf], axis=1)
+    R2d = np.stack([-0.5 * r * dm, r * a, zf, zf], axis=1)
+
+    def rows(vs, dv):                   # (R1 X, R2 X) for X = vs + dv
+        x = vs[None, :] + dv
+        return (R1s @ vs + dv @ R1s + np.einsum("fi,fi->f", R1d, x),
+                R2s @ vs + dv @ R2s + np.einsum("fi,fi->f", R2d, x))
+
+    # the free-end determinant det [R1; R2] T^(N-2) [v2, v3] from the compound
+    cp = _CompoundPowers(eps, n)
+    RRs = _wedge(R1s, R2s)
+    RRd = _wedge(R1s[None] + R1d, R2s[None] + R2d) - RRs[None]
+
+    def wedge_rows(vs, dv):             # <R1 ^ R2, X> for a 2-plane X = vs + dv
+        return RRs @ vs + dv @ RRs + np.einsum("fi,fi->f", RRd, vs[None, :] + dv)
+
+    det = wedge_rows(*cp.apply(n - 2, _wedge(v2, v3), np.zeros((F, 6), dtype=complex)))
+    shape = {}
+
+    def vanishing_at(lo):
+        """(row b, state X_b) of the clamp solution with y_lo = 0."""
+        if lo not in shape:
+            if lo == 0:                 # y_1 = del^2 y_2 - del^3 y_2: X_2 = 1
+                shape[lo] = (1, ones.copy(), zero)
+            elif lo == 1:               # y_2 = 3 del^2 y_2 - 2 del^3 y_2
+                shape[lo] = (1, np.array([0.0, 1.0, 2.0, 3.0]), zero)
+            else:
+                # X_lo = y(v2) U(v3) - y(v3) U(v2): component i is the minor (0, i) of
+                # the clamp 2-plane at row lo, read from the compound (no cancellation)
+                ws, wd = cp.apply(lo - 1, _wedge(v2, v3), np.zeros((F, 6), dtype=complex))
+                shape[lo] = (lo, np.concatenate([[0.0], ws[:3]]),
+                             np.concatenate([np.zeros((F, 1), complex), wd[:, :3]], axis=1))
+        return shape[lo]
+
+    def receptance(lo, hi):             # y_lo for a unit force on row hi >= lo
+        b, zs, dz = vanishing_at(lo)
+        if hi <= n - 3:
+            # -(R1 P)(R2 Q) + (R2 P)(R1 Q), P = T^(N-3-hi) 1, Q = T^(N-1-b) X_b: a minor,
+            # propagated as the 2-plane 1 ^ T^(hi+2-b) X_b from row hi to the free end
+            us, du = pw.apply(hi + 2 - b, zs, dz)
+            num = -wedge_rows(*cp.apply(n - 3 - hi, _wedge(ones, us),
+                                        _wedge(ones[None], du)))
+        else:
+            t1, t2 = rows(*pw.apply(n - 1 - b, zs, dz))
+            num = t2 if hi == n - 2 else t2 - t1
+        return num / (scale * det)
+
+    # nodal receptances G[r, q]; by symmetry each is evaluated with the force on the
+    # row farther from the clamp, where the response is the clamp solution alone (a
+    # force near the clamp read at the tip would cancel ~N^2 between the particular
+    # and the homogeneous solution)
+    in_rows = [int(i) for i in in_rows]
+    out_rows = [int(i) for i in out_rows]
+    G = np.empty((F, len(out_rows), len(in_rows)), dtype=complex)
+    for jr, ro in enumerate(out_rows):
+        for iq, q in enumerate(in_rows):
+            G[:, jr, iq] = receptance(min(ro, q), max(ro, q))
+    out = np.einsum("pr,frq,qm->fpm", S, G, B)
+    return out / factor[:, None, None]
+
+
+def _chain_determinant(scale: float, dm: float, a: float, omega: np.ndarray,
+                       n: int) -> np.ndarray:
+    """The free-end determinant of the undamped chain (real, polynomial in omega^2).
+
+    Up to a constant factor it is ``det(K - omega^2 M) / scale^N``: the step of the
+    recurrence divides by the constant coefficient of del^4 y only, so it has no
+    poles and its zeros are the natural frequencies, each simple. Read from the
+    second compound (:class:`_CompoundPowers`), so without e^(kappa L) cancellation.
+    """
+    w = np.asarray(omega, dtype=float)
+    r = (w * w) / scale
+    zf = np.zeros(w.size)
+    eps = np.stack([r * dm, -r * dm, r * a, zf], axis=1).astype(complex)
+    R1s, R2s = np.array([0.0, 0.0, 0.0, -1.0]), np.array([0.0, 0.0, 1.0, 0.0])
+    R1d = np.stack([-1.5 * r * dm, r * (dm + a), -r * a, zf], axis=1)
+    R2d = np.stack([-0.5 * r * dm, r * a, zf, zf], axis=1)
+    RRs = _wedge(R1s, R2s)
+    RRd = _wedge(R1s[None] + R1d, R2s[None] + R2d) - RRs[None]
+    v23 = _wedge(np.array([3.0, 2.0, 1.0, 0.0]), np.array([-2.0, -1.0, 0.0, 1.0]))
+    vs, dv = _CompoundPowers(eps, n).apply(n - 2, v23, np.zeros((w.size, 6), complex))
+    return (RRs @ vs + dv @ RRs + np.einsum("fi,fi->f", RRd, vs[None, :] + dv)).real
+
+
+def chain_omega_max(scale: float, dm: float, n: int) -> float:
+    """Highest frequency [rad/s] the chain solve takes: kappa L <= :data:`CHAIN_KAPPA_L`.
+
+    kappa is the Euler-Bernoulli evanescent wavenumber, ``kappa dL = (omega^2 dm /
+    scale)^(1/4)`` (rotary inertia only lowers it).
+    """
+    return (CHAIN_KAPPA_L / n) ** 2 * float(np.sqrt(scale / dm))
+
+
+def lumped_chain_natural_frequencies(scale: float, dm: float, a: float, n: int,
+                                     omega_max: float) -> np.ndarray:
+    """The natural frequencies up to ``omega_max`` of the uniform lumped beam [rad/s].
+
+    Zeros of :func:`_chain_determinant`, bracketed on a grid of 40 points per
+    mode spacing (in the mode index x of the Euler-Bernoulli estimate
+    ``omega ~ (x pi / N)^2 sqrt(scale / dm)``, x ~ k - 1/2) and refined by
+    bisection to the last bit. For ``omega_max`` up to :func:`chain_omega_max`
+    (the low, well separated modes).
+    """
+    unit = (np.pi / n) ** 2 * np.sqrt(scale / dm)
+    x = np.arange(0.3, np.sqrt(omega_max / unit) + 0.025, 0.025)
+    grid = np.concatenate([[0.0], np.minimum(unit * x * x, omega_max)])
+    d = _chain_determinant(scale, dm, a, grid, n)
+    idx = np.flatnonzero(np.sign(d[1:]) * np.sign(d[:-1]) < 0)
+    lo, hi = grid[idx], grid[idx + 1]
+    dlo = d[idx]
+    for _ in range(80):
+        if np.all(hi - lo <= 4 * np.finfo(float).eps * hi):
+            break
+        mid = 0.5 * (lo + hi)
+        dmid = _chain_determinant(scale, dm, a, mid, n)
+        left = np.sign(dmid) == np.sign(dlo)
+        lo = np.where(left, mid, lo)
+        dlo = np.where(left, dmid, dlo)
+        hi = np.where(left, hi, mid)
+    return 0.5 * (lo + hi)

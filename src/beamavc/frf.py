@@ -13,23 +13,34 @@ the paper). Two independent evaluations:
   (mass-normalised shapes, eq. 18). Optionally truncated to the lowest m
   modes, with the static residual ``K^-1 - sum_{n<=m} v_n v_n^T / omega_n^2``
   added back (exact K^-1 from ``model.static_deflection``).
-* ``method='direct'``: one banded solve of the dynamic stiffness
-  ``(K + j omega C - omega^2 M) Y = F`` per frequency (eq. 16-17), followed by
-  one step of iterative refinement with the residual in extended precision,
-  so the result is accurate although cond(K) ~ N^4. For many frequencies on
-  a large banded model (beyond the refinement's memory budget) the solve is
-  a complex-symmetric banded LDL^T run once across all frequencies (O(N b^2)
-  per frequency, nothing of size N x N); for the lumped beam it carries the
-  deviation from the exact factorisation of its integer stiffness pattern,
-  which removes the eps cond(K) ~ eps N^4 error of any double-precision LU
-  (scipy's splu included). What is left grows like eps N^2 times the
-  resonance amplification: measured at N = 100,000 (H_{N,1}), 3e-6 at 1 Hz
-  and up to 4e-2 at the second resonance against converged modal sums; at
-  that size use the modal sum (``n_modes`` with ``residual=True``) when
-  accuracy matters (see
-  :meth:`beamavc.statespace.SecondOrderSystem.frequency_response`). Modal
-  damping gives a dense C: that case takes the dense LU (memory-checked);
-  use the modal sum there.
+* ``method='direct'``: a solve of the dynamic stiffness
+  ``(K + j omega C - omega^2 M) Y = F`` per frequency (eq. 16-17), no modes.
+  The uniform lumped beam (:class:`~beamavc.LumpedBeam` with Rayleigh damping,
+  from 1000 elements on) takes the chain solve of
+  :func:`beamavc._banded.lumped_chain_solve`: every interior row is the same
+  recurrence, solved as a transfer matrix in backward differences whose
+  static part is exact integer arithmetic and whose powers come from
+  repeated squaring, O(log N) per frequency (1,000 frequencies at
+  N = 100,000 in ~0.1 s). Every quantity that would cancel (the free-end
+  determinant, the minors of a clamp solution with a load's) is read from the
+  second compound of the transfer matrix, so its relative error is ~eps times
+  the resonance amplification: <= 9e-15 for H_{N,1} and interior pairs from
+  1 Hz to 1.2 MHz at N = 1000..100,000, against a longdouble refinement in
+  curvature coordinates and a 260-digit transfer-matrix solve. It takes
+  frequencies up to kappa L = 500 (~1.2 MHz here, kappa the evanescent
+  wavenumber). Everything else
+  (FE and matrix models, higher frequencies, many nodes) takes the banded
+  solve of :meth:`beamavc.statespace.SecondOrderSystem.frequency_response`
+  (banded LU with extended-precision refinement, or the complex-symmetric
+  LDL^T across all frequencies); for the lumped beam that elimination carries
+  the deviation from the exact factorisation of its integer stiffness
+  pattern, and what is left grows like eps N^2 times the resonance
+  amplification: at N = 100,000 (H_{N,1}) 2e-6 at 1 Hz and 3.6e-2 next to
+  the second resonance against the references. The modal sum with 60 modes
+  and the static residual is accurate to ~1e-8 at low frequency there and
+  loses accuracy towards the top of the range (2.6e-3 at 2 kHz for a force
+  next to the clamp), where it has not converged. Modal damping gives a dense
+  C: that case takes the dense LU (memory-checked); use the modal sum there.
 
 Velocity and acceleration responses are ``(j omega)^k`` times the receptance
 (k = 1, 2; section 3.1): mobility and accelerance.
@@ -498,11 +509,127 @@ def _receptance(pm, w, method, n_modes, residual) -> np.ndarray:
                              f"matrix of all {pm.model.n_dof} modes; the modal sum "
                              f"(method='modal') is exact for modal damping: use it")
 
+        chain = _chain_response(pm, w)
+        if chain is not None:
+            return chain
         return second_order_system(pm).frequency_response(w)
     H = _modal_receptance(pm.model, w, pm.input_matrix, pm.output_matrix, n_modes, residual)
     H = H + pm.feedthrough[None]
     k = pm.order
     return H * ((1j * w) ** k)[:, None, None] if k else H
+
+
+#: the uniform-chain solve takes at most this many (sensor, actuator) node pairs
+CHAIN_MAX_PAIRS = 256
+#: frequencies per block of the uniform-chain solve (bounds its working storage)
+CHAIN_BLOCK = 4096
+
+
+@dataclass(frozen=True)
+class _ChainModes:
+    """The natural frequencies of the metadata of a direct response (no shapes)."""
+
+    omega: np.ndarray
+
+    @property
+    def count(self) -> int:
+        return int(self.omega.size)
+
+
+def _chain_metadata(structure, omega):
+    """Natural frequencies from the chain determinant (no eigen-solver), or None.
+
+    Those up to max(omega) and the next one, or the lowest
+    :data:`DIRECT_METADATA_MODES` without omega (they set the default grid).
+    """
+    from ._banded import chain_omega_max, lumped_chain_natural_frequencies
+
+    par = _chain_parameters(structure)
+    if par is None:
+        return None
+    scale, dm, a = par
+    n = structure.n_dof
+    limit = chain_omega_max(scale, dm, n)
+    if omega is None:
+        # the lowest DIRECT_METADATA_MODES, the default grid ending at 1.5 times the last
+        count = DIRECT_METADATA_MODES
+        hi = min(limit / 2.0, 1.2 * (np.pi * (count + 0.5) / n) ** 2 * np.sqrt(scale / dm))
+    else:
+        try:
+            top = float(np.max(np.asarray(omega, dtype=float)))
+        except (TypeError, ValueError):
+            return None
+        if not np.isfinite(top) or top > limit:
+            return None
+        count, hi = None, min(limit, 2.0 * top + 1.0)
+    while True:                          # grid only as far as needed (its cost ~ range)
+        wn = lumped_chain_natural_frequencies(scale, dm, a, n, hi)
+        enough = wn.size >= count if count is not None else bool(np.any(wn > top))
+        if enough or hi >= (limit / 2.0 if omega is None else limit):
+            break
+        hi = min(2.0 * hi, limit / 2.0 if omega is None else limit)
+    if count is None:
+        count = min(int(np.count_nonzero(wn <= top)) + 1, DIRECT_METADATA_MODES)
+    elif wn.size < count:
+        return None                      # the default grid would leave the chain's range
+    wn = wn[:count]
+    return _ChainModes(readonly(wn)) if wn.size else None
+
+
+def _chain_parameters(model):
+    """(scale, dm, a) of a LumpedBeam the chain solve takes, else None."""
+    from ._banded import CHAIN_MIN_DOF
+    from .damping import RayleighDamping
+    from .lumped import LumpedBeam
+
+    if type(model) is not LumpedBeam or not isinstance(model.damping, RayleighDamping) \
+            or model.n_dof < CHAIN_MIN_DOF:
+        return None
+    # K = scale D^T D, M with a off the diagonal and the element mass dm
+    return (model.joint_stiffness / model.element_length ** 2, model.element_mass,
+            model.mass_coefficients[0])
+
+
+def _chain_response(pm, w):
+    """The direct response of a uniform lumped beam by the chain solve, or None.
+
+    Applies to :class:`~beamavc.LumpedBeam` (exactly that class) with Rayleigh
+    damping from :data:`beamavc._banded.CHAIN_MIN_DOF` nodes on, for up to
+    :data:`CHAIN_MAX_PAIRS` (sensor row, actuator row) pairs, at the
+    frequencies up to :func:`beamavc._banded.chain_omega_max`; the other
+    frequencies and models take the banded elimination of
+    :meth:`~beamavc.statespace.SecondOrderSystem.frequency_response`.
+    """
+    from ._banded import chain_omega_max, lumped_chain_solve
+
+    model = pm.model
+    par = _chain_parameters(model)
+    if par is None:
+        return None
+    Bf = np.asarray(pm.input_matrix, dtype=float)
+    S = np.asarray(pm.output_matrix, dtype=float)
+    in_rows = np.flatnonzero(np.any(Bf != 0, axis=1))
+    out_rows = np.flatnonzero(np.any(S != 0, axis=0))
+    if in_rows.size * out_rows.size > CHAIN_MAX_PAIRS:
+        return None
+    scale, dm, a = par
+    ray = (model.damping.alpha, model.damping.beta)
+    inside = np.flatnonzero(w <= chain_omega_max(scale, dm, model.n_dof))
+    G = np.empty((w.size, S.shape[0], Bf.shape[1]), dtype=complex)
+    for f0 in range(0, inside.size, CHAIN_BLOCK):
+        sel = inside[f0:f0 + CHAIN_BLOCK]
+        G[sel] = lumped_chain_solve(scale, dm, a, w[sel], ray, model.n_dof, in_rows,
+                                    Bf[in_rows], out_rows, S[:, out_rows])
+    k = pm.order
+    G[inside] += np.asarray(pm.feedthrough)[None]
+    if k:
+        G[inside] *= ((1j * w[inside]) ** k)[:, None, None]
+    if inside.size < w.size:              # above the chain's range: the banded path
+        from .statespace import second_order_system
+
+        rest = np.setdiff1d(np.arange(w.size), inside)
+        G[rest] = second_order_system(pm).frequency_response(w[rest])
+    return G
 
 
 def _modal_receptance(model, w, Bf, S, n_modes, residual) -> np.ndarray:
@@ -604,8 +731,12 @@ def frequency_response(model, omega=None, actuator=1, sensor=None,
         modes = structure.modes(check_int("n_modes", n_modes, 1, structure.n_dof))
     elif method == "direct" and structure.n_dof > DIRECT_METADATA_MODES:
         # the direct solve needs no modes: keep a few for the resonance metadata
-        # (and the default grid), not all N (an N x N eigenproblem)
-        modes = structure.modes(DIRECT_METADATA_MODES)
+        # (and the default grid), not all N (an N x N eigenproblem); a uniform
+        # lumped beam gives those within the asked range as zeros of its chain
+        # determinant (no eigen-solver)
+        modes = _chain_metadata(structure, omega)
+        if modes is None:
+            modes = structure.modes(DIRECT_METADATA_MODES)
     else:
         if structure.n_dof > DENSE_MODES_LIMIT:
             from ._memory import check_dense_memory
