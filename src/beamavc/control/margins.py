@@ -115,6 +115,18 @@ class CriticalGain:
         error of the gain is of this order where the Nyquist curve crosses the
         negative real axis transversally. None when nothing was omitted (or the
         loop is sampled: no bound is derived there).
+    path : str
+        How method (b) confirmed the gain: 'secular' (the secular equation of
+        the modal plant with every mode, :mod:`beamavc.control.secular`:
+        Newton on the crossing pole, all closed-loop poles certified just
+        below and above the gain), 'reduced secular' (the same on the
+        retained modes of a reduced plant, ``n_modes``; what the omitted
+        modes change is ``truncation_bound``) or 'full eigenvalues' (the
+        dense closed-loop state matrix: sampled loops, non-proportional
+        damping (the physical plant, states [y, y']), or where the secular
+        certificate failed).
+    path_note : str
+        Why the path is 'full eigenvalues' ('' otherwise).
     """
 
     gain: float | None
@@ -134,6 +146,8 @@ class CriticalGain:
     delay_samples: int = 0
     n_modes: int | None = None
     truncation_bound: float | None = None
+    path: str = "full eigenvalues"
+    path_note: str = ""
 
     @property
     def stable_for_every_gain(self) -> bool:
@@ -159,7 +173,8 @@ class CriticalGain:
                 "unstable_modes": list(self.unstable_modes),
                 "gain_name": self.gain_name, "gain_unit": self.gain_unit,
                 "sample_time": self.sample_time, "delay_samples": self.delay_samples,
-                "n_modes": self.n_modes, "truncation_bound": self.truncation_bound}
+                "n_modes": self.n_modes, "truncation_bound": self.truncation_bound,
+                "path": self.path, "path_note": self.path_note}
 
 
 # ---------------------------------------------------------------- method (a)
@@ -324,13 +339,14 @@ def _nearest_mode(loop, lam) -> int:
     return int(np.argmin(np.abs(np.log(ratio))) + 1)
 
 
-def _unstable_modes(loop, g) -> tuple[int, ...]:
-    an = analyse_poles(loop, loop.kernel.poles(g))
+def _unstable_modes(loop, g, K=None, sec=None) -> tuple[int, ...]:
+    K = loop.kernel if K is None else K
+    an = analyse_poles(loop, _secular_poles(sec, K, g))
     return tuple(sorted(an.unstable_modes))
 
 
-def _most_unstable(K, g):
-    lam = K.poles(g)
+def _most_unstable(K, g, sec=None):
+    lam = _secular_poles(sec, K, g)
     i = np.argmax(np.abs(lam)) if K.is_discrete else np.argmax(lam.real)
     return lam[i]
 
@@ -400,9 +416,10 @@ def critical_gain(model, actuator: int = 1, sensor: int | None = None,
                          sensor=sensor, sensor_type=sensor_type, sample_time=sample_time,
                          delay_samples=delay_samples, discretisation=discretisation,
                          n_modes=n_modes)
-    K = loop.kernel
+    K, sec, path, note = _analysis_kernel(loop)
     parts = loop.gain_split
-    base = K.open_loop_poles() if (K.rank_one and K.fixed is None) else K.poles(0.0)
+    base = K.open_loop_poles() if (K.rank_one and K.fixed is None) else \
+        _secular_poles(sec, K, 0.0)
     base_stable = K.is_stable(base, margin=1e-9)   # clearly damped
     cr = frequency_crossings(K)
     positive = [(g, x) for g, x in cr if g > 0]
@@ -410,12 +427,28 @@ def critical_gain(model, actuator: int = 1, sensor: int | None = None,
             "open_loop_stable": base_stable, "gain_name": parts.gain_name,
             "gain_unit": parts.gain_unit, "sample_time": loop.sample_time,
             "delay_samples": loop.delay_samples, "n_modes": loop.n_modes}
+    used = {"dense": sec is None}
+
+    def confirm(ga, xa):
+        """Method (b) about a candidate: the secular path, else the dense eigenvalues."""
+        if sec is not None:
+            gb, verdict = _secular_near(sec, K, ga, xa)
+            if verdict != "uncertified":
+                return gb
+            used["dense"] = True
+        return _eig_near(K, ga, xa)
 
     def result(gain, crossover_hz, unstable_mode, method_agreement, frequency_gain,
                eigenvalue_gain, status, **more):
         """The one place a CriticalGain is built (by keyword)."""
-        if "truncation_bound" not in more and gain and crossover_hz is not None:
+        if "truncation_bound" not in more and gain and crossover_hz is not None \
+                and K is loop.kernel:
             more["truncation_bound"] = truncation_bound(loop, 2 * np.pi * crossover_hz)
+        if used["dense"] and sec is not None:
+            more.update(path="full eigenvalues",
+                        path_note="the secular certificate failed: dense eigenvalues")
+        else:
+            more.update(path=path, path_note=note)
         return CriticalGain(gain=gain, crossover_hz=crossover_hz,
                             unstable_mode=unstable_mode, method_agreement=method_agreement,
                             frequency_gain=frequency_gain, eigenvalue_gain=eigenvalue_gain,
@@ -424,17 +457,17 @@ def critical_gain(model, actuator: int = 1, sensor: int | None = None,
     if base_stable:
         # the first candidate the eigenvalues confirm (a tangency is not a crossing)
         for ga, xa in positive[:20]:
-            gb = _eig_near(K, ga, xa)
+            gb = confirm(ga, xa)
             if gb is not None:
-                mode = _nearest_mode(loop, _most_unstable(K, gb * (1 + 1e-7)))
+                mode = _nearest_mode(loop, _most_unstable(K, gb * (1 + 1e-7), sec))
                 return result(gb, _x_to_hz(K, xa), mode, float(abs(ga - gb) / gb), ga,
                                     gb, "stable below the critical gain",
-                                    unstable_modes=_unstable_modes(loop, gb * (1 + 1e-7)))
+                                    unstable_modes=_unstable_modes(loop, gb * (1 + 1e-7), K, sec))
         gb = _eig_scan(K)
         if gb is None:
             return result(None, None, None, 0.0, None, None, "stable for every gain")
         # method (a) missed this crossing: report the eigenvalue answer, flag the disagreement
-        lam = _most_unstable(K, gb * (1 + 1e-7))
+        lam = _most_unstable(K, gb * (1 + 1e-7), sec)
         hz = abs(np.angle(lam)) / (2 * np.pi * K.Ts) if K.is_discrete else abs(lam.imag) / (
             2 * np.pi)
         return result(float(gb), float(hz), _nearest_mode(loop, lam), float("inf"), None,
@@ -451,7 +484,7 @@ def critical_gain(model, actuator: int = 1, sensor: int | None = None,
             probe = min(hi * 0.5, scale)
         else:
             probe = np.sqrt(lo * hi)
-        intervals.append((lo, hi, K.is_stable(K.poles(probe)), probe))
+        intervals.append((lo, hi, K.is_stable(_secular_poles(sec, K, probe)), probe))
     stable_iv = tuple((lo, hi) for lo, hi, st, _ in intervals if st)
     first = intervals[0]
     if first[2]:   # stable for small gains
@@ -459,18 +492,18 @@ def critical_gain(model, actuator: int = 1, sensor: int | None = None,
             return result(None, None, None, 0.0, None, None, "stable for every gain",
                                 stable_intervals=stable_iv)
         ga, xa = positive[0]
-        gb = _eig_near(K, ga, xa)
+        gb = confirm(ga, xa)
         g_star = gb if gb is not None else ga
-        mode = _nearest_mode(loop, _most_unstable(K, g_star * (1 + 1e-7)))
+        mode = _nearest_mode(loop, _most_unstable(K, g_star * (1 + 1e-7), sec))
         agree = abs(ga - gb) / gb if gb is not None else float("inf")
         return result(float(g_star), _x_to_hz(K, xa), mode, float(agree), ga, gb,
                             "stable below the critical gain", stable_intervals=stable_iv)
-    lam = _most_unstable(K, first[3])
+    lam = _most_unstable(K, first[3], sec)
     hz = abs(np.angle(lam)) / (2 * np.pi * K.Ts) if K.is_discrete else abs(lam.imag) / (
         2 * np.pi)
     return result(0.0, float(hz), _nearest_mode(loop, lam), None, None, None,
                         "unstable for every gain", stable_intervals=stable_iv,
-                        unstable_modes=_unstable_modes(loop, first[3]))
+                        unstable_modes=_unstable_modes(loop, first[3], K, sec))
 
 
 def truncation_bound(loop, omega: float) -> float | None:
@@ -531,6 +564,107 @@ def truncation_bound(loop, omega: float) -> float | None:
     if L0 == 0:
         return float("inf")
     return float(eps_h * np.sum(np.abs(dL) * w ** orders) / abs(L0))
+
+
+def _analysis_kernel(loop):
+    """(kernel, secular problem or None, path, note) of an analysis of ``loop``.
+
+    Proportional damping: the loop's modal kernel and its secular problem
+    (path 'secular', or 'reduced secular' on a truncated plant). A damping
+    matrix that is not diagonal in the modes: the modal plant would only
+    hold its diagonal, so the kernel of the physical plant (states [y, y'],
+    the full state matrix) is used instead: 'full eigenvalues'. Sampled
+    loops: 'full eigenvalues' on the modal kernel.
+    """
+    from ._kernel import Kernel
+    from .secular import damping_is_proportional, secular_problem
+
+    K = loop.kernel
+    model = loop.model
+    if K.modal and not damping_is_proportional(model, loop.displacement_plant.modes
+                                               if loop.n_modes is None else None):
+        from ..statespace import plant
+
+        P = plant(model, loop.actuator, loop.sensor, "displacement", form="physical",
+                  level=True)
+        parts = loop.gain_split
+        K = Kernel(P, parts.signals, loop.sensor_type, parts.fixed, parts.variable,
+                   loop.sample_time, loop.delay_samples, loop.discretisation)
+        return K, None, "full eigenvalues", ("non-proportional damping: the physical "
+                                             "plant (states [y, y']) and its eigenvalues")
+    sec, why = secular_problem(K)
+    if sec is None:
+        return K, None, "full eigenvalues", why
+    full = loop.n_modes is None or loop.n_modes >= model.n_dof
+    return K, sec, "secular" if full else "reduced secular", ""
+
+
+def _secular_poles(sec, K, g: float) -> np.ndarray:
+    """All closed-loop poles at g: certified secular roots, else the dense eigenvalues."""
+    if sec is not None:
+        out = sec.poles(g)
+        if out is not None:
+            return sec.roots(*out)
+    return K.poles(g)
+
+
+def _secular_near(sec, K, g0: float, x0: float):
+    """Method (b) on the secular equation about a candidate (g0, x0).
+
+    Brent in g on the real part of the closed-loop pole near j x0 (Newton on
+    the secular equation from the last root, O(modes) per gain), then the
+    certificate: every pole (:meth:`SecularProblem.poles`) is stable just
+    below the root and one is not just above it.
+
+    Returns
+    -------
+    (float or None, str)
+        The gain and 'confirmed'; None and 'rejected' (the certified poles
+        say this candidate is not where the loop goes unstable: a
+        tangency); None and 'uncertified' (use the dense eigenvalues).
+    """
+    from .. import stability
+
+    s0 = complex(1j * x0)
+    oidx = sec.nearest_origin(np.array([s0]))
+    state = {"delta": np.array([s0 - sec.origin[oidx[0]]])}
+
+    def re(g):
+        d, ok = sec.newton(state["delta"], oidx, g)
+        if not ok[0]:
+            d, ok = sec.newton(np.array([s0 - sec.origin[oidx[0]]]), oidx, g)
+            if not ok[0]:
+                raise _Uncertified
+        state["delta"] = d
+        return float(sec.roots(d, oidx)[0].real)
+
+    try:
+        gb = None
+        for delta in (1e-6, 1e-4, 1e-2):
+            lo, hi = g0 * (1 - delta), g0 * (1 + delta)
+            if re(lo) < 0 <= re(hi):
+                gb = float(brentq(re, lo, hi, xtol=1e-14 * hi, rtol=1e-15, maxiter=200))
+                break
+    except _Uncertified:
+        return None, "uncertified"
+    if gb is None:
+        return None, "uncertified"
+    below = sec.poles(gb * (1 - 1e-7))
+    if below is None:
+        return None, "uncertified"
+    above = sec.locus(np.array([gb * (1 - 1e-7), gb * (1 + 1e-7)]), start=below)
+    if above is None:
+        return None, "uncertified"
+    sec.remember(gb * (1 + 1e-7), above[-1])
+    h_lo = stability.boundary_distance(sec.roots(*below), None)
+    h_hi = stability.boundary_distance(sec.roots(*above[-1]), None)
+    if h_lo < 0 <= h_hi:
+        return gb, "confirmed"
+    return None, "rejected"
+
+
+class _Uncertified(Exception):
+    """Newton on the secular equation did not converge (internal)."""
 
 
 def _eig_near(K, g0: float, x0: float | None = None) -> float | None:

@@ -47,6 +47,13 @@ class RootLocus:
         The stability margin of the loop.
     sample_time : float or None
     gain_name, gain_unit : str
+    path : str
+        How the poles were computed: 'secular' (continuation on the secular
+        equation of the modal plant, every branch tracked by construction;
+        see :mod:`beamavc.control.secular`) or 'full eigenvalues' (the dense
+        closed-loop state matrix per gain, branches matched by a minimum
+        total-distance assignment: sampled loops, plants the secular path
+        does not cover, or when its certificate failed).
     """
 
     gains: np.ndarray
@@ -55,6 +62,7 @@ class RootLocus:
     sample_time: float | None = None
     gain_name: str = "T_D"
     gain_unit: str = "N s/m"
+    path: str = "full eigenvalues"
 
     @property
     def s_poles(self) -> np.ndarray:
@@ -79,7 +87,7 @@ class RootLocus:
                 "crossover_hz": self.critical.crossover_hz,
                 "unstable_mode": self.critical.unstable_mode,
                 "sample_time": self.sample_time, "gain_name": self.gain_name,
-                "gain_unit": self.gain_unit}
+                "gain_unit": self.gain_unit, "path": self.path}
 
 
 def _track(prev: np.ndarray, cur: np.ndarray) -> np.ndarray:
@@ -146,6 +154,13 @@ def root_locus(model, actuator: int = 1, sensor: int | None = None,
     if crit.gain:
         extra.append(crit.gain)
     g = np.unique(np.concatenate([[0.0], g, extra]))
+    parts = loop.gain_split
+    meta = {"critical": crit, "sample_time": loop.sample_time,
+            "gain_name": parts.gain_name, "gain_unit": parts.gain_unit}
+    done = _secular_locus(K, g, max_points, tol, scale)
+    if done is not None:
+        gs, poles = done
+        return RootLocus(gains=gs, poles=poles, path="secular", **meta)
     cache = {float(x): K.poles(float(x)) for x in g}
     ref = np.abs(cache[0.0])
     floor = max(np.median(ref) * 1e-3, 1e-9) if ref.size else 1.0
@@ -162,10 +177,54 @@ def root_locus(model, actuator: int = 1, sensor: int | None = None,
             mid = np.sqrt(a * b) if a > 0 else b / 10.0 if b > 10 * scale * 1e-6 else b / 2
             cache[float(mid)] = K.poles(float(mid))
     gs = np.array(sorted(cache))
-    parts = loop.gain_split
-    return RootLocus(gains=gs, poles=_tracked(gs, cache), critical=crit,
-                     sample_time=loop.sample_time, gain_name=parts.gain_name,
-                     gain_unit=parts.gain_unit)
+    return RootLocus(gains=gs, poles=_tracked(gs, cache), **meta)
+
+
+def _refine_mask(tracked, gs, tol, floor):
+    step = np.abs(np.diff(tracked, axis=0)) / (np.abs(tracked[:-1]) + floor)
+    return np.flatnonzero((step.max(axis=1) > tol) & (np.diff(gs) > 1e-9 * gs[1:]))
+
+
+def _secular_locus(K, g, max_points, tol, scale):
+    """The locus by continuation on the secular equation, or None when it does not apply.
+
+    The same grid and refinement rule as the dense path; a gain inserted
+    between two others continues from the lower one, so every column stays
+    one branch (no assignment step).
+    """
+    from .secular import secular_problem
+
+    sec, _ = secular_problem(K)
+    if sec is None:
+        return None
+    path = sec.locus(g)
+    if path is None:
+        return None
+    cache = {float(x): p for x, p in zip(g, path)}
+
+    def roots(x):
+        return sec.roots(*cache[x])
+
+    ref = np.abs(roots(0.0))
+    floor = max(np.median(ref) * 1e-3, 1e-9) if ref.size else 1.0
+    while len(cache) < max_points:
+        gs = np.array(sorted(cache))
+        tracked = np.array([roots(float(x)) for x in gs])
+        bad = _refine_mask(tracked, gs, tol, floor)
+        if bad.size == 0:
+            break
+        for i in bad[: max_points - len(cache)]:
+            a, b = gs[i], gs[i + 1]
+            mid = np.sqrt(a * b) if a > 0 else b / 10.0 if b > 10 * scale * 1e-6 else b / 2
+            step = sec.locus(np.array([a, mid]), start=cache[float(a)])
+            if step is None:
+                return None
+            cache[float(mid)] = step[-1]
+    gs = np.array(sorted(cache))
+    tracked = np.array([roots(float(x)) for x in gs])
+    first = tracked[0]
+    order = np.lexsort((first.imag, first.real))
+    return gs, tracked[:, order]
 
 
 def _tracked(gs, cache) -> np.ndarray:

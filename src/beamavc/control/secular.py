@@ -1,0 +1,540 @@
+"""Closed-loop poles of a modal plant under SISO LTI feedback: the secular equation.
+
+With proportional damping the plant from the actuator force to the signals
+y_j the controller reads (displacement, velocity, acceleration of the
+sensor) is a modal sum
+
+    P_j(s) = D_j + sum_k b_k (c^q_jk + s c^v_jk) / ((s - l_k+)(s - l_k-)),
+
+l_k+- = -zeta_k w_k +- j w_k sqrt(1 - zeta_k^2) (two real roots when
+overdamped), and a controller ``K(s) = K_f(s) + g K_v(s)`` (fixed and
+scanned part, each a small LTI system in pole-residue form
+``K(s) = D + sum_l R_l / (s - p_l)``) closes the loop. The closed-loop poles
+are the roots of the **secular equation**
+
+    F(s) = 1 + K(s) . P(s) = 0,
+
+a rational function whose poles are the open-loop poles ``o_i`` (modal and
+controller). Each root is written about an origin pole, ``s = o_i + delta``,
+and found by Newton's method on the pole-free form ``f(delta) = delta F(o_i +
+delta)``: the singular term of F at o_i times delta is formed without
+cancellation, so a root that barely moves (a tiny gain, a high mode) keeps
+every digit of its displacement delta. One evaluation costs O(modes) per
+root, vectorised over roots; no state matrix is formed.
+
+Certificate: the closed loop has ``n = 2 m + n_c`` states, and F's roots are
+its poles (an unobservable mode's pole is kept as the root delta = 0 of f).
+:meth:`SecularProblem.poles` starts Newton from the eigenvalues of a
+*reduced* secular problem (the lowest :data:`CERTIFY_MODES` modes and the
+controller, a small dense matrix) and from the open-loop poles of the other
+modes, and accepts the result only when all n roots converged and are
+pairwise distinct: n distinct roots of a degree-n characteristic polynomial
+are all of its roots. Otherwise it continues in the gain from 0
+(:meth:`SecularProblem.locus`), and reports failure (None) when that does not
+certify either; callers then use the dense eigenvalues.
+
+Not applicable (see :func:`secular_problem`): sampled loops, plants without
+modal form, rigid-body or critically damped modes (a double open-loop
+pole), defective controller realisations.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["CERTIFY_MODES", "SecularProblem", "damping_is_proportional",
+           "secular_problem"]
+
+EPS = float(np.finfo(float).eps)
+#: modes of the reduced secular problem whose dense eigenvalues start Newton
+CERTIFY_MODES = 60
+_CHUNK = 512
+#: open-loop poles closer than this (relative) form a cluster whose roots are not resolved
+CLUSTER = 1e-6
+
+
+def damping_is_proportional(model, modes=None, rtol: float = 1e-9) -> bool:
+    """Whether the model's damping is diagonal in its modes (the modal plant is exact).
+
+    Rayleigh and modal damping are; a general damping matrix C (e.g. of a
+    :class:`~beamavc.MatrixModel`) is when ``V^T C V`` is diagonal to ``rtol``
+    (relative to its largest entry).
+
+    Parameters
+    ----------
+    model : StructuralModel
+    modes : Modes, optional
+        The mode shapes to test with (default all modes of the model).
+    rtol : float
+        Relative tolerance on the off-diagonal part [-].
+    """
+    from .._arrays import as_dense
+    from ..matrix_model import MatrixDamping
+
+    damping = getattr(model, "damping", None)
+    if not isinstance(damping, MatrixDamping):
+        return True
+
+    modes = model.modes() if modes is None else modes
+    V = np.asarray(modes.shapes, dtype=float)
+    Cm = V.T @ (as_dense(damping.matrix) @ V)
+    off = Cm - np.diag(np.diag(Cm))
+    scale = float(np.max(np.abs(Cm))) if Cm.size else 0.0
+    return bool(scale == 0.0 or float(np.max(np.abs(off))) <= rtol * scale)
+
+
+def _mm(a, b):
+    """a @ b for a tall a and a thin b, without BLAS."""
+    return np.einsum("nm,mj->nj", a, b)
+
+
+def _pole_residue(sys, ny: int):
+    """(poles (n,), residues (n, ny), feedthrough (ny,)) of a 1-output system, or None."""
+    if sys is None:
+        return np.zeros(0, complex), np.zeros((0, ny), complex), np.zeros(ny)
+    A = np.asarray(sys.A, dtype=float)
+    B = np.asarray(sys.B, dtype=float)
+    C = np.asarray(sys.C, dtype=float)
+    D = np.asarray(sys.D, dtype=float)[0]
+    if A.size == 0:
+        return np.zeros(0, complex), np.zeros((0, ny), complex), D
+    p, V = np.linalg.eig(A)
+    if not np.all(np.isfinite(V)) or np.linalg.cond(V) > 1e8:
+        return None
+    R = (C[0] @ V)[:, None] * np.linalg.solve(V, B.astype(complex))
+    return p, R, D
+
+
+def secular_problem(kernel):
+    """The :class:`SecularProblem` of a loop kernel, or the reason there is none.
+
+    Parameters
+    ----------
+    kernel : Kernel
+        ``loop.kernel`` of a SISO :class:`~beamavc.control.FeedbackLoop`.
+
+    Returns
+    -------
+    (SecularProblem or None, str)
+        The problem (None when not applicable) and a reason ('' when it is).
+    """
+    if kernel.is_discrete:
+        return None, "sampled loop (z-domain poles: dense eigenvalues)"
+    if not kernel.modal:
+        return None, "no modal plant (dense eigenvalues)"
+    w, z = kernel.omega, kernel.zeta
+    if w.size == 0 or np.any(w <= 0) or np.any(np.abs(z - 1.0) < 1e-6):
+        return None, "rigid-body or critically damped mode (double open-loop pole)"
+    m = w.size
+    ny = kernel.C.shape[0]
+    f = _pole_residue(kernel.fixed, ny)
+    v = _pole_residue(kernel.variable, ny)
+    if f is None or v is None:
+        return None, "defective controller realisation"
+    return SecularProblem(w, z, kernel.b, kernel.C[:, :m], kernel.C[:, m:], kernel.D[:, 0],
+                          f, v, kernel.fixed, kernel.variable), ""
+
+
+class SecularProblem:
+    """Roots of ``1 + (K_f(s) + g K_v(s)) . P(s) = 0`` (see the module docstring).
+
+    Parameters
+    ----------
+    omega : ndarray
+        Natural frequencies w_k [rad/s] (> 0) of the m modes.
+    zeta : ndarray
+        Damping ratios zeta_k [-].
+    b : ndarray
+        Modal input b_k (mode shapes at the actuator, force -> modal force).
+    Cq, Cv : ndarray
+        (ny, m) modal output rows of the signals on q and q'.
+    D : ndarray
+        (ny,) feedthrough of the plant's signals (acceleration).
+    fixed, variable : tuple
+        Pole-residue data (poles, residues, feedthrough) of K_f and K_v.
+    fixed_ss, variable_ss : StateSpace or None
+        The same controllers as state spaces (for the reduced dense problem).
+    """
+
+    def __init__(self, omega, zeta, b, Cq, Cv, D, fixed, variable, fixed_ss, variable_ss):
+        w = np.asarray(omega, dtype=float)
+        z = np.asarray(zeta, dtype=float)
+        m = w.size
+        under = z < 1.0
+        rad = np.sqrt(np.abs(1.0 - z * z))
+        big = -w * (z + rad)                              # overdamped: the large root
+        lp = np.where(under, -z * w + 1j * w * rad, w * w / np.where(under, 1.0, big))
+        lm = np.where(under, -z * w - 1j * w * rad, big + 0j)
+        self.m, self.omega, self.zeta = m, w, z
+        self.lp, self.lm = lp.astype(complex), lm.astype(complex)
+        b = np.asarray(b, dtype=float)
+        self.bq = b[:, None] * np.asarray(Cq, dtype=float).T      # (m, ny)
+        self.bv = b[:, None] * np.asarray(Cv, dtype=float).T
+        self.D = np.asarray(D, dtype=float)
+        pf, Rf, Df = fixed
+        pv, Rv, Dv = variable
+        self.cpoles = np.concatenate([pf, pv]).astype(complex)
+        self.cres = np.vstack([Rf, Rv]).astype(complex)            # (nc, ny)
+        self.cvar = np.concatenate([np.zeros(pf.size, bool), np.ones(pv.size, bool)])
+        self.Df, self.Dv = Df, Dv
+        self.n_controller = self.cpoles.size
+        nc = self.n_controller
+        # the origins: l_k+ (0..m-1), l_k- (m..2m-1), controller poles (2m..)
+        self.origin = np.concatenate([self.lp, self.lm, self.cpoles])
+        self.partner = np.concatenate([self.lm, self.lp, np.full(nc, np.nan + 0j)])
+        self.omode = np.concatenate([np.arange(m), np.arange(m), np.full(nc, -1)])
+        self.octrl = np.concatenate([np.full(2 * m, -1), np.arange(nc)])
+        self.n = 2 * m + nc
+        self.fixed_ss, self.variable_ss = fixed_ss, variable_ss
+        self.has_fixed = fixed_ss is not None and bool(pf.size or np.any(Df))
+        self._b, self._Cq, self._Cv = b, np.asarray(Cq, float), np.asarray(Cv, float)
+
+    # ------------------------------------------------------------ the secular function
+    def evaluate(self, delta, oidx, g: float):
+        """``f(delta) = delta F(o + delta)`` and ``f'`` for roots about origins ``oidx``.
+
+        Parameters
+        ----------
+        delta : ndarray of complex
+            Displacements of the roots from their origins [rad/s].
+        oidx : ndarray of int
+            Index of each root's origin in :attr:`origin`.
+        g : float
+            The scanned gain.
+
+        Returns
+        -------
+        f, df : ndarray of complex
+            The pole-free secular function and its derivative in s.
+        """
+        delta = np.asarray(delta, dtype=complex)
+        o = self.origin[oidx]
+        s = o + delta
+        n = s.size
+        md = self.omode[oidx]
+        rows = np.flatnonzero(md >= 0)
+        cols = md[rows]
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+            sp = s[:, None] - self.lp[None, :]
+            sm = s[:, None] - self.lm[None, :]
+            T = 1.0 / (sp * sm)
+            Td = -(sp + sm) * T * T
+            T[rows, cols] = 0.0
+            Td[rows, cols] = 0.0
+            # (einsum, not BLAS: thin products, and no thread start-up per call)
+            Tq, Tv = _mm(T, self.bq), _mm(T, self.bv)
+            Tdq, Tdv = _mm(Td, self.bq), _mm(Td, self.bv)
+            P = self.D[None, :] + Tq + s[:, None] * Tv                            # (n, ny)
+            Pd = Tdq + Tv + s[:, None] * Tdv
+            O = np.zeros_like(P)
+            Od = np.zeros_like(P)
+            if rows.size:
+                q = 1.0 / (s[rows] - self.partner[oidx[rows]])
+                num = self.bq[cols] + s[rows, None] * self.bv[cols]
+                O[rows] = num * q[:, None]
+                Od[rows] = self.bv[cols] * q[:, None] - O[rows] * q[:, None]
+            mult = np.where(self.cvar, g, 1.0)
+            Kt = mult[:, None] * self.cres                                       # (nc, ny)
+            Kc = self.Df + g * self.Dv
+            Kr = np.broadcast_to(Kc, (n, Kc.size)).astype(complex)
+            Krd = np.zeros_like(Kr)
+            Q = np.zeros_like(Kr)
+            if self.n_controller:
+                Ti = 1.0 / (s[:, None] - self.cpoles[None, :])
+                crow = np.flatnonzero(self.octrl[oidx] >= 0)
+                ccol = self.octrl[oidx[crow]]
+                Ti[crow, ccol] = 0.0
+                Kr = Kr + _mm(Ti, Kt)
+                Krd = -_mm(Ti * Ti, Kt)
+                Q[crow] = Kt[ccol]
+            G = 1.0 + np.sum(Kr * P, axis=1)
+            f = delta * G + np.sum(Kr * O, axis=1) + np.sum(Q * P, axis=1)
+            df = (G + delta * (np.sum(Krd * P, axis=1) + np.sum(Kr * Pd, axis=1))
+                  + np.sum(Krd * O, axis=1) + np.sum(Kr * Od, axis=1)
+                  + np.sum(Q * Pd, axis=1))
+        return f, df
+
+    def newton(self, delta, oidx, g: float, max_iter: int = 40, avoid=None):
+        """Newton's method on ``f`` from ``delta`` (vectorised over roots).
+
+        ``avoid`` (optional, per root, nan = none): a root already found
+        that this one must not converge to; Newton then runs on the deflated
+        ``f / (s - avoid)`` (splits two trackers that meet on the real axis).
+
+        Returns
+        -------
+        delta : ndarray
+            The refined displacements.
+        converged : ndarray of bool
+            Per root: the last step was below 1e-12 |s| (1e-8 after
+            ``max_iter`` steps, where rounding stalls the iteration).
+        """
+        delta = np.array(delta, dtype=complex)
+        oidx = np.asarray(oidx)
+        scale = np.maximum(np.abs(self.origin[oidx]), 1e-300)
+        conv = np.zeros(delta.size, bool)
+        last = np.full(delta.size, np.inf)
+        for _ in range(max_iter):
+            idx = np.flatnonzero(~conv)
+            if idx.size == 0:
+                break
+            f, df = self.evaluate(delta[idx], oidx[idx], g)
+            with np.errstate(all="ignore"):
+                if avoid is not None:
+                    a = avoid[idx]
+                    sa = self.origin[oidx[idx]] + delta[idx] - a
+                    df = np.where(np.isnan(a), df, df - f / sa)
+                step = np.where(f == 0, 0.0, f / df)
+            ok = np.isfinite(step)
+            delta[idx[ok]] -= step[ok]
+            size = np.abs(step)
+            s = np.abs(self.origin[oidx[idx]] + delta[idx])
+            tol = 1e-12 * np.maximum(s, 1e-6 * scale[idx])
+            last[idx] = np.where(ok, size, np.inf)
+            conv[idx[ok & (size <= tol)]] = True
+        s = np.abs(self.origin[oidx] + delta)
+        conv |= last <= 1e-8 * np.maximum(s, 1e-6 * scale)
+        return delta, conv
+
+    def roots(self, delta, oidx) -> np.ndarray:
+        """The roots ``o + delta`` [rad/s]."""
+        return self.origin[np.asarray(oidx)] + np.asarray(delta)
+
+    def nearest_origin(self, s) -> np.ndarray:
+        """Index of the origin pole nearest each point s (the origin of a root there)."""
+        s = np.asarray(s, dtype=complex)
+        out = np.empty(s.size, int)
+        for i in range(0, s.size, 256):
+            d = np.abs(s[i:i + 256, None] - self.origin[None, :])
+            out[i:i + 256] = np.argmin(d, axis=1)
+        return out
+
+    # ------------------------------------------------------------ pole sets
+    def open_loop(self):
+        """(delta, oidx) of the closed loop at g = 0 without fixed part: the origins."""
+        return np.zeros(self.n, complex), np.arange(self.n)
+
+    def _reduced_matrix(self, g: float, r: int) -> np.ndarray:
+        from ._kernel import parallel
+        from .closed_loop import closed_loop_state_matrix
+
+        w, z = self.omega[:r], self.zeta[:r]
+        A = np.zeros((2 * r, 2 * r))
+        i = np.arange(r)
+        A[i, r + i] = 1.0
+        A[r + i, i] = -w * w
+        A[r + i, r + i] = -2.0 * z * w
+        B = np.concatenate([np.zeros(r), self._b[:r]])[:, None]
+        C = np.hstack([self._Cq[:, :r], self._Cv[:, :r]])
+        D = self.D[:, None]
+        return closed_loop_state_matrix((A, B, C, D), parallel(self.fixed_ss,
+                                                               self.variable_ss, g))
+
+    def _duplicates(self, s, err=None) -> np.ndarray:
+        """(k, 2) index pairs (i, j), i > j, of roots closer than their accuracy.
+
+        ``err``: per root, the size of its last correction (default 1e-9 |s|);
+        two roots coincide when their distance is below ten times the sum
+        of their errors plus 8 eps |s|. Excused: pairs inside a cluster of
+        open-loop poles tighter than :data:`CLUSTER` (relative) well left of
+        the imaginary axis (see :meth:`poles`).
+        """
+        from scipy.spatial import cKDTree
+
+        if s.size < 2:
+            return np.zeros((0, 2), int)
+        err = 1e-9 * np.abs(s) if err is None else np.asarray(err, dtype=float)
+        d, nn = cKDTree(np.column_stack([s.real, s.imag])).query(
+            np.column_stack([s.real, s.imag]), k=2)
+        j = nn[:, 1]
+        close = d[:, 1] <= 10.0 * (err + err[j]) + 8 * EPS * np.abs(s)
+        i = np.flatnonzero(close & (np.arange(s.size) > j))
+        if i.size:
+            tree = self._origin_tree()
+            r = CLUSTER * np.abs(s[i])
+            crowd = np.array([len(x) for x in tree.query_ball_point(
+                np.column_stack([s[i].real, s[i].imag]), r)])
+            excused = (crowd >= 2) & (d[i, 1] <= r) & (s[i].real < -1e-3 * np.abs(s[i]))
+            i = i[~excused]
+        return np.column_stack([i, j[i]])
+
+    def _origin_tree(self):
+        from scipy.spatial import cKDTree
+
+        if getattr(self, "_otree", None) is None:
+            self._otree = cKDTree(np.column_stack([self.origin.real, self.origin.imag]))
+        return self._otree
+
+    def _distinct(self, s, err=None) -> bool:
+        """No two roots closer than their accuracy (see :meth:`_duplicates`)."""
+        return self._duplicates(s, err).shape[0] == 0
+
+    def aberth(self, delta, oidx, g: float, max_iter: int = 400):
+        """All roots at once by the Aberth-Ehrlich iteration (vectorised, O(n) per root).
+
+        The characteristic function is ``chi(s) = F(s) prod_k (s - o_k)``
+        (a polynomial of degree :attr:`n` up to a constant, never formed);
+        its logarithmic derivative is ``f'/f + sum_{k != i} 1 / (s - o_k)``
+        for a root about origin o_i, and each root is corrected by
+        ``N / (1 - N sum_{j != i} 1 / (s_i - s_j))``, N the Newton step of
+        chi. The repulsion term keeps two approximations from converging to
+        the same root (a pair meeting on the real axis splits).
+
+        Returns
+        -------
+        delta : ndarray
+            The refined displacements.
+        converged : ndarray of bool
+            Per root: the last correction was below 1e-12 |s| (1e-8 after
+            ``max_iter`` steps, where rounding stalls the iteration).
+        """
+        delta = np.array(delta, dtype=complex)
+        oidx = np.asarray(oidx)
+        n = delta.size
+        scale = np.maximum(np.abs(self.origin[oidx]), 1e-300)
+        conv = np.zeros(n, bool)
+        last = np.full(n, np.inf)
+        for _ in range(max_iter):
+            idx = np.flatnonzero(~conv)
+            if idx.size == 0:
+                break
+            s_all = self.roots(delta, oidx)
+            corr = np.empty(idx.size, complex)
+            for c0 in range(0, idx.size, _CHUNK):
+                sub = idx[c0:c0 + _CHUNK]
+                f, df = self.evaluate(delta[sub], oidx[sub], g)
+                s = s_all[sub]
+                k = np.arange(sub.size)
+                with np.errstate(all="ignore"):
+                    so = 1.0 / (s[:, None] - self.origin[None, :])
+                    so[k, oidx[sub]] = 0.0
+                    rp = 1.0 / (s[:, None] - s_all[None, :])
+                    rp[k, sub] = 0.0
+                    lg = df / f + np.sum(so, axis=1)
+                    N = 1.0 / lg
+                    cc = N / (1.0 - N * np.sum(rp, axis=1))
+                corr[c0:c0 + _CHUNK] = np.where(f == 0, 0.0, cc)
+            ok = np.isfinite(corr)
+            delta[idx[ok]] -= corr[ok]
+            size = np.abs(corr)
+            sa = np.maximum(np.abs(self.origin[oidx[idx]] + delta[idx]), 1e-6 * scale[idx])
+            # converged: a tiny correction, or one at rounding level that stopped shrinking
+            stalled = (size <= 1e-9 * sa) & (size >= 0.5 * last[idx])
+            last[idx] = np.where(ok, size, np.inf)
+            conv[idx[ok & ((size <= 1e-12 * sa) | stalled)]] = True
+        s = np.abs(self.origin[oidx] + delta)
+        conv |= last <= 1e-8 * np.maximum(s, 1e-6 * scale)
+        self._last_error = np.where(np.isfinite(last), last, np.inf)
+        return delta, conv
+
+    def refine(self, delta, oidx, g: float):
+        """All roots from the starts ``delta``; (delta, certified).
+
+        Certified: every root converged and no two coincide (then they are
+        all :attr:`n` closed-loop poles).
+        """
+        delta, conv = self.aberth(delta, oidx, g)
+        return delta, bool(conv.all() and self._distinct(self.roots(delta, oidx),
+                                                         self._last_error))
+
+    def poles(self, g: float, certify_modes: int = CERTIFY_MODES):
+        """All closed-loop poles at gain g, certified, or None.
+
+        Newton on the full secular equation from the eigenvalues of the
+        reduced secular problem (lowest ``certify_modes`` modes + controller)
+        and the open-loop poles of the other modes; accepted when all
+        :attr:`n` roots converged and are distinct (see the module
+        docstring). Falls back to continuation in g from 0.
+
+        Returns
+        -------
+        (ndarray, ndarray) or None
+            (delta, oidx) of the n roots, or None when not certified.
+        """
+        g = float(g)
+        cache = self.__dict__.setdefault("_cache", {})
+        if g in cache:
+            return cache[g]
+        if g == 0.0:
+            out = self.start()
+        else:
+            out = self._direct(g, certify_modes)
+            if out is None:
+                path = self.locus(np.array([0.0, g]))
+                out = None if path is None else path[-1]
+        self.remember(g, out)
+        return out
+
+    def remember(self, g: float, roots) -> None:
+        """Keep certified roots (delta, oidx) at gain g for :meth:`poles` (last 8 gains)."""
+        cache = self.__dict__.setdefault("_cache", {})
+        if len(cache) >= 8:
+            cache.pop(next(iter(cache)))
+        cache[float(g)] = roots
+
+    def start(self):
+        """(delta, oidx) at g = 0 (the open loop with the fixed part closed), or None."""
+        return self._direct(0.0, CERTIFY_MODES) if self.has_fixed else self.open_loop()
+
+    def _direct(self, g: float, certify_modes: int):
+        """Reduced dense start + Newton on the full equation + the distinctness check."""
+        r = min(self.m, int(certify_modes))
+        mu = np.linalg.eigvals(self._reduced_matrix(g, r))
+        m = self.m
+        rest = np.concatenate([np.arange(r, m), m + np.arange(r, m)])
+        own = np.concatenate([np.arange(r), m + np.arange(r), 2 * m + np.arange(self.n_controller)])
+        d = np.abs(mu[:, None] - self.origin[own][None, :])
+        oi = own[np.argmin(d, axis=1)]
+        oidx = np.concatenate([oi, rest])
+        delta = np.concatenate([mu - self.origin[oi], np.zeros(rest.size, complex)])
+        delta, ok = self.refine(delta, oidx, g)
+        if ok:
+            return delta, oidx
+        return None
+
+    def locus(self, gains, max_halvings: int = 40, start=None):
+        """Tracked roots along ascending gains (continuation + Newton), or None.
+
+        Parameters
+        ----------
+        gains : array_like
+            Ascending gains >= 0 (the first is where the tracking starts;
+            g = 0 starts from the open-loop poles).
+        max_halvings : int
+            How often a gain step may be halved when the iteration fails or
+            two roots merge (a jump to another branch).
+        start : (delta, oidx), optional
+            The roots at ``gains[0]`` when already known.
+
+        Returns
+        -------
+        list of (delta, oidx) or None
+            One per gain, every root on its branch (same order throughout).
+        """
+        gains = np.asarray(gains, dtype=float)
+        first = start if start is not None else self.start() if gains[0] == 0.0 else \
+            self.poles(gains[0])
+        if first is None:
+            return None
+        delta, oidx = first
+        out = [(delta, oidx)]
+        g0, slope = float(gains[0]), None
+        for g1 in gains[1:]:
+            g1 = float(g1)
+            target, halvings = g1, 0
+            while g0 < g1:
+                h = target - g0
+                guess = delta if slope is None else delta + slope * h
+                new, ok = self.refine(guess, oidx, target)
+                if ok:
+                    slope = (new - delta) / h
+                    delta, g0 = new, target
+                    target, halvings = g1, max(halvings - 1, 0)
+                    continue
+                halvings += 1
+                if halvings > max_halvings:
+                    return None
+                slope = None if halvings > 2 else slope
+                target = g0 + 0.5 * h
+            out.append((delta, oidx))
+        return out
