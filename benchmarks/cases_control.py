@@ -119,3 +119,63 @@ def critical_gain_n1000(quick: bool = False) -> Result:
 @case("critical_gain_n10000", quick=False)
 def critical_gain_n10000(quick: bool = False) -> Result:
     return _run_reduced(10000, 50, 1e-12)
+
+
+@case("root_locus_n1000", quick=False)
+def root_locus_n1000(quick: bool = False) -> Result:
+    """Root locus at N = 1000 (2000 poles) on 200 gains by the secular path.
+
+    ours: ``root_locus(model, gains=...)`` (continuation + Aberth on the secular
+    equation, every mode kept; the model's modes are computed beforehand and
+    timed apart as ``modes_s``, as is the critical gain the locus includes).
+    peer: numpy's dense eigenvalues of the closed-loop state matrix per gain
+    (``Kernel.state_matrix``), timed on ``peer_gains`` of the 200 gains and
+    scaled to 200 (``peer_s``; ``peer_s_measured`` is the raw time).
+    ours_error: the largest relative distance of a matched pole to the dense
+    ones on those gains, over the poles not inside the cluster of open-loop
+    poles at -1/beta (``ours_error_all`` includes them: there neither method
+    resolves the individual roots); peer_error: None.
+    """
+    import numpy as np
+    from scipy.optimize import linear_sum_assignment
+
+    from beamavc.control import root_locus
+    from beamavc.control.loop import as_loop
+    from beamavc.control.secular import CLUSTER, secular_problem
+
+    n, n_gains, n_peer = 1000, 200, 3
+    model = LumpedBeam(n_elements=n)
+    t = time.perf_counter()
+    model.modes()
+    modes_s = time.perf_counter() - t
+    loop = as_loop(model)
+    K = loop.kernel
+    t = time.perf_counter()
+    crit = critical_gain(loop)
+    crit_s = time.perf_counter() - t
+    gains = np.geomspace(1e-3, 3.0, n_gains - 1) * crit.gain
+
+    t = time.perf_counter()
+    rl = root_locus(loop, gains=gains, max_points=n_gains)
+    ours_s = time.perf_counter() - t - 0.0
+    sec, _ = secular_problem(K)
+    pick = np.linspace(1, rl.gains.size - 1, n_peer).astype(int)
+    peer_t, errs, errs_all = 0.0, [], []
+    for i in pick:
+        t = time.perf_counter()
+        dense = np.linalg.eigvals(K.state_matrix(float(rl.gains[i])))
+        peer_t += time.perf_counter() - t
+        s = rl.poles[i]
+        c = np.abs(s[:, None] - dense[None, :])
+        r, k = linear_sum_assignment(c)
+        rel = c[r, k] / np.maximum(np.abs(dense[k]), 1.0)
+        crowd = np.sum(np.abs(s[r, None] - sec.origin[None, :])
+                       <= CLUSTER * np.abs(s[r])[:, None], axis=1) >= 2
+        errs.append(float(np.max(rel[~crowd])))
+        errs_all.append(float(np.max(rel)))
+    return Result(ours_s, max(errs), "dense eig per gain (numpy)", peer_t / n_peer * rl.gains.size,
+                  None, {"n_gains": int(rl.gains.size), "n_poles": int(rl.poles.shape[1]),
+                         "path": rl.path, "peer_gains": n_peer, "peer_s_measured": peer_t,
+                         "ours_error_all": max(errs_all), "modes_s": modes_s,
+                         "critical_gain_s": crit_s, "critical_gain": crit.gain,
+                         "critical_gain_path": crit.path})

@@ -51,6 +51,9 @@ __all__ = [
 REDUCE_ABOVE = 500
 #: modes the automatic reduction keeps
 REDUCED_MODES = 60
+#: closed-loop states from which :func:`best_damping_gain` takes its poles from the
+#: secular equation (:mod:`beamavc.control.secular`) instead of dense eigenvalues
+SECULAR_POLES_ABOVE = 600
 
 _T_GRID = np.array([-40, -15, -6, -3, -1.5, -0.8, -0.4, -0.15, 0.0, 0.15, 0.4, 0.8, 1.5, 3,
                     6, 15, 40], dtype=float)
@@ -838,6 +841,12 @@ def best_damping_gain(model, actuator: int = 1, sensor: int | None = None,
 
     Notes
     -----
+    The poles at each gain are the certified roots of the secular equation
+    (:mod:`beamavc.control.secular`) for loops of at least
+    :data:`SECULAR_POLES_ABOVE` states with proportional damping, else the
+    dense eigenvalues (a damping matrix that is not diagonal in the modes: of
+    the physical plant).
+
     The search runs over (0, g_crit) (or 1e-3..1e4 times the natural gain
     scale 1/max|L0| when the loop is stable for every gain), on a geometric
     grid followed by a bounded scalar search of the best bracket.
@@ -850,7 +859,13 @@ def best_damping_gain(model, actuator: int = 1, sensor: int | None = None,
                          sensor=sensor, sensor_type=sensor_type, sample_time=sample_time,
                          delay_samples=delay_samples, discretisation=discretisation,
                          n_modes=n_modes)
-    K = loop.kernel
+    K, sec, _, _ = _analysis_kernel(loop)
+    if sec is not None and sec.n < SECULAR_POLES_ABOVE:
+        sec = None                  # small loops: the dense eigenvalues are as fast
+
+    def poles(g):
+        return _secular_poles(sec, K, g)
+
     count = int(loop.displacement_plant.modes.count)
     chosen = parse_damping_modes(damping_modes if damping_modes is not None else modes, count,
                                  "damping_modes" if damping_modes is not None else "modes")
@@ -869,11 +884,11 @@ def best_damping_gain(model, actuator: int = 1, sensor: int | None = None,
                            at_stability_limit=limit)
 
     if hi == 0.0:
-        return result(0.0, analyse_poles(loop, K.poles(0.0)), True)
+        return result(0.0, analyse_poles(loop, poles(0.0)), True)
     lo = min(1e-4 * scale, hi * 1e-4)
 
     def objective(logg):
-        an = analyse_poles(loop, K.poles(float(np.exp(logg))))
+        an = analyse_poles(loop, poles(float(np.exp(logg))))
         return -min(r.closed_damping for r in rows(an))
 
     grid = np.linspace(np.log(lo), np.log(hi), 26)[:-1]
@@ -892,4 +907,4 @@ def best_damping_gain(model, actuator: int = 1, sensor: int | None = None,
     # the optimum at the bottom of the search: the objective falls from zero gain on
     degenerate = bool(i == 0 and t <= grid[0] + 0.5 * (grid[1] - grid[0]))
     limit = bool(crit.gain is not None and t > grid[-1] + 0.5 * (np.log(hi) - grid[-1]))
-    return result(g, analyse_poles(loop, K.poles(g)), degenerate, limit)
+    return result(g, analyse_poles(loop, poles(g)), degenerate, limit)

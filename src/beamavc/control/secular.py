@@ -19,19 +19,29 @@ controller). Each root is written about an origin pole, ``s = o_i + delta``,
 and found by Newton's method on the pole-free form ``f(delta) = delta F(o_i +
 delta)``: the singular term of F at o_i times delta is formed without
 cancellation, so a root that barely moves (a tiny gain, a high mode) keeps
-every digit of its displacement delta. One evaluation costs O(modes) per
-root, vectorised over roots; no state matrix is formed.
+every digit of its displacement delta. All n roots are refined at once by
+the Aberth-Ehrlich iteration (:meth:`SecularProblem.aberth`): O(modes) work
+per root and iteration, vectorised over roots; no state matrix is formed.
+A single root (the pole crossing the imaginary axis) is followed by Newton's
+method on f (:meth:`SecularProblem.newton`).
 
 Certificate: the closed loop has ``n = 2 m + n_c`` states, and F's roots are
 its poles (an unobservable mode's pole is kept as the root delta = 0 of f).
-:meth:`SecularProblem.poles` starts Newton from the eigenvalues of a
+:meth:`SecularProblem.poles` starts the iteration from the eigenvalues of a
 *reduced* secular problem (the lowest :data:`CERTIFY_MODES` modes and the
 controller, a small dense matrix) and from the open-loop poles of the other
 modes, and accepts the result only when all n roots converged and are
-pairwise distinct: n distinct roots of a degree-n characteristic polynomial
-are all of its roots. Otherwise it continues in the gain from 0
-(:meth:`SecularProblem.locus`), and reports failure (None) when that does not
-certify either; callers then use the dense eigenvalues.
+pairwise distinct (farther apart than their accuracy): n distinct roots of
+the degree-n characteristic polynomial are all of its roots. Otherwise it
+continues in the gain from 0 (:meth:`SecularProblem.locus`, steps halved
+when the check fails) and reports failure (None) when that does not certify
+either; callers then use the dense eigenvalues. One exception to
+distinctness: inside a cluster of open-loop poles closer than
+:data:`CLUSTER` (relative) - the small real poles of heavily overdamped
+modes, which accumulate at -1/beta under Rayleigh damping - no method in
+double precision resolves the individual roots; coincidences there are
+accepted when the cluster lies clearly left of the imaginary axis (it
+cannot decide stability).
 
 Not applicable (see :func:`secular_problem`): sampled loops, plants without
 modal form, rigid-body or critically damped modes (a double open-loop
@@ -294,6 +304,7 @@ class SecularProblem:
             conv[idx[ok & (size <= tol)]] = True
         s = np.abs(self.origin[oidx] + delta)
         conv |= last <= 1e-8 * np.maximum(s, 1e-6 * scale)
+        self._last_error = np.where(np.isfinite(last), last, np.inf)
         return delta, conv
 
     def roots(self, delta, oidx) -> np.ndarray:
@@ -525,7 +536,12 @@ class SecularProblem:
             while g0 < g1:
                 h = target - g0
                 guess = delta if slope is None else delta + slope * h
-                new, ok = self.refine(guess, oidx, target)
+                # Newton first (no O(n) repulsion sum per root), Aberth when it merges roots
+                new, conv = self.newton(guess, oidx, target, max_iter=12)
+                ok = bool(conv.all() and self._distinct(self.roots(new, oidx),
+                                                        self._last_error))
+                if not ok:
+                    new, ok = self.refine(guess, oidx, target)
                 if ok:
                     slope = (new - delta) / h
                     delta, g0 = new, target
