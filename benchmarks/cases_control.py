@@ -157,7 +157,7 @@ def root_locus_n1000(quick: bool = False) -> Result:
 
     t = time.perf_counter()
     rl = root_locus(loop, gains=gains, max_points=n_gains)
-    ours_s = time.perf_counter() - t - 0.0
+    ours_s = time.perf_counter() - t
     sec, _ = secular_problem(K)
     pick = np.linspace(1, rl.gains.size - 1, n_peer).astype(int)
     peer_t, errs, errs_all = 0.0, [], []

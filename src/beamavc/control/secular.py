@@ -51,6 +51,7 @@ pole), defective controller realisations.
 from __future__ import annotations
 
 import numpy as np
+import scipy.linalg as sla
 
 __all__ = ["CERTIFY_MODES", "SecularProblem", "damping_is_proportional",
            "secular_problem"]
@@ -490,7 +491,7 @@ class SecularProblem:
     def _direct(self, g: float, certify_modes: int):
         """Reduced dense start + Newton on the full equation + the distinctness check."""
         r = min(self.m, int(certify_modes))
-        mu = np.linalg.eigvals(self._reduced_matrix(g, r))
+        mu = sla.eigvals(self._reduced_matrix(g, r), check_finite=False)
         m = self.m
         rest = np.concatenate([np.arange(r, m), m + np.arange(r, m)])
         own = np.concatenate([np.arange(r), m + np.arange(r), 2 * m + np.arange(self.n_controller)])
