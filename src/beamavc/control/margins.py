@@ -409,11 +409,17 @@ def critical_gain(model, actuator: int = 1, sensor: int | None = None,
     constant is slightly greater than 7" (N = 5, actuator 1, sensor 5,
     velocity feedback). See the module docstring for the methods.
 
-    Both methods work in modal coordinates, which needs proportional
-    (Rayleigh or modal) damping: the models' damping is one of the two, so
-    there is no other path. A reduced plant (``n_modes``) is an exact
-    truncation of the modal sum; what the omitted modes can change is bounded
-    by ``truncation_bound``.
+    With proportional (Rayleigh, modal, or a diagonal-in-the-modes matrix)
+    damping both methods work in modal coordinates, and method (b) runs on
+    the secular equation of the loop (:mod:`beamavc.control.secular`):
+    Newton on the crossing pole, then every closed-loop pole certified just
+    below and above the gain, O(modes) per pole instead of a dense
+    eigenvalue problem (``path`` 'secular'). A reduced plant (``n_modes``) is
+    an exact truncation of the modal sum (``path`` 'reduced secular'); what
+    the omitted modes can change is bounded by ``truncation_bound``. A
+    damping matrix that is not diagonal in the modes runs on the physical
+    plant (states [y, y']) and its dense state matrix, as do sampled loops
+    (``path`` 'full eigenvalues', the reason in ``path_note``).
     """
     loop = _reduced_loop(model, kp=kp, controller=controller, actuator=actuator,
                          sensor=sensor, sensor_type=sensor_type, sample_time=sample_time,
