@@ -1,11 +1,18 @@
 """Root locus of the loop gain: closed-loop poles vs T_D, adaptive and tracked.
 
-The poles are the eigenvalues of the closed-loop state matrix at each gain
-(no characteristic polynomial is formed). The gain grid is refined
+With a continuous modal plant (proportional damping) the poles are followed
+along the gain by continuation on the secular equation of the loop
+(:mod:`beamavc.control.secular`: a predictor from the last two gains, Newton
+on every root, the Aberth iteration where two roots would merge, each set
+certified complete): O(modes) per pole and gain, and every column of the
+result is one branch by construction (``path`` 'secular'). Otherwise (sampled
+loops, or when the certificate fails) they are the eigenvalues of the
+closed-loop state matrix at each gain (``path`` 'full eigenvalues'; no
+characteristic polynomial is formed either way). The gain grid is refined
 wherever a pole moves by more than ``tol`` (relative) between two gains,
 and every imaginary-axis crossing gain of the frequency method is included,
-so no crossing is missed. Poles are tracked from gain to gain by a minimum
-total-distance assignment.
+so no crossing is missed. On the dense path poles are tracked from gain to
+gain by a minimum total-distance assignment.
 """
 
 from __future__ import annotations
