@@ -110,7 +110,7 @@ def resolve_loop(model, controller, actuator, sensor, sensor_type, sample_time,
                          "simulated")
     r = loop.realisation()
     P = r.plant
-    if P.n_states != 2 * m or not np.allclose(P.A, modal_state_matrix(model), rtol=1e-12, atol=0.0):
+    if P.n_states != 2 * m or not _is_modal_state_matrix(np.asarray(P.A), model):
         raise ValueError("simulate needs the loop's plant in modal form with all "
                          f"{m} modes (n_modes=None)")
     check_controller_shape(r.controller, P.n_outputs)
@@ -133,6 +133,24 @@ def check_controller_shape(ctrl, p):
     for name in "ABCD":
         if not np.all(np.isfinite(np.asarray(getattr(ctrl, name), dtype=float))):
             raise ValueError(f"controller matrix {name} must be finite (NaN gain?)")
+
+
+def _is_modal_state_matrix(A, model):
+    """``A == modal_state_matrix(model)`` to rtol 1e-12, in O(N^2) without forming it."""
+    modes = model.modes()
+    w = modes.omega
+    z = model.damping_ratios(modes)
+    m = w.size
+    if A.shape != (2 * m, 2 * m):
+        return False
+    i = np.arange(m)
+    blocks = ((A[i, m + i], np.ones(m)), (A[m + i, i], -(w ** 2)),
+              (A[m + i, m + i], -2 * z * w))
+    if not all(np.allclose(a, ref, rtol=1e-12, atol=0.0) for a, ref in blocks):
+        return False
+    # nothing else: at most the 3 m entries checked above are nonzero
+    mask_count = np.count_nonzero(A) - sum(np.count_nonzero(a) for a, _ in blocks)
+    return mask_count == 0
 
 
 def modal_state_matrix(model):

@@ -10,11 +10,32 @@ the simulation's controllers carry the feedback sign, so ``K = -ctrl``).
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+
 import numpy as np
 
 from ..control.closed_loop import assemble_closed_loop
 
-__all__ = ["PlantSystem", "close_continuous", "close_sampled"]
+__all__ = ["LazyMaps", "PlantSystem", "close_continuous", "close_sampled"]
+
+
+class LazyMaps(Mapping):
+    """A read-only mapping whose values are built by their callables on first use."""
+
+    def __init__(self, builders):
+        self._builders = dict(builders)
+        self._values = {}
+
+    def __getitem__(self, name):
+        if name not in self._values:
+            self._values[name] = self._builders[name]()
+        return self._values[name]
+
+    def __iter__(self):
+        return iter(self._builders)
+
+    def __len__(self):
+        return len(self._builders)
 
 
 class PlantSystem:
@@ -112,20 +133,27 @@ class PlantSystem:
         # physical output maps on (x, Fc, w)
         Z = np.zeros
         nw = P.shape[1]
-        Cacc = np.zeros((m, nx))
-        Cacc[:, :m] = -np.diag(w ** 2)
-        Cacc[:, m:2 * m] = -np.diag(2 * zeta * w)
-        Cacc = Vn @ Cacc + np.outer(Vn @ Vq, Cf[0])
         nn = Vn.shape[0]
-        self.maps = {
-            "displacement": (np.hstack([Vn, Z((nn, nx - m))]), Z((nn, 1)), Z((nn, nw))),
-            "velocity": (np.hstack([Z((nn, m)), Vn, Z((nn, nx - 2 * m))]), Z((nn, 1)),
-                         Z((nn, nw))),
-            "acceleration": (Cacc, np.outer(Vn @ Vq, Df[0]), Vn @ V.T @ P),
-            "force": (Cf, Df, Z((1, nw))),
-            "command": (Z((1, nx)), np.ones((1, 1)), Z((1, nw))),
-            "sensor": (self.Cs, self.Dsu, self.Dsw),
-        }
+        Dacc = np.outer(Vn @ Vq, Df[0])
+
+        def acceleration():
+            Cacc = np.zeros((nn, nx))                 # Vn [-diag(w^2), -diag(2 zeta w)]
+            Cacc[:, :m] = Vn * -(w ** 2)[None, :]
+            Cacc[:, m:2 * m] = Vn * -(2 * zeta * w)[None, :]
+            Cacc += np.outer(Vn @ Vq, Cf[0])
+            return Cacc, Dacc, Vn @ V.T @ P
+
+        # built on first use (each is an N x 2N array at large N)
+        self.maps = LazyMaps({
+            "displacement": lambda: (np.hstack([Vn, Z((nn, nx - m))]), Z((nn, 1)),
+                                     Z((nn, nw))),
+            "velocity": lambda: (np.hstack([Z((nn, m)), Vn, Z((nn, nx - 2 * m))]),
+                                 Z((nn, 1)), Z((nn, nw))),
+            "acceleration": acceleration,
+            "force": lambda: (Cf, Df, Z((1, nw))),
+            "command": lambda: (Z((1, nx)), np.ones((1, 1)), Z((1, nw))),
+            "sensor": lambda: (self.Cs, self.Dsu, self.Dsw),
+        })
         self.Sq = np.hstack([np.eye(m), Z((m, nx - m))])
         self.Sqd = np.hstack([Z((m, m)), np.eye(m), Z((m, nx - 2 * m))])
 
@@ -162,27 +190,25 @@ def close_continuous(sys, ctrl, noise_cols):
     nn = noise_cols
     K = _controller(ctrl, p)
     nc = K[0].shape[0]
-    names = list(sys.maps)
-    rows = [sys.maps[k] for k in names]
-    extra = (np.vstack([r[0] for r in rows]), np.vstack([r[1] for r in rows]),
-             np.vstack([r[2] for r in rows]))
     cl = assemble_closed_loop((sys.A, sys.Bu, sys.Cs, sys.Dsu), K,
-                              disturbance=(sys.Bw, sys.Dsw), noise=nn > 0,
-                              extra_outputs=extra)
+                              disturbance=(sys.Bw, sys.Dsw), noise=nn > 0)
     ext = slice(cl.inputs["d"].start, cl.inputs["n"].stop)     # [w_dist; n]
     Acl, Be = cl.A, cl.B[:, ext]
     Cu, Du = cl.rows("u")
     Kz = Cu
-    Cz_all, Dz_all = cl.rows("z")
-    maps = {}
-    i = 0
-    for name, (Cx, _, _) in zip(names, rows):
+
+    def closed(name):
+        # an output z = Cx x + Du u + Dw d of the plant, with u the loop's own u rows
+        # (the same algebra as assemble_closed_loop's extra outputs)
+        Cx, Dzu, Dw = sys.maps[name]
         k = Cx.shape[0]
-        Cz, De = Cz_all[i:i + k], Dz_all[i:i + k, ext].copy()
+        Cz = np.hstack([Cx, np.zeros((k, nc))]) + Dzu @ Cu
+        De = np.hstack([Dw, np.zeros((k, nn))]) + Dzu @ Du[:, ext]
         if name == "sensor" and nn:
             De[:, nw:] += np.eye(nn)
-        maps[name] = (Cz, De)
-        i += k
+        return Cz, De
+
+    maps = LazyMaps({name: (lambda name=name: closed(name)) for name in sys.maps})
     pad = np.zeros((sys.Sq.shape[0], nc))
     Bu = np.vstack([sys.Bu, K[1] @ sys.Dsu])
     return Acl, Be, maps, np.hstack([sys.Sq, pad]), np.hstack([sys.Sqd, pad]), nc, (Bu, Kz)

@@ -77,16 +77,28 @@ def solve_continuous(sys, loop, t, h, sigma, seed, limit):
         E = np.hstack([E, sensor_noise_samples(K, p, sigma, seed)])
         foh = np.concatenate([foh, np.zeros(p, bool)])
     eig = None
+    path = {}
     if loop.ctrl is None and sys.nx == 2 * sys.m:
         eig = open_loop_eig(sys.w, sys.zeta)   # closed form per mode (block-diagonal)
         label = "closed form per mode"
+        path["eigen_path"] = "open loop: closed form per mode"
     elif nc == 0 and sys.nx == 2 * sys.m:
         # static SISO feedback: A_cl = A + b k^T, a rank-one update of the modal plant
-        eig = rank_one_eig(sys.w, sys.zeta, Bfb[:, 0], Kfb[0], guess=Acl)
+        info = {}
+        eig = rank_one_eig(sys.w, sys.zeta, Bfb[:, 0], Kfb[0], guess=Acl, info=info)
         label = "rank-one update of the modal plant, secular-equation refined"
+        path["eigen_path"] = f"rank-one secular equation ({info.get('roots', 'n/a')})"
+        if info.get("roots") == "dense eigenvalue start":
+            label += ", dense eigenvalue start"
+    else:
+        path["eigen_path_fallback"] = _why_not_rank_one(loop, nc, sys)
     if eig is None or eig[1] is None:
+        if "eigen_path" in path:
+            path["eigen_path_fallback"] = (f"{path.pop('eigen_path')}: eigenvectors not "
+                                           f"well conditioned (> {eng.EIG_COND_LIMIT:.0e})")
         eig = eng.eigen_split(Acl)
         label = "eigen-decomposition of the closed loop"
+        path["eigen_path"] = "dense eigen-decomposition (O(N^3))"
     lam = eig[0]
     growth = stability.growth_rate(lam)
     unstable = stability.is_growing(growth, lam)
@@ -101,8 +113,17 @@ def solve_continuous(sys, loop, t, h, sigma, seed, limit):
                         h, jumps, force_cols)
     meta = {"loop": "open" if loop.ctrl is None else "continuous", "sample_rate_hz": 1 / h,
             "n_states": int(Acl.shape[0]), "poles_max_real_per_s": growth,
-            **sys.equilibrium_meta}
+            **path, **sys.equilibrium_meta}
     return finish(t, traj, method, not unstable, growth, diverged, loop, sys.ic, src, meta)
+
+
+def _why_not_rank_one(loop, nc, sys):
+    """Why the continuous loop is not solved as a rank-one update of the modal plant."""
+    if nc:
+        return f"dynamic controller ({nc} states): not a rank-one update of the modal plant"
+    if sys.nx != 2 * sys.m:
+        return "actuator lag state: not a rank-one update of the modal plant"
+    return "not a rank-one update of the modal plant"  # pragma: no cover
 
 
 def solve_sampled(sys, loop, t, h, sigma, seed, limit):
