@@ -24,14 +24,16 @@ _NEWTON_ITERATIONS = 40
 _ROW_BLOCK = 64
 
 
-def open_loop_eig(w, zeta):
+def open_loop_eig(w, zeta, factored=False):
     """Eigen-data of the modal plant in closed form, per 2x2 block of mode n.
 
     States [q, q']; mode n has lambda = -zeta w +- j w sqrt(1 - zeta^2)
     (overdamped: two real roots, the small one as w^2 / lambda_big without
     cancellation) and eigenvectors e_q + lambda e_q'. Critically damped
     modes are defective: the condition number is reported as infinite.
-    Vectorised over the modes (O(N) work besides the (2N, r) output arrays).
+    Vectorised over the modes (O(N) work besides the (2N, r) output arrays);
+    ``factored=True`` returns X and Y as operators (``C @ X``, ``Y @ x`` in
+    O(N) per row or column; ``toarray()``) instead of dense arrays.
     """
     w = np.asarray(w, dtype=float)
     zeta = np.asarray(zeta, dtype=float)
@@ -64,6 +66,16 @@ def open_loop_eig(w, zeta):
     la = np.where(u_m, lu[mode], np.where(second, small[mode], big[mode]) + 0j)
     lb = np.where(u_m, np.conj(lu[mode]), np.where(second, big[mode], small[mode]) + 0j)
     r = mode.size
+    blocks = np.ones((m, 2, 2), complex)
+    blocks[:, 1, 0] = np.where(under, lu, big) / w
+    blocks[:, 1, 1] = np.where(under, np.conj(lu), small) / w
+    cond = float(np.max(np.linalg.cond(blocks))) if m else 1.0
+    weight = np.where(u_m, 2.0, 1.0)
+    if cond > eng.EIG_COND_LIMIT:
+        return la, None, None, None, cond
+    if factored:
+        return (la, _OpenRight(m, mode, la), _OpenLeft(m, mode, lb / (lb - la), -1.0 / (lb - la)),
+                weight, cond)
     cols = np.zeros((2 * m, r), complex)
     rows = np.zeros((r, 2 * m), complex)
     j = np.arange(r)
@@ -71,14 +83,42 @@ def open_loop_eig(w, zeta):
     cols[m + mode, j] = la
     rows[j, mode] = lb / (lb - la)
     rows[j, m + mode] = -1.0 / (lb - la)
-    weight = np.where(u_m, 2.0, 1.0)
-    blocks = np.ones((m, 2, 2), complex)
-    blocks[:, 1, 0] = np.where(under, lu, big) / w
-    blocks[:, 1, 1] = np.where(under, np.conj(lu), small) / w
-    cond = float(np.max(np.linalg.cond(blocks))) if m else 1.0
-    if cond > eng.EIG_COND_LIMIT:
-        return la, None, None, None, cond
     return la, cols, rows, weight, cond
+
+
+class _OpenRight:
+    """Open-loop right eigenvectors ``e_q(n) + la e_q'(n)`` (2N, r) as an operator."""
+
+    __array_ufunc__ = None          # ``C @ self`` -> __rmatmul__
+
+    def __init__(self, m, mode, la):
+        self.m, self.mode, self.la = m, mode, la
+        self.shape = (2 * m, mode.size)
+
+    def __rmatmul__(self, C):
+        C = np.asarray(C)
+        return C[..., self.mode] + C[..., self.m + self.mode] * self.la
+
+    def toarray(self):
+        return np.eye(self.shape[0]) @ self
+
+
+class _OpenLeft:
+    """The matching rows of X^-1 (r, 2N): ``yq`` at q(n), ``yv`` at q'(n)."""
+
+    __array_ufunc__ = None
+
+    def __init__(self, m, mode, yq, yv):
+        self.m, self.mode, self.yq, self.yv = m, mode, yq, yv
+        self.shape = (mode.size, 2 * m)
+
+    def __matmul__(self, x):
+        x = np.asarray(x)
+        yq, yv = (self.yq, self.yv) if x.ndim == 1 else (self.yq[:, None], self.yv[:, None])
+        return x[self.mode] * yq + x[self.m + self.mode] * yv
+
+    def toarray(self):
+        return self @ np.eye(self.shape[1])
 
 
 def _secular_newton(lam, uv, rows):
@@ -201,7 +241,7 @@ def rank_one_eig(w, zeta, b, k, guess=None, info=None):
     ``info`` (a dict, optional) receives ``'roots'``: how the roots were
     started ('first-order start' or 'dense eigenvalue start').
     """
-    lam0, X0, Y0, wt0, cond0 = open_loop_eig(w, zeta)
+    lam0, X0, Y0, wt0, cond0 = open_loop_eig(w, zeta, factored=True)
     if X0 is None:
         return None
     basis = _ModalBasis(np.asarray(w, dtype=float), zeta, lam0)

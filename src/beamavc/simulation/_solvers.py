@@ -79,7 +79,7 @@ def solve_continuous(sys, loop, t, h, sigma, seed, limit):
     eig = None
     path = {}
     if loop.ctrl is None and sys.nx == 2 * sys.m:
-        eig = open_loop_eig(sys.w, sys.zeta)   # closed form per mode (block-diagonal)
+        eig = open_loop_eig(sys.w, sys.zeta, factored=True)   # closed form per mode
         label = "closed form per mode"
         path["eigen_path"] = "open loop: closed form per mode"
     elif nc == 0 and sys.nx == 2 * sys.m:
@@ -90,7 +90,7 @@ def solve_continuous(sys, loop, t, h, sigma, seed, limit):
         path["eigen_path"] = f"rank-one secular equation ({info.get('roots', 'n/a')})"
         if info.get("roots") == "dense eigenvalue start":
             label += ", dense eigenvalue start"
-    else:
+    elif loop.ctrl is not None:
         path["eigen_path_fallback"] = _why_not_rank_one(loop, nc, sys)
     if eig is None or eig[1] is None:
         if "eigen_path" in path:
@@ -196,7 +196,8 @@ def solve_sampled(sys, loop, t, h, sigma, seed, limit):
     force_cols = [(c, sys.P[:, c]) for c in range(nw)]
     src = LinearSource(traj, E2, foh2, sys.A, Be2, maps, sys.Sq, sys.Sqd, sys.w, sys.zeta,
                         sys.V, sys.Vq, h, jumps, force_cols)
-    meta = {"loop": "sampled", "sample_time_s": Ts, "delay_samples": d,
+    meta = {"loop": "sampled", "eigen_path": "dense eigen-decomposition of the sampled loop "
+            "at Ts (O(N^3))", "sample_time_s": Ts, "delay_samples": d,
             "sample_rate_hz": 1 / h, "n_states": int(nzeta), "inter_sample": m2,
             **sys.equilibrium_meta}
     return finish(t, traj, method, not unstable, growth, diverged, loop, sys.ic, src, meta)
