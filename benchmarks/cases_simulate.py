@@ -218,3 +218,59 @@ def forced_chirp_n5(quick: bool) -> Result:
                                  "max |y_N|",
                          "peer:scipy.signal.lsim": {"s": t_ls, "error": e_ls,
                                                     "ratio": t_ls / t_ours}})
+
+
+@case("simulate_closed_n1000", quick=False)
+def simulate_closed_n1000(quick: bool) -> Result:
+    """The paper's loop (F_1 = -T_D v_N, T_D = 5) at N = 1000, release test, 1 s at 10 kHz.
+
+    Ours: the rank-one secular-equation path of :func:`simulate` (O(N^2)). Peers on the
+    same closed-loop state-space system (modal coordinates, 2000 states, same x0, same
+    10,001 output times): python-control ``initial_response`` and ``scipy.signal.lsim``.
+    Errors vs the 30-digit secular-equation modal reference at 20 times in [0.05, 1] s,
+    relative to |y_N(0)| (float64 dense methods are limited by eps ||A|| t, ||A|| ~ 2e10
+    rad/s here). The record also gives the open-loop time at N = 200 and 1000 in the
+    same run (issue 20: the closed loop cost 13x the open loop at N = 200).
+    """
+    import control
+    from scipy.signal import lsim
+
+    n, td, fs = 1000, 5.0, 10e3
+    model = LumpedBeam(Beam(), n_elements=n)
+    model.modes()
+    loop = FeedbackLoop(model, VelocityFeedback(td))
+    A, B, c, x0 = _closed_loop(model, td)
+    K = round(1.0 * fs) + 1
+    t = np.arange(K) / fs
+    idx = np.unique(np.linspace(K // 20, K - 1, 20).astype(int))
+    ref = mp_release_tip_response(model, td, t[idx])
+    scale = abs(float(c @ x0))
+
+    def ours():
+        return simulate(model, 1.0, fs, controller=loop)
+
+    t_ours, res = best_time(lambda: ours(), repeat=3, min_time=0.0)
+    e_ours = _err(res.tip_displacement, ref, idx, scale)
+    sys_c = control.ss(A, B, c[None, :], np.zeros((1, 1)))
+    t_pc, y_pc = best_time(lambda: control.initial_response(sys_c, t, x0).outputs, repeat=1,
+                           min_time=0.0)
+    t_ls, y_ls = best_time(lambda: lsim((A, B, c[None, :], np.zeros((1, 1))), np.zeros(K), t,
+                                        X0=x0)[1], repeat=1, min_time=0.0)
+    e_pc, e_ls = _err(y_pc, ref, idx, scale), _err(y_ls, ref, idx, scale)
+    extra = {"note": "N = 1000 closed loop T_D = 5, release test, 1 s at 10 kHz (10,001 "
+                     "samples); error vs a 30-digit secular-equation modal reference at 20 "
+                     "times in [0.05, 1] s, relative to |y_N(0)|",
+             "method": res.method, "eigen_path": res.metadata.get("eigen_path"),
+             "peer:scipy.signal.lsim": {"s": t_ls, "error": e_ls, "ratio": t_ls / t_ours}}
+    for m_n in (200, 1000):   # closed vs open loop in the same run
+        mdl = LumpedBeam(Beam(), n_elements=m_n)
+        mdl.modes()
+        lp = FeedbackLoop(mdl, VelocityFeedback(td))
+        t_open, _ = best_time(lambda mdl=mdl: simulate(mdl, 1.0, fs).tip_displacement,
+                              repeat=3, min_time=0.0)
+        t_closed, _ = best_time(lambda mdl=mdl, lp=lp: simulate(
+            mdl, 1.0, fs, controller=lp).tip_displacement, repeat=3, min_time=0.0)
+        extra[f"open_loop_n{m_n}_s"] = t_open
+        extra[f"closed_loop_n{m_n}_s"] = t_closed
+        extra[f"closed_over_open_n{m_n}"] = t_closed / t_open
+    return Result(t_ours, e_ours, "python-control initial_response", t_pc, e_pc, extra=extra)

@@ -116,8 +116,25 @@ def mp_release_tip_response(model, td, times, dps=30):
         tmax = max(float(t) for t in times if t > 0) if any(t > 0 for t in times) else 1.0
         tmin = min([float(t) for t in times if t > 0] or [tmax])
         terms = []
+        def newton(g):
+            # Newton with the exact derivative h'(mu) = sum u v / (mu - lambda)^2 (findroot's
+            # secant default can stall at N = 1000, where |lambda| spans 1e2..2e10)
+            mu = mp.mpc(g.real, g.imag)
+            for _ in range(60):
+                r = [u * v / (mu - la) for u, v, la in zip(uu, vv, lam)]
+                f = 1 - mp.fsum(r)
+                df = mp.fsum(x / (mu - la) for x, la in zip(r, lam))
+                step = f / df
+                mu -= step
+                if abs(step) <= mp.mpf(10) ** (-dps + 3) * abs(mu):
+                    return mu
+            raise ValueError(f"secular Newton did not converge from {g}")
+
         for g in guesses[guesses.real * tmin > -40]:
-            mu = mp.findroot(h, mp.mpc(g.real, g.imag))
+            try:
+                mu = newton(g)
+            except ValueError:
+                mu = mp.findroot(h, mp.mpc(g.real, g.imag))
             rr = [u / (mu - la) for u, la in zip(uu, lam)]
             ll = [v / (mu - la) for v, la in zip(vv, lam)]
             nrm = mp.fsum(a * b for a, b in zip(ll, rr))

@@ -115,6 +115,25 @@ def simulate(model, duration: float = 1.0, sample_rate: float = 10_000.0, *,
     eigenvectors of the loop are well conditioned) or 'stepping' (the
     matrix-exponential recurrence, used when cond > 1e6, e.g. for a
     critically damped mode), or 'rk4' (nonlinear actuator).
+
+    Which eigen-solver gave the modal solution is in
+    ``result.metadata['eigen_path']`` (and, where the fast path could not be
+    used, why in ``metadata['eigen_path_fallback']``):
+
+    * open loop: closed form per mode, O(N) per output sample and mode;
+    * continuous loop with static SISO feedback (velocity, displacement, PD,
+      acceleration; no actuator lag): ``A_cl = A_ol + b k^T`` is a rank-one
+      update of the modal plant. Its poles are the roots of the secular
+      equation, found in O(N^2) by Newton from the first-order roots
+      ``lambda_i + u_i v_i`` (a dense eigenvalue start, O(N^3), where that
+      does not converge, e.g. a gain that moves poles far), with closed-form
+      eigenvectors ``(mu - Lambda)^-1 u`` kept in factored form; certified by
+      the eigenvector condition (<= 1e6) or the dense route is taken. N = 1000
+      for 1 s at 10 kHz then costs about as much as the open loop (benchmark
+      ``simulate_closed_n1000``);
+    * dynamic controllers, an actuator lag, ill-conditioned rank-one
+      eigenvectors: the dense eigen-decomposition of A_cl (O(N^3));
+    * sampled loops: the dense eigen-decomposition of the discrete loop at Ts.
     """
     T = check_positive("duration", duration, "s")
     fs = check_positive("sample_rate", sample_rate, "Hz")
