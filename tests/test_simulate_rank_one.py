@@ -168,6 +168,9 @@ def test_absent_structure_is_named_in_the_metadata():
     assert "actuator lag" in r.metadata["eigen_path_fallback"]
     r = simulate(model, 0.01, 10e3, controller=_static(5.0, dt=1e-4))
     assert "sampled" in r.metadata["eigen_path"]
+    r = simulate(model, 0.01, 10e3, controller=FeedbackLoop(model, VelocityFeedback(5.0)),
+                 actuator_model=Actuator(saturation=1.0))
+    assert r.method.startswith("rk4") and "nonlinear" in r.metadata["eigen_path"]
 
 
 def _dense_closed_eigs(n, q, r, kp, kd):

@@ -22,6 +22,8 @@ EPS = float(np.finfo(float).eps)
 _NEWTON_ITERATIONS = 40
 #: rows of the (roots x poles) secular arrays evaluated at once (memory, cache)
 _ROW_BLOCK = 64
+#: relative residual (per unit condition) of the eigenbasis partition of unity check
+_PARTITION_TOL = 1e-8
 
 
 def open_loop_eig(w, zeta, factored=False):
@@ -354,7 +356,15 @@ def _eigvecs(lam, u, v, near, delta, basis):
     if not np.isfinite(cond) or cond > eng.EIG_COND_LIMIT:
         return None
     mu_k = np.where(real, mu.real + 0j, mu)
-    return mu_k, _RightVectors(basis, u, P), _LeftVectors(basis, v, P, nrm), weight, cond
+    Xc, Yc = _RightVectors(basis, u, P), _LeftVectors(basis, v, P, nrm)
+    # the norms above are a condition number only if Yc is Xc's inverse: two starts that
+    # found the same root would break that. Check sum_j w_j Re(X_j Y_j) x = x for a
+    # random x (O(N^2); any defect of Y X - I shows with probability 1)
+    x = np.random.default_rng(12345).standard_normal(n)
+    rec = np.real(Xc.dot(weight * (Yc @ x)))
+    if not np.linalg.norm(rec - x) <= _PARTITION_TOL * max(cond, 1.0) * np.linalg.norm(x):
+        return None
+    return mu_k, Xc, Yc, weight, cond
 
 
 class _RightVectors:
@@ -373,6 +383,12 @@ class _RightVectors:
         Cq, Cv = C[..., :m], C[..., m:2 * m]
         CX = np.concatenate([Cq + Cv * b.la, Cq + Cv * b.lb], axis=-1)   # C X (open loop)
         return (CX * self.u) @ self.P.T
+
+    def dot(self, xi):
+        """Xc @ xi for xi (r,)."""
+        b, m = self.basis, self.basis.m
+        y = self.u * (self.P.T @ xi)                     # R xi (open-loop eigen-coordinates)
+        return np.concatenate([y[:m] + y[m:], b.la * y[:m] + b.lb * y[m:]])
 
     def toarray(self):
         return np.eye(self.shape[0]) @ self

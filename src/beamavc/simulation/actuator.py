@@ -323,7 +323,7 @@ def simulate_nonlinear(base, t, loop, act: Actuator, sigma, seed, limit, substep
     })
     meta = {"loop": "sampled" if sampled else "continuous", "sample_rate_hz": 1 / h,
             "actuator": act.describe(), "substeps": substeps, "rk4_step_s": hs,
-            **base.equilibrium_meta}
+            "eigen_path": "none: nonlinear actuator (fixed-step RK4)", **base.equilibrium_meta}
     return SimulationResult(
         time_s=t[:n_done], method=f"rk4 (nonlinear actuator, fixed step {hs:.3g} s, "
                                   f"{substeps} per sample)",
