@@ -214,8 +214,24 @@ class StateSpace:
             raise ImportError("to_control() needs python-control: pip install 'beamavc[control]'"
                               ) from exc
         return control.ss(self.A, self.B, self.C, self.D, *(() if self.dt is None else (self.dt,)),
-                          inputs=list(self.input_names), outputs=list(self.output_names),
-                          states=list(self.state_names))
+                          inputs=_control_names(self.input_names),
+                          outputs=_control_names(self.output_names),
+                          states=_control_names(self.state_names))
+
+
+def _control_names(names) -> list[str]:
+    """Signal names python-control accepts: a '.' (its subsystem separator, e.g. in
+    'force at 0.25 m') becomes '_'; a name made equal to another gets a '#k' suffix.
+    Our own names (``input_names`` ...) are unchanged."""
+    out, seen = [], set()
+    for n in names:
+        c = str(n).replace(".", "_")
+        base, k = c, 2
+        while c in seen:
+            c, k = f"{base}#{k}", k + 1
+        seen.add(c)
+        out.append(c)
+    return out
 
 
 @dataclass(frozen=True, eq=False)

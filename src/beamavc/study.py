@@ -722,6 +722,14 @@ class Study:
 
         c = self.controller
         td = c.gain if gain is None else gain
+        if c.law == "iff" or (c.law == "velocity" and self._reads_force()):
+            if c.kp:
+                raise ValueError(f"controller.kp applies to velocity/PD feedback; a strut's "
+                                 f"force sensor closes integral force feedback "
+                                 f"(controller.gain g), got controller.kp = {c.kp:g}")
+            from .control.damping_laws import IntegralForceFeedback
+
+            return IntegralForceFeedback(td)
         if c.law == "velocity":
             kp = c.kp
             return PDController(kp, td) if kp else VelocityFeedback(td)
@@ -744,6 +752,13 @@ class Study:
             cls = dl.PositivePositionFeedback if c.law == "ppf" else dl.ResonantController
             return cls(td, 2 * math.pi * c.frequency, c.filter_damping)
         return dl.IntegralResonantControl(td, c.feedthrough)
+
+    def _reads_force(self) -> bool:
+        """The SISO loop's sensor is an active strut or a charge-driven patch (IFF)."""
+        lp = self.loop
+        if not isinstance(lp.sensor, str):
+            return False
+        return _iff_sensor(self.build_actuator(), self.build_sensor())
 
     def build_loop(self, gain: float | None = None):
         """The feedback loop of the study (:class:`~beamavc.control.FeedbackLoop`, or a
@@ -1364,9 +1379,16 @@ def _cross_check_control(values: dict[str, object], n: int) -> None:
                          "velocity feedback (controller.gain or controller.gains)")
     need = _LAW_QUANTITY[law]
     if law == "iff":
-        raise ValueError("controller.law = 'iff' needs a force-type sensor (a force sensor "
-                         "in series with the actuator, or a piezoelectric patch); "
-                         "loop.quantity can only be displacement, velocity or acceleration")
+        _check_iff_sensor(values)
+        if values.get("controller.kp"):
+            raise ValueError("controller.kp applies to controller.law = 'velocity' (PD), got "
+                             "'iff'")
+        for path in ("controller.frequency", "controller.filter_damping",
+                     "controller.feedthrough", "controller.target_mode"):
+            if path in values:
+                raise ValueError(f"{path} does not apply to controller.law = 'iff' (g/s on "
+                                 "the force; controller.gain is g)")
+        return
     quantity = values.get("loop.quantity", D.QUANTITY)
     if quantity != need:
         raise ValueError(f"controller.law = {law!r} reads the {need}; set loop.quantity = "
@@ -1383,6 +1405,30 @@ def _cross_check_control(values: dict[str, object], n: int) -> None:
         if path not in values:
             raise ValueError(f"{path} is required for controller.law = {law!r} (or give "
                              "controller.target_mode to tune it)")
+
+
+def _iff_sensor(actuator, sensor) -> bool:
+    """True when ``sensor`` is read by integral force feedback: an active strut's force
+    sensor, or a charge-driven patch's own voltage (the CLI's rule, ``strut_law``)."""
+    from .transducers import ActiveStrut, PiezoPatch
+
+    if isinstance(sensor, ActiveStrut):
+        return True
+    return isinstance(sensor, PiezoPatch) and sensor.drive == "charge" and \
+        sensor.output == "voltage"
+
+
+def _check_iff_sensor(values: Mapping[str, object]) -> None:
+    """controller.law = 'iff' needs loop.sensor naming an active strut or a charge-driven
+    patch (its own voltage)."""
+    by_name = {t.name: t for t in values.get("transducer", ()) or ()}
+    v = values.get("loop.sensor")
+    if isinstance(v, str) and _iff_sensor(values.get("loop.actuator"), by_name.get(v)):
+        return
+    raise ValueError(f"controller.law = 'iff' needs a force-type sensor: loop.sensor must "
+                     "name a [[transducer]] of kind 'strut' (its force sensor) or a "
+                     "charge-driven 'patch' (drive = 'charge', its own voltage), got "
+                     f"loop.sensor = {_describe(v)}")
 
 
 def model_from_values(values: Mapping[str, object], positions=()):

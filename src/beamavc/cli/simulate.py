@@ -148,6 +148,11 @@ def _actuator(args):
     return Actuator(sat, tau, hy)
 
 
+#: the table's symbol of the actuator input (the command: a strut's free elongation, ...)
+_INPUT_SYMBOL = {"force": "F", "moment": "M", "voltage": "V", "charge": "Q",
+                 "elongation": "delta"}
+
+
 def compute(args):
     """Validate everything, run one simulation per gain; return (model, results, data)."""
     import numpy as np
@@ -231,7 +236,7 @@ def compute(args):
     from ..guards import check_output_rate
 
     check_output_rate(rate, structure.modes())   # a record that aliases mode 2: say so
-    channel = first.plant.outputs[0] if transducers and not isinstance(sensor, int) else None
+    channel = first.plant.outputs[0] if transducers else None   # a node sensor too
     results, runs = {}, []
     for i, td in enumerate(gains):
         loop = first if i == 0 else make_loop(td)
@@ -335,6 +340,7 @@ def run(args) -> int:
 
     unit = data.get("gain_unit", "N s/m")
     u = data.get("actuator_input", {}).get("unit", "N")    # force_N: the actuator input
+    sym = _INPUT_SYMBOL.get(data.get("actuator_input", {}).get("quantity", "force"), "u")
     act = where(data["actuator"], "actuator", "actuator")
     print(f"{data['initial']}; N = {model.n_elements}; {act}, "
           f"{data['sensor_type']} {where(data['sensor'], 'sensor at', 'sensor')}; "
@@ -356,5 +362,6 @@ def run(args) -> int:
                      if r["diverged"] else ""])
     gname = "g" if data.get("gain_name") == "g" else "T_D"
     print(format_table([f"{gname} [{unit}]", "stable", "growth [1/s]", "settling 5% [s]",
-                        "log decr.", f"peak F [{u}]", f"rms F [{u}]", "note"], rows))
+                        "log decr.", f"peak {sym} [{u}]", f"rms {sym} [{u}]", "note"],
+                       rows))
     return 0

@@ -359,7 +359,11 @@ class FeedbackLoop:
             return c.describe()
         text = c.summary(self.sensor_order)
         if self.has_transducers:
-            text = text.replace("N s/m", self.gain_split.gain_unit)
+            unit = self.gain_split.gain_unit
+            text = text.replace("N s/m", unit)
+            if getattr(c, "gain_unit", None) == "-" and unit != "-":   # e.g. IFF on a strut
+                g = f"g = {c.gain:.6g}"
+                text = text.replace(f"{g} -", f"{g} {unit}", 1)
         return text
 
     def describe(self) -> dict:
