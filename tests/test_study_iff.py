@@ -179,3 +179,145 @@ def test_simulate_patch_actuator_node_sensor_csv_column(capsys, tmp_path):
     np.testing.assert_allclose(rows[:, -1], ref.tip_velocity, rtol=1e-12, atol=1e-15)
     assert d["runs"][0]["sensor_peak"] == pytest.approx(np.max(np.abs(ref.sensor_signal)),
                                                         rel=1e-12)
+
+
+# ---------------------------------------------------------------- MIMO loops with struts
+def _iff(gains):
+    """Decentralised IFF g_i / s on every channel (u = -K y)."""
+    g = np.asarray(gains, dtype=float)
+    from beamavc.statespace import StateSpace
+
+    return StateSpace(np.zeros((g.size, g.size)), np.eye(g.size), np.diag(g),
+                      np.zeros((g.size, g.size)))
+
+
+def _max_rel(a, b):
+    a, b = np.sort_complex(np.asarray(a)), np.sort_complex(np.asarray(b))
+    return float(np.max(np.abs(a - b)) / np.max(np.abs(b)))
+
+
+@pytest.mark.parametrize("quantity", ["displacement", "velocity"])
+def test_decentralised_iff_on_two_struts_vs_python_control(quantity):
+    control = pytest.importorskip("control")
+    from beamavc.control.mimo import MimoLoop
+
+    m = LumpedBeam(Beam(), 10)
+    s1 = ActiveStrut(node=3, stiffness=250.0, name="s1")
+    s2 = ActiveStrut(node=8, stiffness=400.0, name="s2")
+    K = _iff([0.03, 0.05])
+    loop = MimoLoop(m, K, [s1, s2], [s1, s2], quantity)
+    P = loop.plant
+    np.testing.assert_allclose(np.diag(P.D), [250.0, 400.0], rtol=1e-12)   # D = k_a
+    ref = control.feedback(P.to_control(), K.to_control()).poles()
+    assert _max_rel(loop.poles(), ref) < 1e-10
+    assert loop.is_stable()
+    # a static gain on the struts' forces: the algebraic loop (I + D_K D)^-1
+    G = np.diag([1e-3, 2e-3])
+    static = MimoLoop(m, [1e-3, 2e-3], [s1, s2], [s1, s2], quantity)
+    ref = control.feedback(P.to_control(), control.ss([], [], [], G)).poles()
+    assert _max_rel(static.poles(), ref) < 1e-10
+
+
+def test_one_strut_mimo_loop_equals_the_siso_iff_loop_and_simulates():
+    from beamavc.control.mimo import MimoLoop
+
+    m = LumpedBeam(Beam(), 10)
+    s1 = ActiveStrut(node=3, stiffness=250.0, name="s1")
+    loop = MimoLoop(m, _iff([0.5]), [s1], [s1], "velocity")
+    siso = FeedbackLoop(m, IntegralForceFeedback(0.5), s1, s1)
+    assert _max_rel(loop.poles(), siso.poles()) < 1e-10
+    r = loop.simulate(0.2, 2000.0)              # was refused (the strut's D = k_a)
+    ref = simulate(m, 0.2, 2000.0, controller=siso)
+    np.testing.assert_allclose(r.tip(), ref.tip_displacement, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(r.sensors[:, 0], ref.sensor_signal, rtol=0, atol=1e-10)
+
+
+def test_struts_mixed_with_velocity_channels():
+    """IFF on a strut beside velocity feedback on nodes: the strut's force is read as it
+    is (D = k_a), the node at the loop's quantity; rows = the two single-quantity plants."""
+    control = pytest.importorskip("control")
+    from beamavc.control.mimo import MimoLoop
+    from beamavc.control.mimo_analysis import mimo_critical_gain
+    from beamavc.statespace import StateSpace, plant
+
+    m = LumpedBeam(Beam(), 10)
+    s1 = ActiveStrut(node=3, stiffness=250.0, name="s1")
+    K = StateSpace(np.zeros((1, 1)), [[1.0, 0.0]], [[0.03], [0.0]], [[0.0, 0.0], [0.0, 5.0]])
+    loop = MimoLoop(m, K, [s1, 10], [s1, 5], "velocity")
+    P = loop.plant
+    Pa = plant(m, [s1, 10], [s1])
+    Pb = plant(m, [s1, 10], [5], "velocity")
+    np.testing.assert_allclose(P.A, Pa.A, rtol=0, atol=0)
+    np.testing.assert_allclose(P.C, np.vstack([Pa.C, Pb.C]), rtol=0, atol=1e-12)
+    np.testing.assert_allclose(P.D, np.vstack([Pa.D, Pb.D]), rtol=0, atol=0)
+    assert [c.name for c in loop.output_channels] == ["s1", "velocity at node 5"]
+    assert P.D[0, 0] == 250.0
+    ref = control.feedback(P.to_control(), K.to_control()).poles()
+    assert _max_rel(loop.poles(), ref) < 1e-10
+    # non-collocated velocity channel: a finite critical gain, loci = eigenvalues
+    r = mimo_critical_gain(loop)
+    assert r.gain == pytest.approx(loop.critical_gain(), rel=1e-8)
+    assert r.method_agreement < 1e-8                       # the loci see the feed-through
+    assert loop.is_stable(0.99 * r.gain) and not loop.is_stable(1.01 * r.gain)
+    # a charge-driven patch read by its own voltage, beside a node velocity
+    p = PiezoPatch(0.0, 0.05, drive="charge", output="voltage", name="pzt")
+    loop = MimoLoop(m, K, [p, 10], [p, 10], "velocity")
+    assert loop.plant.D[0, 0] > 0 and loop.plant.D[1, 1] == 0
+    ref = control.feedback(loop.plant.to_control(), K.to_control()).poles()
+    assert _max_rel(loop.poles(), ref) < 1e-10
+
+
+TWO_STRUTS = """
+[model]
+n_elements = 10
+
+[[transducer]]
+kind = "strut"
+node = 3
+stiffness = 250.0
+name = "s1"
+
+[[transducer]]
+kind = "strut"
+node = 8
+stiffness = 400.0
+name = "s2"
+
+[[channel]]
+actuator = "s1"
+gain = 0.03
+
+[[channel]]
+actuator = "s2"
+gain = 0.05
+
+[[channel]]
+actuator = 10
+sensor = 5
+gain = 2.0
+"""
+
+
+def test_channel_tables_close_iff_on_struts_as_the_cli_and_python(tmp_path, capsys):
+    """[[channel]] on struts: g_i/s on their forces (the SISO rule), a static gain on the
+    node channel; study file = CLI (--config) = Python MimoLoop with the IFF StateSpace."""
+    from beamavc.control.mimo import MimoLoop, decentralised_controller
+
+    f = tmp_path / "m.toml"
+    f.write_text(TWO_STRUTS)
+    study = Study.from_toml(f)
+    loop = study.build_loop()
+    s1, s2 = study.transducer("s1"), study.transducer("s2")
+    K = decentralised_controller([0.03, 0.05, 2.0], [s1, s2, 10], [s1, s2, 5])
+    assert K.n_states == 2 and np.allclose(K.D, np.diag([0, 0, 2.0]))
+    s = 2j * np.pi * 17.0                  # K(s) = diag(g1/s, g2/s, g3)
+    np.testing.assert_allclose(K.evaluate(s)[0], np.diag([0.03 / s, 0.05 / s, 2.0]), rtol=1e-14)
+    m = LumpedBeam(Beam(), 10)
+    ref = MimoLoop(m, K, [s1, s2, 10], [s1, s2, 5], "velocity")
+    assert _max_rel(loop.poles(), ref.poles()) < 1e-12
+    d = _json(capsys, ["margin", "--config", str(f), "--json"])
+    np.testing.assert_allclose(_modes(d["modes"]), _py_modes(ref), rtol=1e-12)
+    # struts alone: IFF only, stable for every gain (collocated, Preumont sec. 5.5)
+    alone = MimoLoop(m, decentralised_controller([0.03, 0.05], [s1, s2], [s1, s2]),
+                     [s1, s2], [s1, s2])
+    assert all(alone.is_stable(k) for k in (0.1, 1.0, 10.0, 100.0))

@@ -773,6 +773,7 @@ class Study:
             ``controller.gains``).
         """
         from .control import FeedbackLoop
+        from .control.mimo import decentralised_controller
 
         lp, sp = self.loop, self.sampling
         if self.channels:
@@ -791,9 +792,9 @@ class Study:
             if self.channels[0]["gain"] is not None:
                 ctrl = [ch["gain"] * (1.0 if gain is None else gain) for ch in self.channels]
             else:
-                ctrl = self.controller.gain if gain is None else gain
-            return MimoLoop(model, ctrl, acts, sens, lp.quantity, sp.sample_time,
-                            sp.delay_samples)
+                ctrl = [self.controller.gain if gain is None else gain] * len(acts)
+            return MimoLoop(model, decentralised_controller(ctrl, acts, sens), acts, sens,
+                            lp.quantity, sp.sample_time, sp.delay_samples)
         if lp.is_mimo:
             from .control.mimo import MimoLoop
 

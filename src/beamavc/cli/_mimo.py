@@ -165,8 +165,11 @@ def mimo_loop(args, model, gain=None):
                              "(give as many sensors as actuators)")
         K = [1.0] * len(acts)
         g0 = None if gain is None else check_finite("--gain", gain)
-    try:
-        loop = MimoLoop(model, K, acts, sens, quantity, ts, delay)
+    from ..control.mimo import decentralised_controller
+
+    try:               # IFF g_i/s on a strut's force (as the SISO commands), else g_i
+        loop = MimoLoop(model, decentralised_controller(K, acts, sens), acts, sens,
+                        quantity, ts, delay)
     except ValueError as exc:                  # in the options' words
         msg = str(exc).replace("actuators[", "--actuator[").replace("sensors[", "--sensor[")
         raise ValueError(msg) from None

@@ -31,7 +31,47 @@ from .._validation import check_choice, check_node, check_positive
 from ..statespace import QUANTITIES, StateSpace, plant
 from ._kernel import check_loop_timing
 
-__all__ = ["MimoLoop", "MimoResponse"]
+__all__ = ["MimoLoop", "MimoResponse", "decentralised_controller"]
+
+
+def decentralised_controller(gains, actuators, sensors):
+    """Decentralised gains, integral force feedback on the force-type channels.
+
+    Channel i closes sensor i -> actuator i with gain g_i: ``g_i / s`` (IFF,
+    :class:`~beamavc.control.damping_laws.IntegralForceFeedback`) when sensor i
+    is an active strut's force or a charge-driven patch's own voltage (a
+    feed-through: a static gain on it is not what a velocity-feedback gain
+    means; the SISO loops close IFF there too), the static gain g_i otherwise.
+
+    Parameters
+    ----------
+    gains : sequence of float
+        g_i, one per channel (m = p).
+    actuators, sensors : sequence
+        The loop's channels (nodes or transducer objects).
+
+    Returns
+    -------
+    StateSpace or ndarray
+        The MIMO controller (p inputs, m outputs; one integrator state per IFF
+        channel), or the gains themselves when no channel reads a force.
+    """
+    from ..transducers import is_transducer, reads_own_feedthrough
+
+    g = np.asarray(gains, dtype=float).ravel()
+    iff = [i for i, s in enumerate(sensors) if is_transducer(s)
+           and any(reads_own_feedthrough(a, s) for a in actuators)]
+    if not iff or len(actuators) != len(sensors) or g.size != len(sensors):
+        return g
+    m, nf = g.size, len(iff)
+    B = np.zeros((nf, m))
+    C = np.zeros((m, nf))
+    D = np.diag(g)
+    for k, i in enumerate(iff):
+        B[k, i] = 1.0
+        C[i, k] = g[i]
+        D[i, i] = 0.0
+    return StateSpace(np.zeros((nf, nf)), B, C, D)
 
 
 def _static(G) -> StateSpace:
@@ -237,17 +277,70 @@ class MimoLoop:
     @cached_property
     def plant(self) -> StateSpace:
         """Actuator inputs (forces [N], moments [N m], voltages [V]) -> the sensor
-        signals of ``quantity`` (modal form; channels named in ``inputs``/``outputs``)."""
+        signals of ``quantity`` (modal form; channels named in ``inputs``/``outputs``).
+
+        A sensor read by integral force feedback (an active strut's force, a
+        charge-driven patch's own voltage: a feed-through D) is read as it is,
+        the others at ``quantity``: struts mix with velocity channels (e.g.
+        IFF on a strut beside DVF on a node).
+        """
+        own = self._own_feedthrough()
+        if any(own) and self.quantity != "displacement":
+            return self._mixed_plant(own)
         return plant(self.model, self.actuators, self.sensors, self.quantity,
                      n_modes=self.n_modes)
+
+    def _own_feedthrough(self) -> tuple[bool, ...]:
+        from ..transducers import is_transducer, reads_own_feedthrough
+
+        return tuple(is_transducer(s) and any(reads_own_feedthrough(a, s)
+                                              for a in self.actuators)
+                     for s in self.sensors)
+
+    def _mixed_plant(self, own) -> StateSpace:
+        """The displacement-level plant, the rows of the other sensors differentiated
+        k times in the modal form (C A^k, D = C A^(k-1) B: the rows of :func:`plant`)."""
+        from ..statespace import quantity_order
+        from ..transducers import Channel
+
+        P0 = plant(self.model, self.actuators, self.sensors, "displacement",
+                   n_modes=self.n_modes, level=True)
+        k = quantity_order(self.quantity)
+        A, B = np.asarray(P0.A), np.asarray(P0.B)
+        C, D = np.array(P0.C, dtype=float), np.array(P0.D, dtype=float)
+        outs = list(P0.outputs)
+        for i, s in enumerate(self.sensors):
+            if own[i]:
+                continue
+            if np.any(D[i]):
+                j = int(np.flatnonzero(D[i])[0])
+                raise ValueError(f"sensors: {outs[i].name!r} reads actuator "
+                                 f"{P0.inputs[j].name!r} directly (a feed-through); its "
+                                 f"{self.quantity} is not a proper signal: use quantity = "
+                                 "'displacement'")
+            ci = C[i].copy()
+            C[i] = ci @ A if k == 1 else ci @ A @ A
+            D[i] = 0.0 if k == 1 else ci @ A @ B
+            if isinstance(s, (int, np.integer)):
+                outs[i] = Channel(f"{self.quantity} at node {s}", self.quantity,
+                                  ("m", "m/s", "m/s^2")[k])
+            else:
+                outs[i] = s.output_channel(k)
+        return replace(P0, C=C, D=D, outputs=tuple(outs), quantity=self.quantity,
+                       output_names=tuple(c.name for c in outs),
+                       output_units=tuple(c.unit for c in outs))
 
     @cached_property
     def displacement_plant(self) -> StateSpace:
         """Actuator inputs -> the sensors' displacement-level outputs (modal form)."""
         P = plant(self.model, self.actuators, self.sensors, "displacement",
                   n_modes=self.n_modes, level=True)
-        if np.any(P.D):
-            i, j = np.argwhere(np.asarray(P.D) != 0)[0]
+        from ..transducers import reads_own_feedthrough
+
+        bad = [(i, j) for i, j in np.argwhere(np.asarray(P.D) != 0)
+               if not reads_own_feedthrough(self.actuators[j], self.sensors[i])]
+        if bad:                    # a strut's own force (D = k_a) is the IFF signal
+            i, j = bad[0]
             raise ValueError(f"sensors: {P.outputs[i].name!r} reads the voltage of actuator "
                              f"{P.inputs[j].name!r} directly (axial coupling of one-face "
                              "patches on a common span); a feedback loop cannot use it: use "
