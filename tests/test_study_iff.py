@@ -10,6 +10,8 @@ import json
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from beamavc import LumpedBeam, simulate
 from beamavc.beam import Beam
@@ -321,3 +323,93 @@ def test_channel_tables_close_iff_on_struts_as_the_cli_and_python(tmp_path, caps
     alone = MimoLoop(m, decentralised_controller([0.03, 0.05], [s1, s2], [s1, s2]),
                      [s1, s2], [s1, s2])
     assert all(alone.is_stable(k) for k in (0.1, 1.0, 10.0, 100.0))
+
+
+# ---------------------------------------------------------------- fast MIMO critical gain
+def _count_eigenproblems(monkeypatch):
+    from beamavc.control import mimo_analysis as ma
+
+    seen = []
+    orig = ma.LoopAlgebra.poles
+
+    def poles(self, g):
+        if float(g) not in self._cache:
+            seen.append(float(g))
+        return orig(self, g)
+
+    monkeypatch.setattr(ma.LoopAlgebra, "poles", poles)
+    return seen
+
+
+@settings(max_examples=10, deadline=None)
+@given(st.integers(0, 3), st.floats(0.3, 3.0), st.floats(-0.5, 0.5), st.booleans())
+def test_mimo_critical_gain_from_the_loci_equals_the_eigenvalue_bisection(
+        case, g1, g12, sampled):
+    """The loci-located crossing, confirmed by two or three eigenvalue problems, is the
+    boundary MimoLoop.critical_gain() finds by eigenvalue bisection alone."""
+    from beamavc.control.mimo import MimoLoop
+    from beamavc.control.mimo_analysis import mimo_critical_gain
+
+    m = LumpedBeam(Beam(), 8)
+    G = np.array([[g1, g12], [0.1, 1.0]])
+    kw = {"sample_time": 2e-4, "delay_samples": 1} if sampled else {}
+    acts, sens = [((2, 8), (4, 8)), ((1, 5), (3, 7)), ((3, 8), (3, 8)), ((8, 6), (2, 4))][case]
+    loop = MimoLoop(m, G, acts, sens, "velocity", **kw)
+    r = mimo_critical_gain(loop)
+    ref = loop.critical_gain(g_max=1e6 * 1e4)
+    if r.gain is None:
+        assert ref is None or ref > 1e6 * 1e3
+        return
+    assert r.gain == pytest.approx(ref, rel=1e-8)
+    assert loop.is_stable(r.gain * (1 - 1e-8)) and not loop.is_stable(r.gain * (1 + 1e-8))
+    assert r.method_agreement < 1e-8
+
+
+def test_mimo_critical_gain_needs_two_eigenvalue_problems(monkeypatch):
+    from beamavc.control.mimo import MimoLoop
+    from beamavc.control.mimo_analysis import mimo_critical_gain
+
+    seen = _count_eigenproblems(monkeypatch)
+    m = LumpedBeam(Beam(), 40)
+    loop = MimoLoop(m, [3.0, 2.0], (12, 40), (14, 37), "velocity")
+    r = mimo_critical_gain(loop)
+    assert r.status == "stable below the critical gain"
+    assert len(seen) <= 3                      # was one per probe and bisection step (~32)
+    # the same gain as the eigenvalue bisection alone
+    assert r.gain == pytest.approx(loop.critical_gain(), rel=1e-9)
+    # a strut's integrator (a pole at s = 0): one more, at a small gain
+    seen.clear()
+    s1 = ActiveStrut(node=8, stiffness=250.0, name="s1")
+    from beamavc.control.mimo import decentralised_controller
+
+    K = decentralised_controller([0.03, 5.0], [s1, 40], [s1, 30])
+    loop = MimoLoop(m, K, [s1, 40], [s1, 30], "velocity")
+    r = mimo_critical_gain(loop)
+    assert len(seen) <= 4 and r.gain == pytest.approx(loop.critical_gain(), rel=1e-9)
+
+
+@pytest.mark.parametrize("sampled", [False, True])
+def test_modal_return_ratio_against_python_control(sampled):
+    """L0(jw) = K G(jw) of the loop algebra (the plant's modes, no eigenvalue problem)
+    against python-control's frequency response of the exported plant."""
+    from beamavc.control.mimo import MimoLoop
+    from beamavc.control.mimo_analysis import LoopAlgebra
+
+    control = pytest.importorskip("control")
+    m = LumpedBeam(Beam(), 12)
+    G = np.array([[3.0, 0.5], [0.2, 2.0]])
+    ts = 2e-4 if sampled else None
+    loop = MimoLoop(m, G, (4, 12), (5, 11), "acceleration", sample_time=ts)
+    A = LoopAlgebra(loop)
+    P = loop.plant.to_control()
+    w = np.array([3.0, 70.0, 700.0, 3000.0])
+    if sampled:
+        P = control.c2d(P, ts, "zoh")
+        pts, x = np.exp(1j * w * ts), w * ts
+    else:
+        pts, x = 1j * w, w
+    ref = np.stack([G @ P(p) for p in pts])
+    np.testing.assert_allclose(A.L0(x), ref, rtol=1e-9, atol=1e-12 * np.abs(ref).max())
+    np.testing.assert_allclose(np.sort_complex(A.plant_poles()),
+                               np.sort_complex(np.linalg.eigvals(loop.plant.A)), rtol=1e-12,
+                               atol=1e-9)

@@ -21,13 +21,20 @@ a sampled loop), by two methods:
     crosses the negative real axis at x gives the crossing gain
     ``g = -1 / lambda(x)`` (refined by bisection in x). For m = 1 these are
     the phase crossovers of the SISO method.
-(b) *eigenvalues*: a scan of g (geometric between the crossing gains of
-    (a), and just below and above each) finds the first unstable gain;
-    bisection on the closed-loop eigenvalues then brackets g* to a
-    relative 1e-12.
+(b) *eigenvalues*: stable at a small gain, the loop can only lose
+    stability at a crossing gain g_c of (a); the first g_c at which the
+    eigenvalues put one pole on the boundary (every other one stable) and
+    the loop is unstable at 1.01 g_c is g* (two eigenvalue problems in all,
+    three for a marginally stable open loop; one Newton step on the crossing
+    pole's real part is the eigenvalue estimate).
+    When the loci are not conclusive (crossings closer than 1e-6 relative,
+    a check that disagrees), a scan of g (geometric between the crossing
+    gains, and just below and above each) finds the first unstable gain and
+    bisection on the eigenvalues brackets g* to a relative 1e-12.
 
-The result reports (b) as the gain and the relative difference to the
-nearest crossing of (a) as ``method_agreement``.
+The result reports the crossing gain of (a) as the gain when the
+eigenvalues confirm it (else the bisection of (b)), and the relative
+difference of the two estimates as ``method_agreement``.
 
 **Margins** (:func:`mimo_margins`) at the operating multiplier g0:
 
@@ -96,6 +103,45 @@ class _Evaluator:
                 self.lam, self.Bt, self.Ct = lam, np.linalg.solve(X, self.B), self.C @ X
                 self.diag = True
 
+    @classmethod
+    def modal(cls, plant, P, sample_time=None):
+        """The evaluator of a modal-form plant (states [q, q'], A = [[0, I], [-W^2,
+        -2 Z W]]) from its modes: each mode's 2 x 2 block has eigenvalues
+        lambda_1,2 = roots of s^2 + 2 z w s + w^2 and eigenvectors (1, lambda), so
+        no eigenvalue problem of the plant's size. ``P`` is its (A, B, C, D),
+        discretised by a zero-order hold when ``sample_time`` is given (the same
+        eigenvectors, eigenvalues e^(lambda Ts), B scaled by (e^(lambda Ts) - 1) /
+        lambda). None when the plant is not in that form or a mode is (nearly)
+        critically damped or has a zero eigenvalue."""
+        modes, z = getattr(plant, "modes", None), getattr(plant, "damping_ratios", None)
+        if modes is None or z is None:
+            return None
+        w, z = np.asarray(modes.omega, dtype=float), np.asarray(z, dtype=float)
+        n = w.size
+        Ac, Bc = np.asarray(plant.A), np.asarray(plant.B)
+        ref = np.block([[np.zeros((n, n)), np.eye(n)], [-np.diag(w ** 2), -np.diag(2 * z * w)]])
+        if Ac.shape != ref.shape or not np.array_equal(Ac, ref) or np.any(Bc[:n]):
+            return None
+        root = np.sqrt((z * z - 1.0).astype(complex))
+        l1, l2 = w * (-z + root), w * (-z - root)
+        if np.any(np.abs(l2 - l1) <= 1e-6 * np.maximum(w, 1e-300)) or np.any(w <= 0):
+            return None
+        self = cls.__new__(cls)
+        self.A, self.B, self.C, self.D = (np.asarray(x, dtype=float) for x in P)
+        Bq = Bc[n:]
+        inv = 1.0 / (l2 - l1)
+        lam = np.concatenate([l1, l2])
+        self.lam_c = lam                                  # the continuous plant's poles
+        Bt = np.vstack([-inv[:, None] * Bq, inv[:, None] * Bq])
+        if sample_time is not None:
+            e = np.exp(lam * sample_time)
+            Bt = ((e - 1.0) / lam)[:, None] * Bt
+            lam = e
+        Cq, Cv = self.C[:, :n], self.C[:, n:]
+        self.Ct = np.hstack([Cq + Cv * l1[None, :], Cq + Cv * l2[None, :]])
+        self.lam, self.Bt, self.diag = lam, Bt, True
+        return self
+
     def __call__(self, pts) -> np.ndarray:
         pts = np.atleast_1d(np.asarray(pts, dtype=complex))
         out = np.broadcast_to(self.D, (pts.size,) + self.D.shape).astype(complex)
@@ -132,13 +178,21 @@ class LoopAlgebra:
         self.P = (A, B, C, D)
         self.K = tuple(np.asarray(getattr(K, k), dtype=float) for k in "ABCD")
         self.m, self.p = B.shape[1], C.shape[0]
-        self._G = _Evaluator(*self.P)
+        self._G = _Evaluator.modal(loop.plant, self.P, self.Ts) or _Evaluator(*self.P)
         self._Kf = _Evaluator(*self.K)
         self._cache: dict[float, np.ndarray] = {}
 
     @property
     def is_discrete(self) -> bool:
         return self.Ts is not None
+
+    def plant_poles(self) -> np.ndarray:
+        """Poles of the continuous plant (from its modes when in modal form)."""
+        if not hasattr(self, "_plant_poles"):
+            lc = getattr(self._G, "lam_c", None)
+            self._plant_poles = lc if lc is not None else np.linalg.eigvals(
+                self.loop.plant.A)
+        return self._plant_poles
 
     # ------------------------------------------------------------ eigenvalues
     def state_matrix(self, g: float) -> np.ndarray:
@@ -191,7 +245,7 @@ class LoopAlgebra:
 
     def grid(self) -> np.ndarray:
         """Frequencies x dense around every resonance of the plant and the controller."""
-        lam = [np.linalg.eigvals(self.loop.plant.A)]
+        lam = [self.plant_poles()]
         Kc = self.loop.controller_system
         if Kc.n_states:
             kl = np.linalg.eigvals(Kc.A)
@@ -268,7 +322,7 @@ class LoopAlgebra:
     def gain_scale(self) -> float:
         """1 / (largest spectral radius of L0 between the resonances): the gain at which
         things happen (as the SISO kernel's ``gain_scale``)."""
-        w = np.abs(np.linalg.eigvals(self.loop.plant.A))
+        w = np.abs(self.plant_poles())
         w = np.sort(w[np.isfinite(w) & (w > 0)])
         if self.is_discrete:
             w = w * self.Ts
@@ -408,6 +462,88 @@ def _mode_of(loop, A, g):
     return an.unstable_modes
 
 
+def _crossing_pole(A: LoopAlgebra, g: float, near: complex):
+    """The closed-loop poles at g: the one nearest ``near``, its distance to the
+    stability boundary (Re s, or ln|z| sampled), and whether all the others (but the
+    conjugate of the crossing pole) are strictly stable."""
+    lam = A.poles(g)
+    i = int(np.argmin(np.abs(lam - near)))
+    p = complex(lam[i])
+    rest = np.ones(lam.size, dtype=bool)
+    rest[i] = False
+    if abs(p.imag) > 1e-9 * abs(p):
+        rest[int(np.argmin(np.abs(lam - np.conj(p)) + np.where(rest, 0.0, np.inf)))] = False
+    r = float(np.log(abs(p))) if A.is_discrete else p.real
+    return p, r, stability.is_stable(lam[rest], A.Ts, stability.LOOP_MARGIN)
+
+
+def _open_loop_poles(A: LoopAlgebra) -> np.ndarray:
+    """The poles at g = 0 from the plant's and controller's own eigenvalues (the
+    closed-loop state matrix at g = 0 is block triangular): no eigenvalue problem of
+    the loop's size when the plant's modal decomposition is at hand."""
+    if not A._G.diag:
+        return A.poles(0.0)
+    Ak = A.K[0]
+    lam = [A._G.lam, np.linalg.eigvals(Ak) if Ak.size else np.zeros(0)]
+    if A.delay:
+        lam.append(np.zeros(A.delay * A.m))
+    return np.concatenate(lam)
+
+
+def _critical_from_loci(loop, A: LoopAlgebra, cr, bottom, top, meta):
+    """The critical gain from the crossings of the characteristic loci, confirmed by
+    two eigenvalue problems (three when the open loop is only marginally stable);
+    None when they do not confirm it.
+
+    Stable at ``bottom``, the loop can only lose stability at a crossing gain g_c of
+    (a) (a pole on the boundary at s = j x_c: det(I + g L0) = 0). At the first g_c
+    where the eigenvalues put a pole on the boundary, every other pole strictly
+    stable, and the loop is unstable at (1 + d) g_c (d = 1 %, less when crossings
+    are closer), g* = g_c; one Newton step on the crossing pole's real part is the
+    eigenvalue estimate (b) that ``method_agreement`` compares. No crossing: stable
+    at five gains up to ``top`` confirms "stable for every gain".
+    """
+    if not (stability.is_stable(_open_loop_poles(A), A.Ts, stability.LOOP_MARGIN)
+            or A.stable(bottom)):
+        return None
+    merged = []                           # one crossing found twice (e.g. at theta = pi)
+    for g, x in sorted((g, x) for g, x in cr if bottom < g <= top):
+        if not merged or g - merged[-1][0] > 1e-9 * g:
+            merged.append((g, x))
+    cr = merged
+    gains = [bottom] + [g for g, _ in cr] + [top]
+    for i, (gc, xc) in enumerate(cr, start=1):
+        gap = min(gains[i] - gains[i - 1], gains[i + 1] - gains[i]) / gc
+        d = min(0.01, 0.5 * gap)
+        if d < 1e-6:
+            return None
+        if A.stable(gc * (1 + d)):
+            continue                      # a locus touched -1/g without a net crossing
+        pc, rc, others = _crossing_pole(A, gc, A.point(xc))
+        if not others:
+            return None                   # lost before g_c: a crossing the grid missed
+        _, rh, _ = _crossing_pole(A, gc * (1 + d), pc)
+        slope = (rh - rc) / (d * gc)
+        gb = gc - rc / slope if slope > 0 else gc
+        if not (slope > 0 and abs(gb - gc) < 0.5 * d * gc):
+            return None
+        modes = _mode_of(loop, A, gc * (1 + d))
+        return MimoCriticalGain(gain=float(gc), crossover_hz=A.x_to_hz(xc),
+                                unstable_mode=modes[0] if modes else None,
+                                method_agreement=float(abs(gc - gb) / gb),
+                                frequency_gain=float(gc), eigenvalue_gain=float(gb),
+                                status="stable below the critical gain",
+                                unstable_modes=modes,
+                                determinant_residual=_residual(A, gc, xc), **meta)
+    start = max(bottom, 1.01 * cr[-1][0]) if cr else bottom
+    if start < top and not all(A.stable(g) for g in np.geomspace(start, top, 6)[1:]):
+        return None
+    return MimoCriticalGain(gain=None, crossover_hz=None, unstable_mode=None,
+                            method_agreement=0.0 if not cr else float("inf"),
+                            frequency_gain=None, eigenvalue_gain=None,
+                            status="stable for every gain", **meta)
+
+
 def mimo_critical_gain(loop, g_max: float | None = None) -> MimoCriticalGain:
     """Smallest multiplier g > 0 of the controller (K -> g K) at which the loop loses
     stability (see the module docstring for the two methods).
@@ -433,12 +569,16 @@ def mimo_critical_gain(loop, g_max: float | None = None) -> MimoCriticalGain:
     scale = A.gain_scale()
     top = 1e6 * scale if g_max is None else check_positive("g_max", g_max)
     cr = [(g, x) for g, x in A.crossings() if 0 < g <= top]
-    base_stable = stability.is_stable(A.poles(0.0), A.Ts, 1e-9)
+    base_stable = stability.is_stable(_open_loop_poles(A), A.Ts, 1e-9)
     meta = {"crossings": tuple((g, A.x_to_hz(x)) for g, x in cr),
             "open_loop_stable": bool(base_stable), "gain_name": "gain", "gain_unit": "-",
             "sample_time": loop.sample_time, "delay_samples": loop.delay_samples,
             "n_modes": loop.n_modes, **_channels(loop)}
     bottom = min([1e-6 * scale, top * 1e-9] + [1e-3 * g for g, _ in cr])
+    fast = _critical_from_loci(loop, A, cr, bottom, top, meta)
+    if fast is not None:
+        return fast
+    # the loci are not conclusive (crossings closer than 1e-6, a check that disagrees):
     # probes: a geometric grid between consecutive crossing gains of (a) and both sides
     # of each (81 points over the whole range without a crossing)
     anchors = [bottom] + sorted(g for g, _ in cr if g > bottom)
