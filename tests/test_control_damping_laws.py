@@ -356,3 +356,20 @@ def test_iff_on_an_active_strut_closed_form_vs_the_root_locus_of_the_full_plant(
     # Preumont's prediction adds to the passive damping of the mode (assumption 1)
     z_passive = float(model.damping.ratios(np.array([w1[0]]))[0])
     assert c.predicted_damping + z_passive == pytest.approx(z_ref, rel=0.1)
+
+
+@pytest.mark.parametrize("quantity", ["displacement", "velocity", "acceleration"])
+def test_iff_loop_on_a_motion_sensor_is_refused(quantity):
+    """IFF needs a force-type sensor: a node (or a motion sensor) of a FeedbackLoop reads
+    a displacement, velocity or acceleration, which g/s must not silently take for a
+    force (it used to close g/s on the displacement whatever the quantity)."""
+    from beamavc.transducers import Accelerometer, DisplacementSensor, VelocitySensor
+
+    m = LumpedBeam(Beam(), n_elements=4)
+    with pytest.raises(ValueError, match=rf"sensor .*IntegralForceFeedback needs a "
+                                         rf"force.*got quantity '{quantity}'"):
+        FeedbackLoop(m, IntegralForceFeedback(5.0), 4, 4, quantity)
+    point = {"displacement": DisplacementSensor, "velocity": VelocitySensor,
+             "acceleration": Accelerometer}[quantity](node=4)
+    with pytest.raises(ValueError, match="IntegralForceFeedback needs a force"):
+        FeedbackLoop(m, IntegralForceFeedback(5.0), 4, point, quantity)

@@ -162,6 +162,16 @@ class FeedbackLoop:
                              "LTIController or StructurallyStableController, got "
                              f"{type(self.controller).__name__}")
         check_loop_timing(self, " (a computation delay is counted in samples)")
+        accepts = getattr(type(self.controller), "accepts", None)
+        if accepts is not None and not set(accepts) & set(QUANTITIES) and \
+                (not is_transducer(sensor) or isinstance(sensor, MotionSensor)):
+            from .damping_laws import check_sensor
+
+            where = sensor.name if is_transducer(sensor) else f"node {sensor}"
+            try:                        # a force-type law (IFF) on a motion sensor
+                check_sensor(self.controller, st)
+            except ValueError as exc:
+                raise ValueError(f"sensor {where!r} measures the {st}: {exc}") from None
         if own_d:
             rates = [x for x in gain_split(self.controller, self.context).signals
                      if x in ("velocity", "acceleration")]
