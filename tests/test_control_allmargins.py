@@ -222,3 +222,38 @@ def test_nyquist_count_matches_eigenvalues_sampled_with_delay(gain):
     M = all_margins(loop)
     if M.stable:
         assert M.gain_margin == pytest.approx(critical_gain(loop).gain / gain, rel=1e-8)
+
+
+@pytest.mark.parametrize("kp,td", [(300.0, 2.0), (300.0, 5.0), (-50.0, 1.0)])
+def test_pd_phase_delay_and_disk_margins_are_those_of_the_whole_loop(kp, td):
+    """With a fixed part (PD: kp + T_D s) the phase, delay and disk margins are those of
+    the loop broken at the plant input, L = G (kp + T_D s) (MATLAB allmargin, python-
+    control stability_margins), not of the T_D branch with the kp loop closed: the whole
+    loop with 0.98 x the delay margin added is stable, with 1.02 x unstable (Pade, order
+    12, closed-loop eigenvalues). The gain margins stay along the T_D ray."""
+    import warnings
+
+    m = beam_model(6)
+    P = plant(m, 6, 6, "displacement")
+    L = control.ss(P.A, P.B, td * P.C @ P.A + kp * P.C, td * P.C @ P.B)   # G (kp + td s)
+    gm, pm, _, wpc, wgc, _ = control.stability_margins(L, returnall=True)
+    assert np.all(control.feedback(L, 1).poles().real < 0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        loop = FeedbackLoop(m, PDController(kp, td), 6, 6, "displacement")
+        M = all_margins(loop)
+    ours = sorted((c for c in M.crossings if c.kind == "gain_crossover"),
+                  key=lambda c: c.frequency_hz)
+    np.testing.assert_allclose([c.frequency_hz * 2 * np.pi for c in ours], wgc, rtol=1e-7)
+    np.testing.assert_allclose([c.value for c in ours], pm, rtol=1e-6, atol=1e-6)
+    assert M.phase_margin_deg == pytest.approx(pm[np.argmin(np.abs(pm))], rel=1e-6)
+    for f, stable in ((0.98, True), (1.02, False)):
+        num, den = control.pade(f * M.delay_margin_s, 12)
+        cl = control.feedback(L * control.tf(num, den), 1)
+        assert bool(np.all(cl.poles().real < 0)) is stable
+    # disk margin of the whole loop: 2 / max |S - T| on a dense grid (python-control)
+    w = np.geomspace(1.0, 2e4, 400001)
+    Lw = L(1j * w)
+    assert M.disk_margin == pytest.approx(2 / np.max(np.abs((1 - Lw) / (1 + Lw))), rel=1e-6)
+    assert M.gain_margin == pytest.approx(critical_gain(loop).gain / td, rel=1e-8) \
+        if critical_gain(loop).gain is not None else M.gain_margin == np.inf

@@ -22,6 +22,12 @@ this module computes, from the frequency response:
   ``T = L / (1 + L)`` with their peaks (``1 / max|S|`` is the distance of
   the Nyquist curve to -1).
 
+A controller with a fixed part (PD: ``kp + g T_D s``) is scanned along its
+gain g (the gain margins are ratios of T_D), but its phase, delay and disk
+margins, S and T are those of the loop broken at the plant input,
+``L = z^-d (K_f + g0 K_v) P`` (what ``allmargin`` reads, and where a
+computation delay acts), not of the T_D branch with the kp loop closed.
+
 The frequency grid is the one of :mod:`beamavc.control.margins` (dense
 around every resonance, refined wherever the phase turns quickly; no
 transfer-function polynomial is formed). Every gain-margin bound found in
@@ -539,11 +545,45 @@ def _signed(M: Margins, sign: float) -> Margins:
                    critical_gains=tuple(sign * g for g in M.critical_gains))
 
 
+class _WholeLoop:
+    """The return ratio at the plant input of a kernel with a fixed part, over g0.
+
+    A loop ``u = -(K_f + g K_v) y`` (PD: kp + T_D s) is broken at the plant input
+    by MATLAB ``allmargin``: ``L = z^-d (K_f + g0 K_v) P``. The kernel's L0 is
+    the T_D branch with the kp loop closed, ``1 + g0 L0 = (1 + L) / (1 + z^-d K_f
+    P)``: same closed-loop poles (gain margins along the T_D ray), but other
+    phase, delay and disk margins. ``loop_response`` returns ``L / g0`` so that
+    the margin helpers, which form ``g0 * loop_response``, see L.
+    """
+
+    def __init__(self, K, g0: float):
+        self._K, self._g0 = K, g0
+
+    def __getattr__(self, name):
+        return getattr(self._K, name)
+
+    def loop_response(self, x):
+        from ._kernel import small_response
+
+        K = self._K
+        x = np.atleast_1d(np.asarray(x, dtype=float))
+        P = K.plant_response(x)
+        pts = K.point(x)
+        Kc = small_response(K.fixed, pts)[:, 0, :] + \
+            self._g0 * small_response(K.variable, pts)[:, 0, :]
+        delay = pts ** (-K.delay) if K.delay else 1.0
+        return delay * np.sum(Kc * P, axis=1) / self._g0
+
+
 def _kernel_margins(K, g0: float) -> Margins:
     """:func:`all_margins` of a kernel at a gain g0 > 0."""
     stable = _stable(K, g0)
     x, L0, _ = _response_grid(K)
-    x, L0 = _refine_on(K, x, L0, g0, lambda v: 1.0 + v)
+    W = K                   # the loop whose phase, delay and disk margins are read
+    if getattr(K, "fixed", None) is not None:
+        W = _WholeLoop(K, g0)       # broken at the plant input, not in the T_D branch
+        L0 = W.loop_response(x)
+    x, L0 = _refine_on(W, x, L0, g0, lambda v: 1.0 + v)
     # phase crossovers: the crossing gains of the margins module (L0 real negative)
     cross = [(gc, xc) for gc, xc in frequency_crossings(K) if gc > 0]
     crossings = [Crossing(_hz(K, xc), "phase_crossover", gc / g0, None, gc)
@@ -569,8 +609,8 @@ def _kernel_margins(K, g0: float) -> Margins:
     # gain crossovers: phase and delay margins
     pm = dm = np.inf
     pm_hz = dm_hz = None
-    for xc in _gain_crossovers(K, x, L0, g0):
-        v = g0 * K.loop_response(np.array([xc]))[0]
+    for xc in _gain_crossovers(W, x, L0, g0):
+        v = g0 * W.loop_response(np.array([xc]))[0]
         phase = float(np.degrees(np.angle(-v)))            # = 180 + arg L, in (-180, 180]
         w = xc / K.Ts if K.is_discrete else xc
         lag = np.radians(phase if phase > 0 else phase + 360.0)
@@ -586,9 +626,9 @@ def _kernel_margins(K, g0: float) -> Margins:
         Lg = g0 * L0
         S = 1.0 / (1.0 + Lg)
         T = Lg / (1.0 + Lg)
-    ms, xs = _peak(K, x, S, lambda v: 1.0 / (1.0 + g0 * v))
-    mt, xt = _peak(K, x, T, lambda v: g0 * v / (1.0 + g0 * v))
-    md, xd = _peak(K, x, S - T, lambda v: (1.0 - g0 * v) / (1.0 + g0 * v))
+    ms, xs = _peak(W, x, S, lambda v: 1.0 / (1.0 + g0 * v))
+    mt, xt = _peak(W, x, T, lambda v: g0 * v / (1.0 + g0 * v))
+    md, xd = _peak(W, x, S - T, lambda v: (1.0 - g0 * v) / (1.0 + g0 * v))
     alpha = float(2.0 / md) if stable and md > 0 else 0.0
     disk_gm = ((2 - alpha) / (2 + alpha), (2 + alpha) / (2 - alpha) if alpha < 2 else np.inf)
     hz = x / (2 * np.pi * K.Ts) if K.is_discrete else x / (2 * np.pi)
