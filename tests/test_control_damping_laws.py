@@ -373,3 +373,13 @@ def test_iff_loop_on_a_motion_sensor_is_refused(quantity):
              "acceleration": Accelerometer}[quantity](node=4)
     with pytest.raises(ValueError, match="IntegralForceFeedback needs a force"):
         FeedbackLoop(m, IntegralForceFeedback(5.0), 4, point, quantity)
+
+
+@pytest.mark.parametrize("quantity", ["displacement", "velocity", "acceleration"])
+def test_tune_iff_on_a_motion_plant_state_space_names_the_force_sensor(quantity):
+    """A StateSpace of a motion sensor gets the IFF message (not the modal-form one, which
+    sent the user to quantity='displacement', refused next)."""
+    p = beam_plant(LumpedBeam(Beam(), n_elements=4), 4, 4, quantity)
+    with pytest.raises(ValueError, match=rf"force-type sensor for IFF.*got quantity "
+                                         rf"'{quantity}'"):
+        tune_iff(p, 1)

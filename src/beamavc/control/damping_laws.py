@@ -44,7 +44,7 @@ import numpy as np
 from .._display import displayed
 from .._validation import check_finite, check_int, check_nonnegative, check_positive
 from ..statespace import StateSpace
-from .modal_plant import FORCE_QUANTITIES, ModalPlant
+from .modal_plant import FORCE_QUANTITIES, KINEMATIC_QUANTITIES, ModalPlant
 
 __all__ = [
     "DirectVelocityFeedback",
@@ -723,6 +723,10 @@ def tune_iff(plant, mode: int = 1, method: str = "closed form") -> Tuning:
     result is evaluated on the full plant (all modes, their damping and the
     feed-through, by the eigenvalues of the closed loop).
     """
+    kinds = {getattr(c, "quantity", None) for c in (getattr(plant, "outputs", None) or ())}
+    if isinstance(plant, StateSpace) and kinds and kinds <= set(KINEMATIC_QUANTITIES):
+        # a motion sensor: the IFF message below, not the modal-form one
+        plant = ModalPlant.from_residues([1.0], [1.0], [0.0], quantity=kinds.pop())
     if isinstance(plant, StateSpace):
         plant = ModalPlant.from_state_space(plant)
     plant = _siso(plant)
