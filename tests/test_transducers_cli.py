@@ -228,6 +228,12 @@ def test_margin_and_simulate_close_iff_on_the_strut(capsys, tmp_path):
      "--kp applies to velocity/PD feedback; a strut's force sensor"),
     (["frf", "--actuator-strut", "5:500", "--actuator-patch", "0:0.1"],
      "--actuator-strut and --actuator-patch are alternatives"),
+    (["rlocus", "--actuator-strut", "5:500", "--quantity", "displacement"],
+     "--quantity displacement does not apply to a force-type sensor"),
+    (["margin", "--actuator-strut", "5:500", "--quantity", "acceleration"],
+     "--quantity acceleration does not apply to a force-type sensor"),
+    (["simulate", "--actuator-strut", "5:500", "--quantity", "displacement"],
+     "--quantity displacement does not apply to a force-type sensor"),
 ])
 def test_bad_strut_options_one_line_exit_2(capsys, argv, msg):
     assert main(argv) == 2

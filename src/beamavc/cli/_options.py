@@ -784,12 +784,13 @@ def check_gain_option(option: str, value) -> float:
         raise ValueError(msg) from None
 
 
-def strut_law(sensor, kp: float, gain: float):
+def strut_law(sensor, kp: float, gain: float, quantity: str | None = None):
     """The loop commands' law on an active strut's force (or a charge-driven patch's own
     voltage, a study file's [[transducer]]): IFF g/s (g = ``gain``), else None.
 
     Velocity feedback cannot read a strut's force (its rate is improper: D = k_a);
-    ``--kp`` (PD) does not apply to it.
+    ``--kp`` (PD) does not apply to it, nor a sensed ``quantity`` other than the default
+    (the strut's force is read as it is).
     """
     from ..transducers import ActiveStrut, PiezoPatch
 
@@ -800,6 +801,12 @@ def strut_law(sensor, kp: float, gain: float):
     if kp:
         raise ValueError(f"--kp applies to velocity/PD feedback; a strut's force sensor "
                          f"closes integral force feedback (--gain g), got --kp {kp:g}")
+    from ..defaults import QUANTITY
+
+    if quantity is not None and quantity != QUANTITY:
+        raise ValueError(f"--quantity {quantity} does not apply to a force-type sensor "
+                         f"(a strut's force or a charge-driven patch's voltage is read as "
+                         f"it is, with integral force feedback g/s); leave --quantity out")
     from ..control.damping_laws import IntegralForceFeedback
 
     return IntegralForceFeedback(gain)

@@ -71,7 +71,7 @@ def loop_from_args(args, model, gain: float):
         raise ValueError(f"--delay-samples {args.delay_samples} needs --sample-time")
     controller = _study_law(args, model, gain)
     if controller is None:
-        controller = strut_law(sensor, args.kp, gain)     # IFF on an active strut's force
+        controller = strut_law(sensor, args.kp, gain, args.quantity)   # IFF on a strut's force
     return make_loop(model, actuator, sensor, args.quantity,
                      args.kp if controller is None else 0.0, controller,
                      args.sample_time, args.delay_samples, gain=gain)

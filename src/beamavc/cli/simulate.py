@@ -215,7 +215,7 @@ def compute(args):
                          f"{len(gains)} (run once per gain)")
 
     def make_loop(td):
-        ctrl = strut_law(sensor, kp, td) or (PDController(kp, td) if kp != 0.0 else
+        ctrl = strut_law(sensor, kp, td, sensor_type) or (PDController(kp, td) if kp != 0.0 else
                                              VelocityFeedback(td))
         if td == 0.0 and kp == 0.0 and not transducers:
             return None      # AVC off; transducers stay bonded to the beam (gain 0 loop)
