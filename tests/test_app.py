@@ -456,3 +456,42 @@ def test_app_opens_a_study_file_of_another_beam(tmp_path):
     assert app.study.structure == study.structure            # the tip mass came along
     assert app.study.build_model() == study.build_model()
     assert app.result.critical_gain == pytest.approx(compute(study).critical_gain, rel=1e-12)
+
+
+def test_gain_steps_at_n50_solve_one_eigenproblem_with_the_library_numbers(monkeypatch):
+    """A gain step at N = 50 takes the poles of the analysis from the release test's
+    eigen-decomposition (the simulator's rank-one path): no dense eigenvalue problem of
+    the loop is solved, and every number equals the dense eigenvalues of A - T_D B C and
+    the library's own ``FeedbackLoop.analysis()``, stable or not."""
+    import beamavc.control._kernel as kernel
+
+    n = 50
+    base = compute(study_from_page({"n_elements": n, "sensor": n}))
+    crit = base.critical_gain
+    results = {}
+    with monkeypatch.context() as m:     # the loop's dense eigenvalues may not be used
+        def refuse(*args, **kw):
+            raise AssertionError("a gain step solved the dense eigenvalue problem")
+
+        m.setattr(kernel.sla, "eigvals", refuse)
+        for g in (0.0, 0.3 * crit, 0.97 * crit, 1.05 * crit, 3.0 * crit):
+            results[g] = compute(study_from_page({"n_elements": n, "sensor": n, "gain": g}))
+    for g, r in results.items():
+        assert r.release.metadata["eigen_path"].startswith(("rank-one", "open loop"))
+        _, A = _velocity_loop(n, g)
+        lam = np.linalg.eigvals(A)
+        f, z = _mode_damping(lam)          # the oscillating modes (the high ones of
+        osc = r.closed_damping < 1         # Rayleigh damping at N = 50 are overdamped)
+        assert osc.sum() == z.size > 5
+        order = np.argsort(r.closed_frequencies_hz[osc])   # high gains reorder the modes
+        np.testing.assert_allclose(r.closed_damping[osc][order], z, rtol=1e-7, atol=1e-10)
+        np.testing.assert_allclose(r.closed_frequencies_hz[osc][order], f, rtol=1e-10)
+        np.testing.assert_allclose(np.sort_complex(r.poles), np.sort_complex(lam), rtol=1e-9,
+                                   atol=1e-9 * np.abs(lam).max())
+        assert r.stable == (lam.real.max() < 0) == (g < crit)
+        assert r.growth_rate == pytest.approx(lam.real.max(), rel=1e-7, abs=1e-9)
+        ref = r.loop.analysis()                     # the library's dense path
+        np.testing.assert_allclose(r.closed_damping, [m_.closed_damping for m_ in ref.modes],
+                                   rtol=1e-7, atol=1e-10)
+        assert r.stable == ref.stable and r.verdict().startswith(
+            "STABLE" if ref.stable else "UNSTABLE")

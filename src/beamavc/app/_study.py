@@ -20,7 +20,9 @@ library:
 Caching: what does not depend on the gain T_D (model, critical gain, root
 locus, unit-gain loop response, open-loop release test) is cached per
 structural configuration, so moving the gain slider only computes the
-closed-loop poles and the closed-loop release test.
+closed-loop release test; its eigen-decomposition
+(:attr:`beamavc.simulation.SimulationResult.poles`) also gives the poles of
+the analysis, so a gain step solves one closed-loop eigenproblem, not two.
 """
 
 from __future__ import annotations
@@ -440,13 +442,19 @@ def _is_library_warning(category) -> bool:
 
 
 def _compute(study) -> StudyResult:
+    from ..control.analysis import analyse_poles
     from ..simulation import simulate
 
     st = _structure(study)
     gain = study.controller.gain
     loop = _loop(study, gain)
-    analysis = loop.analysis()
     ts = study.sampling.sample_time
+    release = simulate(study.model, controller=loop, **st["sim"])
+    # one closed-loop eigen-decomposition per step: the simulator's (the rank-one secular
+    # path of a continuous static loop, O(N^2)) gives the poles of the analysis too; a
+    # sampled loop (z-plane poles of its own state) uses the loop's eigenvalues
+    poles = release.poles if ts is None and release.poles is not None else loop.poles()
+    analysis = analyse_poles(loop, poles)
     # Bode of the loop gain T_D L0(jw); at T_D = 0 the shape is shown for T_D = 1
     shown = gain if gain > 0 else 1.0
     L = shown * st["L1"]
@@ -454,7 +462,6 @@ def _compute(study) -> StudyResult:
         mag = 20 * np.log10(np.abs(L))
     phase = np.degrees(np.unwrap(np.angle(L)))
     rows = analysis.modes
-    release = simulate(study.model, controller=loop, **st["sim"])
     locus = st["locus"]
     return StudyResult(
         study=study, loop=loop,
@@ -466,7 +473,7 @@ def _compute(study) -> StudyResult:
         participation_percent=np.asarray(st["participation"]),
         bode_frequency_hz=st["f_hz"], bode_magnitude_db=mag, bode_phase_deg=phase,
         bode_gain=shown,
-        poles=_to_s(loop.poles(), ts), stable=analysis.stable,
+        poles=_to_s(poles, ts), stable=analysis.stable,
         growth_rate=analysis.growth_rate, critical=locus.critical,
         locus_gains=locus.gains, locus_poles=locus.s_poles,
         release=release, release_open=st["release_open"], notes=(),

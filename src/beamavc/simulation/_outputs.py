@@ -133,11 +133,11 @@ class ArraySource:
         return self.arrays[name]
 
 
-def finish(t, traj, method, stable, growth, diverged, loop, ic, src, meta):
+def finish(t, traj, method, stable, growth, diverged, loop, ic, src, meta, poles=None):
     n = traj.n_samples
     return SimulationResult(
         time_s=t[:n], method=method, stable=stable, growth_rate_per_s=growth,
         diverged=diverged, stop_time_s=float(t[n - 1]) if diverged else None,
         actuator_node=loop.actuator, sensor_node=loop.sensor, sensor_type=loop.sensor_type,
-        initial=ic, metadata=meta, _source=src)
+        initial=ic, metadata=meta, poles=poles, _source=src)
 

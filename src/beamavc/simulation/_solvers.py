@@ -114,7 +114,12 @@ def solve_continuous(sys, loop, t, h, sigma, seed, limit):
     meta = {"loop": "open" if loop.ctrl is None else "continuous", "sample_rate_hz": 1 / h,
             "n_states": int(Acl.shape[0]), "poles_max_real_per_s": growth,
             **path, **sys.equilibrium_meta}
-    return finish(t, traj, method, not unstable, growth, diverged, loop, sys.ic, src, meta)
+    # both of each conjugate pair (eigen-data with vectors keep one of each)
+    poles = None if eig[1] is None else np.concatenate([lam, np.conj(lam[lam.imag != 0])])
+    if poles is not None and poles.size != Acl.shape[0]:
+        poles = None                                   # (defensive: not split by pairs)
+    return finish(t, traj, method, not unstable, growth, diverged, loop, sys.ic, src, meta,
+                  poles)
 
 
 def _why_not_rank_one(loop, nc, sys):

@@ -64,6 +64,12 @@ class SimulationResult:
     initial : InitialCondition
     metadata : dict
         Parameters of the run (plain data).
+    poles : ndarray or None
+        Eigenvalues of the simulated continuous-time state matrix [rad/s],
+        both of each conjugate pair, as the simulator computed them for the
+        response (the closed loop's poles, e.g. for
+        :func:`beamavc.control.analysis.analyse_poles` without a second
+        eigenvalue problem); None for sampled loops and the nonlinear path.
 
     Notes
     -----
@@ -85,10 +91,15 @@ class SimulationResult:
     sensor_type: str | None
     initial: object
     metadata: dict = field(default_factory=dict, repr=False)
+    poles: np.ndarray | None = field(default=None, repr=False)
     _source: object = field(default=None, repr=False)
 
     def __post_init__(self):
         object.__setattr__(self, "time_s", _ro(self.time_s))
+        if self.poles is not None:
+            poles = np.array(self.poles, dtype=complex)
+            poles.flags.writeable = False
+            object.__setattr__(self, "poles", poles)
 
     # ------------------------------------------------------------- responses
     def _get(self, name):
