@@ -309,6 +309,9 @@ def test_gain_step_sends_only_the_library_numbers_in_one_packet():
     cols = {(name, col): values[a:b] for name, col, a, b in layout}
     r = app.result
     assert r.gain == 6.0 and "STABLE" in verdict and app.verdict.text == verdict
+    # the typed-gain box shows the slider's value (set quietly: the browser mirrors it)
+    assert app.w_gain_text.value == 6.0
+    assert any("box" in cb.args for cb in app.w_gain.js_property_callbacks["change:value"])
     np.testing.assert_array_equal(cols["mag", "mag"], r.bode_magnitude_db)
     np.testing.assert_allclose(cols["mag", "mag"], mag0 + 20 * np.log10(6.0 / 5.0), atol=1e-9)
     _, A = _velocity_loop(5, 6.0)

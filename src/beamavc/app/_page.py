@@ -132,6 +132,15 @@ requestAnimationFrame(() => requestAnimationFrame(() => {
 }));
 """
 
+# a slider move shows its value in the typed-gain box at once, without a change event
+# (the server has set the same value quietly): no patch of the box from the server, no
+# message back, no re-render of the widget column
+_MIRROR_JS = """
+box.setv({value: cb_obj.value}, {silent: true});
+const view = Bokeh.index.find_one(box);
+if (view && view.input_el) view.input_el.value = String(cb_obj.value);
+"""
+
 _HINT = ("Type a T_D past the critical value, or step the slider with the arrow keys · "
          "hover the plots for values · a saved study reopens with beamavc app --config FILE")
 
@@ -280,6 +289,10 @@ class _App:
         for w in (self.w_kind, self.w_left, self.w_right, self.w_act_x, self.w_sens_x,
                   *self.w_geom.values()):
             w.js_on_change("value", busy)
+        # the slider's value is shown in the text box by the browser itself (no change
+        # event, so nothing goes back to the server); the server sets it quietly too
+        self.w_gain.js_on_change("value", CustomJS(args={"box": self.w_gain_text},
+                                                   code=_MIRROR_JS))
         self.w_gain_text.on_change("value", self._gain_typed)
         self.b_toml.on_click(lambda: self._download("toml"))
         self.b_bode.on_click(lambda: self._download("bode"))
@@ -478,11 +491,7 @@ class _App:
         if self._syncing:
             return
         self.gain = new
-        self._syncing = True
-        try:
-            self.w_gain_text.value = new
-        finally:
-            self._syncing = False
+        _set_quietly(self.w_gain_text, "value", new)   # the browser mirrors it (_MIRROR_JS)
         self.update()
 
     def _n_changed(self, attr, old, new) -> None:
