@@ -180,9 +180,15 @@ def test_root_locus_sampled_loop_reports_the_dense_path():
     assert rl.path == "full eigenvalues"
 
 
-def test_critical_gain_path_field():
+def test_critical_gain_path_field(monkeypatch):
+    import beamavc.control.margins as margins
+
     m = LumpedBeam(n_elements=8)
+    small = critical_gain(m)          # 16 states: the dense eigenvalues are faster
+    assert small.path == "full eigenvalues" and "16 states" in small.path_note
+    monkeypatch.setattr(margins, "SECULAR_POLES_ABOVE", 0)
     full = critical_gain(m)
+    assert full.gain == pytest.approx(small.gain, rel=1e-9)
     assert full.path == "secular" and full.path_note == ""
     assert full.to_dict()["path"] == "secular"
     red = critical_gain(m, n_modes=4)
@@ -191,8 +197,11 @@ def test_critical_gain_path_field():
     assert samp.path == "full eigenvalues" and "sampled" in samp.path_note
 
 
-def test_critical_gain_secular_matches_dense_bisection():
+def test_critical_gain_secular_matches_dense_bisection(monkeypatch):
     """The confirmed gain is where the dense closed-loop matrix turns unstable."""
+    import beamavc.control.margins as margins
+
+    monkeypatch.setattr(margins, "SECULAR_POLES_ABOVE", 0)
     loop = as_loop(LumpedBeam(n_elements=30))
     K = loop.kernel
     r = critical_gain(LumpedBeam(n_elements=30))

@@ -125,9 +125,10 @@ class CriticalGain:
         below and above the gain), 'reduced secular' (the same on the
         retained modes of a reduced plant, ``n_modes``; what the omitted
         modes change is ``truncation_bound``) or 'full eigenvalues' (the
-        dense closed-loop state matrix: sampled loops, non-proportional
-        damping (the physical plant, states [y, y']), or where the secular
-        certificate failed).
+        dense closed-loop state matrix: loops of fewer than
+        :data:`SECULAR_POLES_ABOVE` states, where it is faster; sampled loops,
+        non-proportional damping (the physical plant, states [y, y']), or
+        where the secular certificate failed).
     path_note : str
         Why the path is 'full eigenvalues' ('' otherwise).
     """
@@ -419,7 +420,9 @@ def critical_gain(model, actuator: int = 1, sensor: int | None = None,
     the omitted modes can change is bounded by ``truncation_bound``. A
     damping matrix that is not diagonal in the modes runs on the physical
     plant (states [y, y']) and its dense state matrix, as do sampled loops
-    (``path`` 'full eigenvalues', the reason in ``path_note``).
+    and loops of fewer than :data:`SECULAR_POLES_ABOVE` states, where the
+    dense eigenvalues are faster (``path`` 'full eigenvalues', the reason in
+    ``path_note``).
     """
     from .mimo_analysis import mimo_critical_gain, mimo_loop_of  # MIMO loops: K -> g K
 
@@ -433,6 +436,10 @@ def critical_gain(model, actuator: int = 1, sensor: int | None = None,
                          delay_samples=delay_samples, discretisation=discretisation,
                          n_modes=n_modes)
     K, sec, path, note = _analysis_kernel(loop)
+    if sec is not None and sec.n < SECULAR_POLES_ABOVE:   # dense eigenvalues are faster
+        path, note = "full eigenvalues", (f"{sec.n} states: dense eigenvalues (the secular "
+                                          f"path from {SECULAR_POLES_ABOVE} states)")
+        sec = None
     parts = loop.gain_split
     base = K.open_loop_poles() if (K.rank_one and K.fixed is None) else \
         _secular_poles(sec, K, 0.0)
