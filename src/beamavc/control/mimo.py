@@ -366,7 +366,16 @@ class MimoLoop:
 
     def gain_units(self) -> np.ndarray:
         """Unit of each gain-matrix entry (m x p strings): input unit / sensor unit,
-        e.g. 'N/(m/s)' = N s/m for a force from a velocity."""
+        e.g. 'N/(m/s)' = N s/m for a force from a velocity.
+
+        An entry the controller closes as a pure integral ``g / s`` (a continuous
+        controller whose states are integrators, A = 0, with D_ij = 0 and
+        (C B)_ij != 0: integral force feedback, :func:`decentralised_controller`)
+        is in input unit / (sensor unit s), as the SISO loop's gain unit:
+        'm/(N s)' for an active strut's elongation from its force, 'C/(V s)' for
+        a charge-driven patch's charge from its voltage. Other entries (static
+        gains, other dynamic controllers) give the static ratio.
+        """
         def ratio(a, s):
             if s in ("", "-", "1"):
                 return a
@@ -374,8 +383,21 @@ class MimoLoop:
                 return f"{a} s"
             return f"{a}/({s})" if ("/" in s or " " in s) else f"{a}/{s}"
 
-        return np.array([[ratio(a.unit, s.unit) for s in self.output_channels]
-                         for a in self.input_channels], dtype=object)
+        def integral(a, s):
+            if s in ("", "-", "1"):
+                return f"{a}/s"
+            if s == "1/s":
+                return a
+            return f"{a}/({s} s)"
+
+        K = self.controller_system
+        integ = np.zeros((self.n_actuators, self.n_sensors), dtype=bool)
+        if K.n_states and not K.is_discrete and not np.any(np.asarray(K.A)):
+            CB = np.asarray(K.C) @ np.asarray(K.B)
+            integ = (np.asarray(K.D) == 0) & (CB != 0)
+        return np.array([[(integral if integ[i, j] else ratio)(a.unit, s.unit)
+                          for j, s in enumerate(self.output_channels)]
+                         for i, a in enumerate(self.input_channels)], dtype=object)
 
     def with_gain(self, gain: float) -> MimoLoop:
         """The same loop with the controller multiplied by ``gain``."""
