@@ -38,3 +38,92 @@ def test_iff_channels_have_the_siso_loops_integral_gain_unit():
     # a one-channel IFF MimoLoop says what the SISO loop says
     one = MimoLoop(m, IntegralForceFeedback(0.05), [s], [s])
     assert one.gain_units()[0, 0] == "m/(N s)"
+
+
+# ---------------------------------------------------------------- law = 'iff' with [[channel]]
+TWO_STRUTS = """
+[model]
+n_elements = 10
+
+[[transducer]]
+kind = "strut"
+node = 3
+stiffness = 250.0
+name = "s1"
+
+[[transducer]]
+kind = "strut"
+node = 8
+stiffness = 400.0
+name = "s2"
+
+[controller]
+law = "iff"
+
+[[channel]]
+actuator = "s1"
+gain = 0.03
+
+[[channel]]
+actuator = "s2"
+gain = 0.05
+"""
+
+
+def test_iff_law_with_channel_tables_is_decentralised_iff(tmp_path, capsys):
+    from _helpers import cli_json
+
+    from beamavc.statespace import StateSpace
+    from beamavc.study import Study
+
+    f = tmp_path / "iff.toml"
+    f.write_text(TWO_STRUTS)
+    study = Study.from_toml(f)
+    loop = study.build_loop()
+    s1, s2 = study.transducer("s1"), study.transducer("s2")
+    # the reference: K(s) = diag(g_i / s) written out, not decentralised_controller
+    K = StateSpace(np.zeros((2, 2)), np.eye(2), np.diag([0.03, 0.05]), np.zeros((2, 2)))
+    ref = MimoLoop(_m(), K, [s1, s2], [s1, s2])
+    a, b = np.sort_complex(loop.poles()), np.sort_complex(ref.poles())
+    assert np.max(np.abs(a - b)) / np.max(np.abs(b)) < 1e-12
+    assert loop.controller_system.n_states == 2
+    assert list(loop.gain_units()[np.diag_indices(2)]) == ["m/(N s)", "m/(N s)"]
+    d = cli_json(capsys, ["margin", "--config", str(f), "--json"])
+    assert d["gain_units"][0][0] == "m/(N s)"
+    np.testing.assert_allclose([r["closed_damping"] for r in d["modes"]],
+                               [r.closed_damping for r in ref.analysis().modes], rtol=1e-10)
+    # one gain for every channel (controller.gain)
+    text = TWO_STRUTS.replace("gain = 0.03\n", "").replace("gain = 0.05\n", "")
+    text = text.replace('law = "iff"\n', 'law = "iff"\ngain = 0.04\n')
+    same = Study.from_text(text).build_loop()
+    ref = MimoLoop(_m(), StateSpace(np.zeros((2, 2)), np.eye(2), 0.04 * np.eye(2),
+                                    np.zeros((2, 2))), [s1, s2], [s1, s2])
+    a, b = np.sort_complex(same.poles()), np.sort_complex(ref.poles())
+    assert np.max(np.abs(a - b)) / np.max(np.abs(b)) < 1e-12
+
+
+@pytest.mark.parametrize("channel, shown", [
+    ('[[channel]]\nactuator = 10\ngain = 2.0\n', "channel[2].sensor = 10"),
+    ('[[channel]]\nactuator = "s1"\nsensor = 5\ngain = 2.0\n', "channel[2].sensor = 5"),
+])
+def test_iff_law_refuses_a_channel_that_is_not_force_type(channel, shown, capsys, tmp_path):
+    from beamavc.cli import main
+    from beamavc.study import Study
+
+    text = TWO_STRUTS + "\n" + channel
+    with pytest.raises(ValueError, match="controller.law = 'iff' needs a force-type sensor "
+                                         "in every \\[\\[channel\\]\\]: channel\\[2\\]") as e:
+        Study.from_text(text)
+    assert shown in str(e.value) and "\n" not in str(e.value)
+    f = tmp_path / "bad.toml"
+    f.write_text(text)
+    assert main(["margin", "--config", str(f)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and shown in err
+
+
+def test_other_laws_with_channel_tables_are_still_refused():
+    from beamavc.study import Study
+
+    with pytest.raises(ValueError, match="controller.law = 'dvf' is a SISO law"):
+        Study.from_text(TWO_STRUTS.replace('law = "iff"', 'law = "dvf"'))

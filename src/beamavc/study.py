@@ -60,6 +60,7 @@ __all__ = [
     "ALIASES",
     "ARRAY_TABLES",
     "check_array_table",
+    "channel_ends",
     "KEYS",
     "SCHEMA",
     "SECTIONS",
@@ -781,14 +782,12 @@ class Study:
 
             model = self.build_model()
 
-            def pick(ch, role):
-                v = ch[role] if ch[role] is not None else ch[f"{role}_x"]
-                if v is None:                              # sensor: collocated
-                    v = ch["actuator"] if ch["actuator"] is not None else ch["actuator_x"]
+            def pick(v):
                 return self.transducer(v) if isinstance(v, str) else v
 
-            acts = tuple(pick(ch, "actuator") for ch in self.channels)
-            sens = tuple(pick(ch, "sensor") for ch in self.channels)
+            ends = [channel_ends(ch) for ch in self.channels]
+            acts = tuple(pick(a) for a, _ in ends)
+            sens = tuple(pick(s) for _, s in ends)
             if self.channels[0]["gain"] is not None:
                 ctrl = [ch["gain"] * (1.0 if gain is None else gain) for ch in self.channels]
             else:
@@ -1072,6 +1071,18 @@ def validate_values(data: Mapping) -> dict[str, object]:
 CHANNEL_KEYS = ("actuator", "actuator_x", "sensor", "sensor_x", "gain")
 
 
+def channel_ends(ch: Mapping[str, object]) -> tuple:
+    """(actuator, sensor) of a ``[[channel]]`` table: a node, a position x [m] or a
+    transducer name; the sensor defaults to the actuator (collocated)."""
+    def pick(role):
+        v = ch[role] if ch[role] is not None else ch[f"{role}_x"]
+        if v is None:                                  # sensor: collocated
+            v = ch["actuator"] if ch["actuator"] is not None else ch["actuator_x"]
+        return v
+
+    return pick("actuator"), pick("sensor")
+
+
 def _channel_tables(tables: object, values: Mapping[str, object]) -> tuple:
     """``[[channel]]`` tables -> dicts with the keys of :data:`CHANNEL_KEYS` (None if absent).
 
@@ -1279,9 +1290,10 @@ def _check_channels(values: dict[str, object], n: int) -> None:
     if not channels:
         return
     by_name = {t.name: t for t in values.get("transducer", ())}
-    if values.get("controller.law", "velocity") != "velocity":
-        raise ValueError(f"controller.law = {values['controller.law']!r} is a SISO law; "
-                         "a [[channel]] loop takes velocity feedback (gains per channel)")
+    law = values.get("controller.law", "velocity")
+    if law not in ("velocity", "iff"):
+        raise ValueError(f"controller.law = {law!r} is a SISO law; a [[channel]] loop takes "
+                         "velocity feedback or 'iff' (gains per channel)")
     for i, ch in enumerate(channels):
         for role in ("actuator", "sensor"):
             v = ch[role]
@@ -1297,6 +1309,24 @@ def _check_channels(values: dict[str, object], n: int) -> None:
                 if not getattr(t, f"is_{role}"):
                     raise ValueError(f"channel[{i}].{role} {v!r} is a {t.KIND!r} transducer, "
                                      f"which is not a {role}")
+        if law == "iff":
+            _check_iff_channel(i, ch, by_name)
+
+
+def _check_iff_channel(i: int, ch: Mapping[str, object], by_name: Mapping) -> None:
+    """controller.law = 'iff' with [[channel]] tables: every channel's sensor is
+    force-type (an active strut's force, or a charge-driven patch read by its own
+    voltage: its own actuator), closed by g_i / s."""
+    from .transducers import reads_own_feedthrough
+
+    act, sen = channel_ends(ch)
+    if isinstance(sen, str) and reads_own_feedthrough(by_name.get(act), by_name.get(sen)):
+        return
+    raise ValueError(f"controller.law = 'iff' needs a force-type sensor in every [[channel]]: "
+                     f"channel[{i}].sensor must name a [[transducer]] of kind 'strut' (its "
+                     "force sensor) or the channel's own charge-driven 'patch' (drive = "
+                     f"'charge', output = 'voltage'), got channel[{i}].sensor = "
+                     f"{_describe(sen)}")
 
 
 def _check_transducers(values: dict[str, object]) -> None:
@@ -1380,7 +1410,8 @@ def _cross_check_control(values: dict[str, object], n: int) -> None:
                          "velocity feedback (controller.gain or controller.gains)")
     need = _LAW_QUANTITY[law]
     if law == "iff":
-        _check_iff_sensor(values)
+        if not values.get("channel"):        # [[channel]] loops: _check_channels
+            _check_iff_sensor(values)
         if values.get("controller.kp"):
             raise ValueError("controller.kp applies to controller.law = 'velocity' (PD), got "
                              "'iff'")

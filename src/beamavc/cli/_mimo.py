@@ -75,16 +75,12 @@ def channel_defaults(values, actions) -> dict:
     per-channel gains, the ``--gain`` list; options typed on the command line
     still win.
     """
-    def pick(ch, role):
-        v = ch[role] if ch[role] is not None else ch[f"{role}_x"]
-        if v is None:
-            v = ch["actuator"] if ch["actuator"] is not None else ch["actuator_x"]
-        return v
+    from ..study import channel_ends
 
     channels = values.get("channel")
     if channels:
-        out = {"actuator": [pick(c, "actuator") for c in channels],
-               "sensor": [pick(c, "sensor") for c in channels]}
+        ends = [channel_ends(c) for c in channels]
+        out = {"actuator": [a for a, _ in ends], "sensor": [s for _, s in ends]}
         gains = [c["gain"] for c in channels] if channels[0]["gain"] is not None else None
     else:
         acts = list(values.get("loop.actuators") or [values.get("loop.actuator", 1)])
