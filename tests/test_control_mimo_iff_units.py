@@ -127,3 +127,77 @@ def test_other_laws_with_channel_tables_are_still_refused():
 
     with pytest.raises(ValueError, match="controller.law = 'dvf' is a SISO law"):
         Study.from_text(TWO_STRUTS.replace('law = "iff"', 'law = "dvf"'))
+
+
+# ---------------------------------------------------------------- the integrator's pole
+def _cl_poles(loop, g):
+    """Closed-loop poles of u = -g K y by python-control (an oracle: feedback)."""
+    control = pytest.importorskip("control")
+    K = loop.controller_system
+    Kg = control.ss(K.A, K.B, g * np.asarray(K.C), g * np.asarray(K.D))
+    return control.feedback(loop.plant.to_control(), Kg).poles()
+
+
+def test_critical_gain_of_a_strut_iff_loop_reports_the_integrator_as_marginal():
+    from beamavc.control.mimo_analysis import mimo_critical_gain
+
+    m = _m()
+    s = ActiveStrut(node=4, stiffness=250.0, name="strut")
+    K = decentralised_controller([0.03, 5.0], [s, 10], [s, 7])
+    loop = MimoLoop(m, K, [s, 10], [s, 7])
+    r = mimo_critical_gain(loop)
+    g = r.gain
+    assert r.status == "stable below the critical gain" and g > 0
+    assert r.open_loop == "marginally stable (integrator)"
+    assert r.open_loop_stable is False              # asymptotic stability: the pole at s = 0
+    assert r.stable_intervals == ((0.0, g),)
+    d = r.to_dict()
+    assert d["open_loop"] == "marginally stable (integrator)"
+    assert d["stable_intervals"] == [[0.0, g]]
+    # the claim, checked on independent closed-loop eigenvalues
+    for f in (1e-4, 0.5, 0.99):
+        assert np.all(np.asarray(_cl_poles(loop, f * g)).real < 0), f
+    assert np.max(np.asarray(_cl_poles(loop, 1.01 * g)).real) > 0
+    # the integrator's pole at g = 0 is exactly the one on the boundary
+    p0 = np.asarray(_cl_poles(loop, 0.0))
+    assert np.count_nonzero(np.abs(p0) < 1e-9) == 1 and np.all(p0[np.abs(p0) >= 1e-9].real < 0)
+
+
+def test_siso_strut_iff_critical_gain_says_marginal_integrator():
+    from beamavc.control import critical_gain
+
+    s = ActiveStrut(node=4, stiffness=250.0, name="strut")
+    r = critical_gain(_m(), controller=IntegralForceFeedback(1.0), actuator=s, sensor=s)
+    assert r.status == "stable for every gain" and r.gain is None
+    assert r.open_loop == "marginally stable (integrator)"
+    assert r.stable_intervals == ((0.0, np.inf),)
+    loop = FeedbackLoop(_m(), IntegralForceFeedback(50.0), s, s)
+    assert np.all(loop.poles().real < 0)            # collocated IFF: stable at a large gain
+
+
+def test_loops_without_an_integrator_are_reported_as_before():
+    from beamavc.control import critical_gain
+    from beamavc.control.mimo_analysis import mimo_critical_gain
+
+    r = critical_gain(_m(5), actuator=1, sensor=5)
+    assert r.open_loop == "stable" and r.open_loop_stable and r.stable_intervals == ()
+    mr = mimo_critical_gain(MimoLoop(_m(8), [3.0, 2.0], (2, 8), (4, 7)))
+    assert mr.open_loop == "stable" and mr.open_loop_stable and mr.stable_intervals == ()
+
+
+def test_open_loop_status_classes():
+    from beamavc.stability import integrator_count, open_loop_status
+
+    damped = np.array([-1 + 10j, -1 - 10j])
+    assert open_loop_status(damped) == "stable"
+    assert open_loop_status(np.r_[damped, 0.0], None, 1) == "marginally stable (integrator)"
+    assert open_loop_status(np.r_[damped, 0.0, 0.0], None, 1) == "marginally stable"
+    assert open_loop_status(np.r_[damped, 0.0]) == "marginally stable"       # no integrator
+    assert open_loop_status(np.r_[damped, 10j, -10j], None, 2) == "marginally stable"
+    assert open_loop_status(np.r_[damped, 0.0, 0.5], None, 1) == "unstable"
+    z = np.array([0.5, 0.9j, 1.0])
+    assert open_loop_status(z, 1e-3, 1) == "marginally stable (integrator)"
+    assert open_loop_status(np.r_[z, 1.01], 1e-3, 1) == "unstable"
+    assert integrator_count(np.zeros((2, 2))) == 2
+    assert integrator_count(np.eye(2), 1e-3) == 2 and integrator_count(np.eye(2)) == 0
+    assert integrator_count(np.zeros((0, 0))) == 0

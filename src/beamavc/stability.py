@@ -23,11 +23,14 @@ import numpy as np
 
 __all__ = [
     "LOOP_MARGIN",
+    "OPEN_LOOP_STATES",
     "boundary_distance",
     "growth_rate",
     "growth_tolerance",
     "is_growing",
+    "integrator_count",
     "is_stable",
+    "open_loop_status",
     "z_to_s",
 ]
 
@@ -132,3 +135,52 @@ def is_stable(poles, sample_time: float | None = None, margin: float = 0.0) -> b
     if sample_time is not None:
         return bool(np.all(np.abs(p) < 1.0 - margin))
     return bool(np.all(p.real < -margin * np.abs(p)))
+
+
+#: the values of :func:`open_loop_status`
+OPEN_LOOP_STATES = ("stable", "marginally stable (integrator)", "marginally stable",
+                    "unstable")
+
+
+def integrator_count(A, sample_time: float | None = None) -> int:
+    """Number of pure integrators of a controller: eigenvalues of its state matrix at
+    s = 0 (continuous) or z = 1 (discrete, ``sample_time`` given), to
+    ``1e-9 max(||A||, 1)``."""
+    A = np.atleast_2d(np.asarray(A, dtype=float))
+    if A.size == 0:
+        return 0
+    lam = np.linalg.eigvals(A)
+    at = 1.0 if sample_time is not None else 0.0
+    tol = 1e-9 * max(float(np.max(np.abs(A))), 1.0)
+    return int(np.count_nonzero(np.abs(lam - at) <= tol))
+
+
+def open_loop_status(poles, sample_time: float | None = None, integrators: int = 0,
+                     margin: float = 1e-9) -> str:
+    """How a loop at zero gain is stable: one of :data:`OPEN_LOOP_STATES`.
+
+    'stable': every pole strictly stable (:func:`is_stable` with ``margin``).
+    'marginally stable (integrator)': the only poles that are not are at s = 0
+    (z = 1), no more of them than the controller's ``integrators``
+    (:func:`integrator_count`), every other pole strictly stable. An
+    integrator's pole (integral force feedback g/s) is marginal, not unstable:
+    it is the controller's own state, decoupled at g = 0, and a gain g > 0
+    moves it (for IFF into the left half-plane); whether small gains are
+    stable is decided on the closed loop, not here. 'marginally stable': other
+    poles on the boundary (e.g. an undamped mode), none beyond it; 'unstable':
+    a pole beyond the boundary by more than :func:`growth_tolerance`.
+    """
+    p = _poles(poles)
+    if is_stable(p, sample_time, margin):
+        return "stable"
+    if sample_time is not None:
+        bad = p[np.abs(p) >= 1.0 - margin]
+        at_point = np.abs(bad - 1.0) <= 1e-9
+    else:
+        bad = p[p.real >= -margin * np.abs(p)]
+        at_point = np.abs(bad) <= 1e-9 * max(float(np.max(np.abs(p))), 1.0)
+    if integrators and np.all(at_point) and bad.size <= integrators:
+        return "marginally stable (integrator)"
+    if boundary_distance(p, sample_time) > growth_tolerance(p, sample_time):
+        return "unstable"
+    return "marginally stable"

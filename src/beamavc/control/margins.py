@@ -32,6 +32,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import brentq
 
+from .. import stability
 from .._display import displayed
 from .loop import analyse_poles, as_loop
 
@@ -100,10 +101,18 @@ class CriticalGain:
     crossings : tuple of (gain, hz)
         Every imaginary-axis (unit-circle) crossing found by method (a).
     open_loop_stable : bool
-        Whether the loop at zero gain is asymptotically stable.
+        Whether the loop at zero gain is asymptotically stable (False with an
+        integrator in the loop, e.g. IFF g/s: its pole is at s = 0).
+    open_loop : str
+        How the loop at zero gain is stable
+        (:func:`~beamavc.stability.open_loop_status`): 'stable', 'marginally
+        stable (integrator)' (the only poles not strictly stable are the
+        controller's integrators at s = 0 / z = 1: marginal, not unstable),
+        'marginally stable' or 'unstable'.
     stable_intervals : tuple of (low, high)
         Gain intervals of stability (``high`` = inf when unbounded) when they
-        were determined (open loop not asymptotically stable).
+        were determined (open loop not asymptotically stable, e.g. with an
+        integrator: ``((0, g*), ...)`` when stable below the critical gain).
     unstable_modes : tuple of int
         Every structural mode with an unstable pole just above the critical
         gain (for ``gain == 0``: at a small gain), 1-based.
@@ -142,6 +151,7 @@ class CriticalGain:
     crossings: tuple[tuple[float, float], ...]
     open_loop_stable: bool
     stable_intervals: tuple[tuple[float, float], ...] = ()
+    open_loop: str = "stable"
     unstable_modes: tuple[int, ...] = ()
     gain_name: str = "T_D"
     gain_unit: str = "N s/m"
@@ -170,7 +180,7 @@ class CriticalGain:
                 "method_agreement": self.method_agreement,
                 "frequency_method_gain": self.frequency_gain,
                 "eigenvalue_method_gain": self.eigenvalue_gain, "status": self.status,
-                "open_loop_stable": self.open_loop_stable,
+                "open_loop_stable": self.open_loop_stable, "open_loop": self.open_loop,
                 "crossings": [{"gain": g, "hz": f} for g, f in self.crossings],
                 "stable_intervals": [list(iv) for iv in self.stable_intervals],
                 "unstable_modes": list(self.unstable_modes),
@@ -441,6 +451,8 @@ def critical_gain(model, actuator: int = 1, sensor: int | None = None,
     positive = [(g, x) for g, x in cr if g > 0]
     meta = {"crossings": tuple((g, _x_to_hz(K, x)) for g, x in positive),
             "open_loop_stable": base_stable, "gain_name": parts.gain_name,
+            "open_loop": stability.open_loop_status(base, loop.sample_time,
+                                                    _integrators(loop.controller)),
             "gain_unit": parts.gain_unit, "sample_time": loop.sample_time,
             "delay_samples": loop.delay_samples, "n_modes": loop.n_modes}
     used = {"dense": sec is None}
@@ -520,6 +532,16 @@ def critical_gain(model, actuator: int = 1, sensor: int | None = None,
     return result(0.0, float(hz), _nearest_mode(loop, lam), None, None, None,
                         "unstable for every gain", stable_intervals=stable_iv,
                         unstable_modes=_unstable_modes(loop, first[3], K, sec))
+
+
+def _integrators(controller) -> int:
+    """The controller's pure integrators (poles at s = 0 of its continuous
+    realization, z = 1 of a discrete one): 0 for a static or a non-dynamic one."""
+    if not hasattr(controller, "realization"):
+        return 0
+    ts = getattr(controller, "sample_time", None)       # a discrete one: its own Ts
+    sys = controller.realization() if ts is None else controller.realization(ts)
+    return stability.integrator_count(sys.A, sys.dt)
 
 
 def truncation_bound(loop, omega: float) -> float | None:

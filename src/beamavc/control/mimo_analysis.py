@@ -66,7 +66,7 @@ characteristic loci, the eigenvalues of L).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -380,6 +380,18 @@ class MimoCriticalGain:
     crossings : tuple of (gain, hz)
         Every crossing of a characteristic locus with the negative real axis.
     open_loop_stable : bool
+        Whether the loop at g = 0 is asymptotically stable (False with an
+        integrator, e.g. IFF g_i/s on a strut: its pole is at s = 0).
+    open_loop : str
+        'stable', 'marginally stable (integrator)' (only the controller's
+        integrators are on the boundary: marginal, not unstable), 'marginally
+        stable' or 'unstable' (:func:`~beamavc.stability.open_loop_status`).
+    stable_intervals : tuple of (low, high)
+        With an integrator ('marginally stable (integrator)'): the interval of
+        small gains found stable, ``((0, g*),)`` or ``((0, inf),)`` (the
+        integrator's pole leaves s = 0 at g > 0; stability checked on the
+        eigenvalues at the smallest probe gain); () otherwise (only the first
+        interval is determined).
     gain_name, gain_unit : str
         'gain', '-'.
     sample_time, delay_samples, n_modes
@@ -401,6 +413,7 @@ class MimoCriticalGain:
     crossings: tuple = ()
     open_loop_stable: bool = True
     stable_intervals: tuple = ()
+    open_loop: str = "stable"
     unstable_modes: tuple = ()
     gain_name: str = "gain"
     gain_unit: str = "-"
@@ -429,7 +442,7 @@ class MimoCriticalGain:
                 "method_agreement": self.method_agreement,
                 "frequency_method_gain": self.frequency_gain,
                 "eigenvalue_method_gain": self.eigenvalue_gain, "status": self.status,
-                "open_loop_stable": self.open_loop_stable,
+                "open_loop_stable": self.open_loop_stable, "open_loop": self.open_loop,
                 "crossings": [{"gain": g, "hz": f} for g, f in self.crossings],
                 "stable_intervals": [list(iv) for iv in self.stable_intervals],
                 "unstable_modes": list(self.unstable_modes),
@@ -544,34 +557,21 @@ def _critical_from_loci(loop, A: LoopAlgebra, cr, bottom, top, meta):
                             status="stable for every gain", **meta)
 
 
-def mimo_critical_gain(loop, g_max: float | None = None) -> MimoCriticalGain:
-    """Smallest multiplier g > 0 of the controller (K -> g K) at which the loop loses
-    stability (see the module docstring for the two methods).
-
-    Parameters
-    ----------
-    loop : MimoLoop
-        Continuous or sampled, with or without delay; its own ``gain`` is
-        ignored (the result is a multiplier of ``loop.controller``).
-    g_max : float, optional
-        Largest multiplier scanned; default 1e6 times the natural gain
-        scale ``1 / median rho(L0)`` of the loop.
-
-    Returns
-    -------
-    MimoCriticalGain
-        ``gain`` None: stable for every scanned g (``stable_for_every_gain``);
-        0.0: unstable for every small g > 0.
-    """
+def _mimo_critical(loop, g_max: float | None = None) -> MimoCriticalGain:
+    """:func:`mimo_critical_gain` before the integrator's stable interval is added."""
     from .._validation import check_positive
 
     A = _algebra(loop)
     scale = A.gain_scale()
     top = 1e6 * scale if g_max is None else check_positive("g_max", g_max)
     cr = [(g, x) for g, x in A.crossings() if 0 < g <= top]
-    base_stable = stability.is_stable(_open_loop_poles(A), A.Ts, 1e-9)
+    base = _open_loop_poles(A)
+    base_stable = stability.is_stable(base, A.Ts, 1e-9)
+    K = loop.controller_system
     meta = {"crossings": tuple((g, A.x_to_hz(x)) for g, x in cr),
             "open_loop_stable": bool(base_stable), "gain_name": "gain", "gain_unit": "-",
+            "open_loop": stability.open_loop_status(
+                base, A.Ts, stability.integrator_count(K.A, K.dt)),
             "sample_time": loop.sample_time, "delay_samples": loop.delay_samples,
             "n_modes": loop.n_modes, **_channels(loop)}
     bottom = min([1e-6 * scale, top * 1e-9] + [1e-3 * g for g, _ in cr])
@@ -618,6 +618,34 @@ def mimo_critical_gain(loop, g_max: float | None = None) -> MimoCriticalGain:
                             method_agreement=0.0 if not cr else float("inf"),
                             frequency_gain=None, eigenvalue_gain=None,
                             status="stable for every gain", **meta)
+
+
+def mimo_critical_gain(loop, g_max: float | None = None) -> MimoCriticalGain:
+    """Smallest multiplier g > 0 of the controller (K -> g K) at which the loop loses
+    stability (see the module docstring for the two methods).
+
+    Parameters
+    ----------
+    loop : MimoLoop
+        Continuous or sampled, with or without delay; its own ``gain`` is
+        ignored (the result is a multiplier of ``loop.controller``).
+    g_max : float, optional
+        Largest multiplier scanned; default 1e6 times the natural gain
+        scale ``1 / median rho(L0)`` of the loop.
+
+    Returns
+    -------
+    MimoCriticalGain
+        ``gain`` None: stable for every scanned g (``stable_for_every_gain``);
+        0.0: unstable for every small g > 0. With an integrator (IFF),
+        ``open_loop`` is 'marginally stable (integrator)' and
+        ``stable_intervals`` the small gains found stable.
+    """
+    r = _mimo_critical(loop, g_max)
+    if r.open_loop == "marginally stable (integrator)" and r.gain != 0.0:
+        top = np.inf if r.gain is None else r.gain
+        r = replace(r, stable_intervals=((0.0, float(top)),))
+    return r
 
 
 # ---------------------------------------------------------------- root locus
