@@ -33,3 +33,10 @@ def cli_json(capsys, argv):
 
     assert main(argv) == 0
     return json.loads(capsys.readouterr().out)
+
+
+def static_feedback(gain, dt=None):
+    """Static feedback F = -gain * signal as a 1 x 1 StateSpace (the sign included)."""
+    from beamavc.statespace import StateSpace
+
+    return StateSpace(np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)), [[-gain]], dt=dt)

@@ -6,6 +6,7 @@ import json
 
 import numpy as np
 import pytest
+from _helpers import cli_json
 
 from beamavc import exact
 from beamavc.cli import main
@@ -15,14 +16,9 @@ STRIP = ["--length", "0.3", "--width", "0.02", "--thickness", "0.002",
          "--youngs-modulus", "70e9", "--density", "2700"]
 
 
-def _json(capsys):
-    return json.loads(capsys.readouterr().out)
-
-
 def test_modes_on_a_pinned_pinned_fe_model_against_the_exact_reference(capsys):
-    assert main(["modes", "--model", "fe", "-N", "16", "--boundary", "pinned-pinned",
-                 "--undamped", "--count", "4", "--json"]) == 0
-    data = _json(capsys)
+    data = cli_json(capsys, ["modes", "--model", "fe", "-N", "16", "--boundary",
+                             "pinned-pinned", "--undamped", "--count", "4", "--json"])
     s = Structure.from_beam(__import__("beamavc").Beam(), left="pinned", right="pinned")
     np.testing.assert_allclose(data["continuum_hz"], exact.natural_frequencies_hz(s, 4),
                                rtol=1e-13)
@@ -31,17 +27,16 @@ def test_modes_on_a_pinned_pinned_fe_model_against_the_exact_reference(capsys):
 
 
 def test_tip_and_point_masses_from_options_and_from_a_study_file(tmp_path, capsys):
-    assert main(["modes", "--model", "fe", "-N", "12", *STRIP, "--tip-mass", "0.005",
-                 "--point-mass", "0.15:0.002:1e-7", "--undamped", "-k", "3", "--json"]) == 0
-    by_options = _json(capsys)
+    by_options = cli_json(capsys, ["modes", "--model", "fe", "-N", "12", *STRIP,
+                                   "--tip-mass", "0.005", "--point-mass", "0.15:0.002:1e-7",
+                                   "--undamped", "-k", "3", "--json"])
     f = tmp_path / "s.toml"
     f.write_text("[beam]\nlength = 0.3\nwidth = 0.02\nthickness = 0.002\n"
                  "youngs_modulus = 70e9\ndensity = 2700.0\n"
                  "[[beam.point_mass]]\nposition = 0.15\nmass = 0.002\nrotary_inertia = 1e-7\n"
                  "[model]\nkind = 'fe'\nn_elements = 12\ntip_mass = 0.005\n"
                  "[damping]\nkind = 'none'\n")
-    assert main(["modes", "--config", str(f), "-k", "3", "--json"]) == 0
-    by_file = _json(capsys)
+    by_file = cli_json(capsys, ["modes", "--config", str(f), "-k", "3", "--json"])
     assert by_file["frequencies_hz"] == by_options["frequencies_hz"]
     s = Structure((Segment(0.3, 0.02, 0.002, 70e9, 2700.0),),
                   point_masses=[PointMass(0.15, 0.002, 1e-7), PointMass(0.3, 0.005)])
@@ -56,8 +51,7 @@ def test_stepped_beam_and_springs_through_a_study_file(tmp_path, capsys):
                  "[[beam.segment]]\nlength = 0.2\nthickness = 0.002\n"
                  "[[beam.spring]]\nposition = 0.3\ntranslational = 500.0\n"
                  "[model]\nkind = 'fe'\nn_elements = 30\n[damping]\nkind = 'none'\n")
-    assert main(["modes", "--config", str(f), "-k", "3", "--json"]) == 0
-    data = _json(capsys)
+    data = cli_json(capsys, ["modes", "--config", str(f), "-k", "3", "--json"])
     s = Structure((Segment(0.1, 0.02, 0.003, 70e9, 2700.0), Segment(0.2, 0.02, 0.002, 70e9,
                                                                       2700.0)),
                   springs=[__import__("beamavc").Spring(0.3, 500.0)])
@@ -165,5 +159,4 @@ def test_every_model_command_runs_the_fe_model_of_a_structure(command, capsys):
             "--rayleigh-ratios", "0.01", "18", "0.01", "600", *command[1:], "--json"]
     if command[0] in ("rlocus", "simulate", "frf"):
         argv += ["--actuator-x", "0.075"]
-    assert main(argv) == 0
-    assert isinstance(_json(capsys), dict)
+    assert isinstance(cli_json(capsys, argv), dict)

@@ -13,12 +13,13 @@ import math
 import numpy as np
 import pytest
 import scipy.linalg as sla
+from _helpers import beam_model, static_feedback
 from hypothesis import example, given, settings
 from hypothesis import strategies as st
 from reference import mp_release_tip_response
 from scipy.integrate import solve_ivp
 
-from beamavc import Beam, LumpedBeam
+from beamavc import Beam
 from beamavc.control import FeedbackLoop, PDController, VelocityFeedback
 from beamavc.damping import NO_DAMPING, ModalDamping
 from beamavc.simulation import (
@@ -37,16 +38,7 @@ from beamavc.simulation import (
     release_state,
     simulate,
 )
-from beamavc.statespace import StateSpace, plant
-
-
-def _model(n=5, **kw):
-    return LumpedBeam(Beam(), n_elements=n, **kw)
-
-
-def _gain(td, dt=None):
-    """Static velocity feedback F = -T_D v as a StateSpace (sign included)."""
-    return StateSpace(np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)), [[-td]], dt=dt)
+from beamavc.statespace import plant
 
 
 def _physical_closed_loop(model, td, q=1, r=None, quantity="velocity"):
@@ -64,7 +56,7 @@ def _x0(ic):
 # ------------------------------------------------------------------ initial conditions
 def test_release_state_is_eq26_and_matches_the_cantilever_formula():
     """Eq. 26: y0 = -K^-1 [0..0, 10]; with eta(N) the tip deflection is exact (eq. 12)."""
-    m = _model()
+    m = beam_model()
     ic = release_state(m)
     K = m.stiffness_matrix.toarray()
     np.testing.assert_allclose(K @ ic.displacement, m.point_load(5, -10.0), atol=1e-9)
@@ -76,7 +68,7 @@ def test_release_state_is_eq26_and_matches_the_cantilever_formula():
 
 def test_participation_reproduces_the_paper_table():
     """Eq. 27 table: 97.2 %, 2.4 %, 0.3 % (modes 1-3) with |alpha_n| / sum |alpha_m|."""
-    m = _model()
+    m = beam_model()
     y0 = release_state(m).displacement
     p = participation(m, y0)
     assert p.sum() == pytest.approx(100.0)
@@ -96,7 +88,7 @@ def test_participation_reproduces_the_paper_table():
 
 
 def test_mode_state_is_a_pure_mode():
-    m = _model(damping=NO_DAMPING)
+    m = beam_model(damping=NO_DAMPING)
     ic = mode_state(m, 2, tip_displacement=-1e-3)
     r = simulate(m, 0.1, 20e3, initial=ic)
     w2 = m.modes().omega[1]
@@ -108,8 +100,8 @@ def test_mode_state_is_a_pure_mode():
 @pytest.mark.parametrize("td", [0.0, 3.0, 7.0])
 def test_free_decay_matches_expm_of_the_physical_form(td):
     """<= 1e-9 of y_N(0) against expm(A t) x0 of eq. 25 at several times."""
-    m = _model()
-    r = simulate(m, 1.0, 20e3, controller=_gain(td) if td else None)
+    m = beam_model()
+    r = simulate(m, 1.0, 20e3, controller=static_feedback(td) if td else None)
     A, _ = _physical_closed_loop(m, td)
     x0 = _x0(release_state(m))
     y0 = abs(x0[4])
@@ -122,8 +114,8 @@ def test_free_decay_matches_expm_of_the_physical_form(td):
 
 def test_free_decay_matches_solve_ivp():
     """DOP853 at rtol 1e-12 on the physical form, closed loop T_D = 7."""
-    m = _model()
-    r = simulate(m, 0.3, 10e3, controller=_gain(7.0))
+    m = beam_model()
+    r = simulate(m, 0.3, 10e3, controller=static_feedback(7.0))
     A, _ = _physical_closed_loop(m, 7.0)
     x0 = _x0(release_state(m))
     sol = solve_ivp(lambda t, x: A @ x, (0, 0.3), x0, method="DOP853", rtol=1e-12,
@@ -134,8 +126,8 @@ def test_free_decay_matches_solve_ivp():
 
 def test_free_decay_matches_python_control_initial_response():
     control = pytest.importorskip("control")
-    m = _model()
-    r = simulate(m, 0.5, 10e3, controller=_gain(5.0))
+    m = beam_model()
+    r = simulate(m, 0.5, 10e3, controller=static_feedback(5.0))
     A, _P = _physical_closed_loop(m, 5.0)
     C = np.hstack([np.eye(5), np.zeros((5, 5))])
     sys = control.ss(A, np.zeros((10, 1)), C, np.zeros((5, 1)))
@@ -146,8 +138,8 @@ def test_free_decay_matches_python_control_initial_response():
 
 def test_controller_paths_agree_and_growth_rate_is_the_loops():
     """StateSpace controller, FeedbackLoop and a plain gain give the same response."""
-    m = _model()
-    a = simulate(m, 0.2, 5e3, controller=_gain(7.0))
+    m = beam_model()
+    a = simulate(m, 0.2, 5e3, controller=static_feedback(7.0))
     b = simulate(m, 0.2, 5e3, controller=FeedbackLoop(m, VelocityFeedback(7.0)))
     c = simulate(m, 0.2, 5e3, controller=7.0)
     np.testing.assert_array_equal(a.tip_displacement, b.tip_displacement)
@@ -158,7 +150,7 @@ def test_controller_paths_agree_and_growth_rate_is_the_loops():
 
 def test_pd_controller_matches_expm():
     """PD of Fig. 8 on the displacement (kp) and velocity (T_D) of the tip."""
-    m = _model()
+    m = beam_model()
     r = simulate(m, 0.2, 10e3, controller=PDController(200.0, 5.0))
     Pd = plant(m, 1, 5, "displacement", form="physical")
     Pv = plant(m, 1, 5, "velocity", form="physical")
@@ -171,7 +163,7 @@ def test_pd_controller_matches_expm():
 # ------------------------------------------------------------------ energies
 def test_undamped_open_loop_conserves_energy():
     """T + V constant to 1e-9 of the initial energy (no damping, no control)."""
-    m = _model(damping=NO_DAMPING)
+    m = beam_model(damping=NO_DAMPING)
     r = simulate(m, 1.0, 20e3)
     E = r.energy
     assert np.max(np.abs(E - E[0])) <= 1e-9 * E[0]
@@ -187,8 +179,8 @@ def test_undamped_open_loop_conserves_energy():
 @pytest.mark.parametrize("sampled", [False, True])
 def test_energy_balance_with_damping_control_and_disturbances(sampled):
     """initial + supplied + disturbance work = current + dissipated, to 1e-9."""
-    m = _model()
-    ctrl = _gain(5.0, 1e-4 if sampled else None)
+    m = beam_model()
+    ctrl = static_feedback(5.0, 1e-4 if sampled else None)
     dists = [Impulse(3, 2e-3, 0.01), Step(5, -0.5, 0.02), Harmonic(2, 1.0, 40.0),
              Chirp(4, 0.5, 5.0, 300.0, 0.1), GravityLoad()]
     r = simulate(m, 0.1, 20e3, controller=ctrl, disturbances=dists,
@@ -203,8 +195,8 @@ def test_dissipated_energy_agrees_with_quadrature():
     """The exact step integrals vs Simpson's rule on y'^T C y' from the node velocities."""
     from scipy.integrate import simpson
 
-    m = _model()
-    r = simulate(m, 0.2, 200e3, controller=_gain(3.0))
+    m = beam_model()
+    r = simulate(m, 0.2, 200e3, controller=static_feedback(3.0))
     C = m.damping_matrix.toarray()
     v = r.velocities
     p_d = np.einsum("ki,ij,kj->k", v, C, v)
@@ -216,8 +208,8 @@ def test_dissipated_energy_agrees_with_quadrature():
 # ------------------------------------------------------------------ stability
 def test_unstable_loop_is_flagged_and_stopped():
     """T_D above the critical gain (~8.1): growth rate reported, simulation stopped in bounds."""
-    m = _model()
-    r = simulate(m, 30.0, 2e3, controller=_gain(10.0), displacement_limit=0.05)
+    m = beam_model()
+    r = simulate(m, 30.0, 2e3, controller=static_feedback(10.0), displacement_limit=0.05)
     assert not r.stable
     assert r.growth_rate_per_s > 0
     poles = FeedbackLoop(m, VelocityFeedback(10.0)).poles()
@@ -226,21 +218,21 @@ def test_unstable_loop_is_flagged_and_stopped():
     assert np.all(np.isfinite(r.displacements))
     assert 0.05 < np.max(np.abs(r.displacements[-1])) < 0.06
     assert np.max(np.abs(r.displacements[:-1])) <= 0.05 + 1e-12
-    stable = simulate(m, 1.0, 2e3, controller=_gain(8.0))
+    stable = simulate(m, 1.0, 2e3, controller=static_feedback(8.0))
     assert stable.stable and not stable.diverged
 
 
 def test_unstable_loop_without_excitation_of_the_growing_mode_stays_finite():
     """A long run of an unstable loop never overflows (chunked growth horizon)."""
-    m = _model()
-    r = simulate(m, 2000.0, 100.0, controller=_gain(30.0))
+    m = beam_model()
+    r = simulate(m, 2000.0, 100.0, controller=static_feedback(30.0))
     assert not r.stable and r.diverged
     assert np.all(np.isfinite(r.tip_displacement))
 
 
 def test_ill_conditioned_eigenvectors_fall_back_to_stepping():
     """A critically damped mode is defective: the stepping method is used and said so."""
-    m = _model(damping=ModalDamping((1.0, 0.01, 0.01, 0.01, 0.01)))
+    m = beam_model(damping=ModalDamping((1.0, 0.01, 0.01, 0.01, 0.01)))
     r = simulate(m, 0.05, 20e3)
     assert r.method.startswith("stepping")
     Ms, Ks = m.mass_matrix.toarray(), m.stiffness_matrix.toarray()
@@ -258,7 +250,7 @@ def test_chirp_matches_lsim_and_forced_response():
     from scipy.signal import lsim
 
     control = pytest.importorskip("control")
-    m = _model()
+    m = beam_model()
     fs, T = 20e3, 0.1
     r = simulate(m, T, fs, initial="rest", disturbances=[Chirp(1, 1.0, 10.0, 900.0, T)])
     P = plant(m, 1, 5, "displacement", form="physical")
@@ -274,7 +266,7 @@ def test_step_is_exact_zoh_and_settles_to_the_static_deflection():
     """ZOH step vs lsim (interp=False) and the static limit K^-1 F (heavy damping)."""
     from scipy.signal import lsim
 
-    m = _model(damping=ModalDamping((0.3,) * 5))
+    m = beam_model(damping=ModalDamping((0.3,) * 5))
     r = simulate(m, 1.0, 5e3, initial="rest", disturbances=[Step(5, 2.0)])
     P = plant(m, 5, 5, "displacement", form="physical")
     _, y, _ = lsim((P.A, P.B, P.C, P.D), np.full(r.n_samples, 2.0), r.time_s, interp=False)
@@ -285,26 +277,26 @@ def test_step_is_exact_zoh_and_settles_to_the_static_deflection():
 
 def test_impulse_equals_an_initial_velocity():
     """An impulse J at node q is the initial velocity M^-1 J e_q (exact jump)."""
-    m = _model()
+    m = beam_model()
     J = 1e-3
     a = simulate(m, 0.05, 10e3, initial="rest", disturbances=[Impulse(3, J)],
-                 controller=_gain(4.0))
+                 controller=static_feedback(4.0))
     v0 = np.linalg.solve(m.mass_matrix.toarray(), m.point_load(3, J))
     b = simulate(m, 0.05, 10e3, initial=InitialCondition(np.zeros(5), v0),
-                 controller=_gain(4.0))
+                 controller=static_feedback(4.0))
     np.testing.assert_allclose(a.displacements, b.displacements, atol=1e-15)
     # and the kinetic energy it brings in is counted as disturbance work
     assert a.disturbance_work[0] == pytest.approx(0.5 * v0 @ m.mass_matrix @ v0, rel=1e-12)
     # an impulse later in the record equals a time-shifted response
     c = simulate(m, 0.05, 10e3, initial="rest", disturbances=[Impulse(3, J, 0.01)],
-                 controller=_gain(4.0))
+                 controller=static_feedback(4.0))
     np.testing.assert_allclose(c.displacements[100:], a.displacements[:-100], atol=1e-15)
     assert np.all(c.displacements[:100] == 0)
 
 
 def test_harmonic_steady_state_matches_the_receptance():
     """|y_N| after the transient = |H_{N,q}(j w)| F (modal receptance computed here)."""
-    m = _model(damping=ModalDamping((0.05,) * 5))
+    m = beam_model(damping=ModalDamping((0.05,) * 5))
     f = 50.0
     r = simulate(m, 3.0, 20e3, initial="rest", disturbances=[Harmonic(2, 1.0, f)])
     modes = m.modes()
@@ -317,7 +309,7 @@ def test_harmonic_steady_state_matches_the_receptance():
 
 
 def test_random_force_is_seeded_and_band_limited():
-    m = _model()
+    m = beam_model()
     a = simulate(m, 0.2, 10e3, initial="rest", disturbances=[RandomForce(4, 0.5, 200.0, 7)])
     b = simulate(m, 0.2, 10e3, initial="rest", disturbances=[RandomForce(4, 0.5, 200.0, 7)])
     c = simulate(m, 0.2, 10e3, initial="rest", disturbances=[RandomForce(4, 0.5, 200.0, 8)])
@@ -332,13 +324,13 @@ def test_random_force_is_seeded_and_band_limited():
 
 def test_sampled_force_and_gravity_preload():
     """A sampled signal equals the same FOH signal; gravity: start in equilibrium, stay there."""
-    m = _model()
+    m = beam_model()
     t = np.linspace(0, 0.05, 501)
     u = np.sin(2 * math.pi * 30 * t)
     a = simulate(m, 0.05, 10e3, initial="rest", disturbances=[SampledForce(5, t, u)])
     b = simulate(m, 0.05, 10e3, initial="rest", disturbances=[Harmonic(5, 1.0, 30.0)])
     np.testing.assert_allclose(a.tip_displacement, b.tip_displacement, atol=1e-15)
-    g = simulate(m, 0.2, 5e3, initial="rest", gravity=True, controller=_gain(3.0))
+    g = simulate(m, 0.2, 5e3, initial="rest", gravity=True, controller=static_feedback(3.0))
     sag = m.static_deflection(m.gravity_load())
     assert np.max(np.abs(g.displacements - sag)) < 1e-12 * np.max(np.abs(sag))
     assert np.max(np.abs(g.force)) < 1e-12
@@ -364,13 +356,13 @@ def _reference_sampled(model, td, Ts, d, T):
 
 @pytest.mark.parametrize("d", [0, 2])
 def test_sampled_loop_matches_a_step_by_step_reference(d):
-    m = _model()
+    m = beam_model()
     Ts = 2e-4
-    r = simulate(m, 0.2, 1 / Ts, controller=_gain(6.0, Ts), delay_samples=d)
+    r = simulate(m, 0.2, 1 / Ts, controller=static_feedback(6.0, Ts), delay_samples=d)
     ref = _reference_sampled(m, 6.0, Ts, d, 0.2)
     assert np.max(np.abs(r.tip_displacement - ref)) < 1e-9 * abs(ref[0])
     # a finer output grid contains the same controller-instant samples
-    f = simulate(m, 0.2, 5 / Ts, controller=_gain(6.0, Ts), delay_samples=d)
+    f = simulate(m, 0.2, 5 / Ts, controller=static_feedback(6.0, Ts), delay_samples=d)
     np.testing.assert_allclose(f.tip_displacement[::5], r.tip_displacement, atol=1e-15)
     loop = FeedbackLoop(m, VelocityFeedback(6.0), sample_time=Ts, delay_samples=d)
     g = simulate(m, 0.2, 1 / Ts, controller=loop)
@@ -380,14 +372,14 @@ def test_sampled_loop_matches_a_step_by_step_reference(d):
 
 
 def test_sampled_loop_needs_commensurate_rates():
-    m = _model()
+    m = beam_model()
     with pytest.raises(ValueError, match="integer"):
-        simulate(m, 0.1, 10e3, controller=_gain(5.0, 1.5e-4))
+        simulate(m, 0.1, 10e3, controller=static_feedback(5.0, 1.5e-4))
 
 
 # ------------------------------------------------------------------ misc and validation
 def test_time_samples_are_exact_multiples():
-    m = _model()
+    m = beam_model()
     r = simulate(m, 0.3, 3000.0)
     assert r.time_s.size == 901
     assert all(r.time_s[k] == k / 3000.0 for k in range(901))
@@ -406,7 +398,7 @@ def test_time_samples_are_exact_multiples():
     ({"disturbances": [Harmonic(2, 1.0, 6000.0)]}, "Nyquist"),
 ])
 def test_bad_input_is_a_one_line_value_error(kwargs, match):
-    m = _model()
+    m = beam_model()
     args = {"duration": 0.1, "sample_rate": 1e4, **kwargs}
     with pytest.raises(ValueError, match=match) as exc:
         simulate(m, **args)
@@ -414,8 +406,8 @@ def test_bad_input_is_a_one_line_value_error(kwargs, match):
 
 
 def test_result_is_read_only_and_exports_csv_rows():
-    m = _model()
-    r = simulate(m, 0.01, 1e3, controller=_gain(2.0))
+    m = beam_model()
+    r = simulate(m, 0.01, 1e3, controller=static_feedback(2.0))
     with pytest.raises(ValueError):
         r.displacements[0, 0] = 1.0
     header, rows = r.csv_header(), r.to_csv_rows()
@@ -431,8 +423,8 @@ def test_large_model_free_decay_n100():
     the fundamental at N = 100, so the reference is expm of the modal
     closed-loop matrix (accurate modes, independent time integration).
     """
-    m = _model(100)
-    r = simulate(m, 0.05, 20e3, controller=_gain(5.0))
+    m = beam_model(100)
+    r = simulate(m, 0.05, 20e3, controller=static_feedback(5.0))
     P = plant(m, 1, 100, "velocity")
     A = P.A - 5.0 * P.B @ P.C
     V = m.modes().shapes
@@ -451,8 +443,8 @@ def test_large_model_free_decay_n100():
 @example(td=1e-300, q=1, r=5, quantity="velocity")
 @example(td=2.225073858507203e-309, q=1, r=1, quantity="displacement")
 def test_property_any_loop_agrees_with_expm_and_balances_energy(td, q, r, quantity):
-    m = _model()
-    res = simulate(m, 0.05, 4e3, controller=_gain(td), actuator=q, sensor=r,
+    m = beam_model()
+    res = simulate(m, 0.05, 4e3, controller=static_feedback(td), actuator=q, sensor=r,
                    sensor_type=quantity)
     A, _ = _physical_closed_loop(m, td, q, r, quantity)
     x0 = _x0(release_state(m))
@@ -465,7 +457,7 @@ def test_property_any_loop_agrees_with_expm_and_balances_energy(td, q, r, quanti
 
 def test_open_loop_is_the_closed_form_modal_solution_at_n100():
     """Open loop: q_n(t) = q_n(0) e^{-zeta w t} (cos w_d t + zeta w / w_d sin w_d t) per mode."""
-    m = _model(100)
+    m = beam_model(100)
     r = simulate(m, 0.2, 5e3)
     assert "closed form per mode" in r.method
     modes = m.modes()
@@ -489,7 +481,7 @@ def test_acceleration_sensor_with_feedthrough_and_dynamic_controller(leak):
     """F = -K(s) a_N with K = g (algebraic loop through D) or g / (s + a) (Table 3, T_D / s)."""
     from beamavc.control import LTIController
 
-    m = _model()
+    m = beam_model()
     g = 2e-3
     if leak is None:
         ctrl = LTIController.from_tf([g], [1.0])
@@ -519,7 +511,7 @@ def test_sampled_acceleration_loop_matches_the_discrete_closed_loop(d):
     """
     from beamavc.control import LTIController
 
-    m = _model()
+    m = beam_model()
     Ts = 1e-4
     loop = FeedbackLoop(m, LTIController.from_tf([0.05], [1.0]), 1, 5, "acceleration",
                         sample_time=Ts, delay_samples=d)
@@ -545,7 +537,7 @@ def test_n100_closed_loop_against_an_extended_precision_modal_reference():
     here (eps ||A|| with |lambda| up to 9e7 rad/s).
     """
     pytest.importorskip("mpmath")
-    m = _model(100)
+    m = beam_model(100)
     r = simulate(m, 1.0, 1e3, controller=5.0)
     assert "rank-one" in r.method
     ref = mp_release_tip_response(m, 5.0, [0.5, 1.0])
@@ -558,7 +550,7 @@ def test_fe_model_outputs_are_node_displacements_not_rotations():
     """FEBeam has (w, theta) per node: the simulator reports w at nodes 1..N only."""
     import scipy.linalg as sla
 
-    from beamavc import Beam, FEBeam
+    from beamavc import FEBeam
     from beamavc.statespace import plant
 
     fe = FEBeam(Beam(), n_elements=4)
@@ -584,7 +576,7 @@ def test_fe_model_outputs_are_node_displacements_not_rotations():
     ({"delay_samples": 1}, "delay_samples = 1 differs"),
 ])
 def test_loop_settings_that_contradict_a_feedback_loop_are_an_error(kw, msg):
-    m = _model()
+    m = beam_model()
     loop = FeedbackLoop(m, VelocityFeedback(5.0), sample_time=1e-4)
     with pytest.raises(ValueError, match=msg) as err:
         simulate(m, 0.01, 1e4, controller=loop, **kw)
@@ -600,7 +592,7 @@ def test_gravity_run_is_measured_about_the_static_equilibrium():
     """Linearity: gravity=True is the equilibrium plus the same release decay (eq. 26)."""
     from beamavc.metrics import response_summary
 
-    m = _model()
+    m = beam_model()
     g = simulate(m, 2.0, 2e3, controller=7.0, gravity=True)
     r = simulate(m, 2.0, 2e3, controller=7.0)
     y_eq = m.static_deflection(m.gravity_load())[m.tip_dof]
@@ -622,7 +614,7 @@ def test_gravity_run_is_measured_about_the_static_equilibrium():
 
 
 def test_impulse_beyond_the_record_is_rejected():
-    m = _model()
+    m = beam_model()
     with pytest.raises(ValueError, match=r"impulse time must lie within the record, 0\.\.0\.1 s"
                        ) as err:
         simulate(m, 0.1, 1e3, initial="rest", disturbances=[Impulse(3, 1e-3, time=0.2)])

@@ -3,23 +3,18 @@
 from __future__ import annotations
 
 import csv
-import json
 
 import numpy as np
 import pytest
+from _helpers import cli_json
 
 from beamavc import Beam, LumpedBeam
 from beamavc.cli import main
 from beamavc.simulation import release_state, simulate
 
 
-def _json(capsys, argv):
-    assert main(argv) == 0
-    return json.loads(capsys.readouterr().out)
-
-
 def test_json_has_one_record_per_gain(capsys):
-    data = _json(capsys, ["simulate", "--gain", "0", "7", "10", "--duration", "0.5",
+    data = cli_json(capsys, ["simulate", "--gain", "0", "7", "10", "--duration", "0.5",
                           "--sample-rate", "2000", "--json"])
     runs = data["runs"]
     assert [r["gain_td"] for r in runs] == [0.0, 7.0, 10.0]
@@ -66,13 +61,13 @@ def test_plot_and_options(tmp_path, capsys):
     out = capsys.readouterr().out
     assert "97.2 %" in out and "T_D" in out
     assert png.stat().st_size > 1000
-    data = _json(capsys, ["simulate", "--gain", "5", "--kp", "100", "--sample-time", "1e-4",
+    data = cli_json(capsys, ["simulate", "--gain", "5", "--kp", "100", "--sample-time", "1e-4",
                           "--delay-samples", "1", "--duration", "0.05", "--disturbance",
                           "impulse:3:magnitude=1e-3,time=0.01", "--disturbance", "gravity",
                           "--saturation", "1.5", "--initial", "rest", "--json"])
     r = data["runs"][0]
     assert r["peak_force_N"] <= 1.5 + 1e-12 and r["method"].startswith("rk4")
-    data = _json(capsys, ["simulate", "--initial", "mode:2", "--duration", "0.05", "--json"])
+    data = cli_json(capsys, ["simulate", "--initial", "mode:2", "--duration", "0.05", "--json"])
     p = data["runs"][0]["participation_percent"]
     assert p[1] == pytest.approx(100.0)
 

@@ -5,25 +5,18 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import scipy.linalg as sla
+from _helpers import beam_model, static_feedback
 
-from beamavc import Beam, LumpedBeam
 from beamavc.simulation import Actuator, BoucWen, release_state, simulate
-from beamavc.statespace import StateSpace, plant
-
-
-def _model(n=5, **kw):
-    return LumpedBeam(Beam(), n_elements=n, **kw)
-
-
-def _gain(td, dt=None):
-    return StateSpace(np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)), [[-td]], dt=dt)
+from beamavc.statespace import plant
 
 
 def test_actuator_lag_is_exact():
     """tau F' = -T_D v_N - F: the linear path vs expm of the augmented physical system."""
-    m = _model()
+    m = beam_model()
     tau = 1e-3
-    r = simulate(m, 0.1, 10e3, controller=_gain(5.0), actuator_model=Actuator(time_constant=tau))
+    r = simulate(m, 0.1, 10e3, controller=static_feedback(5.0),
+                 actuator_model=Actuator(time_constant=tau))
     assert r.method.startswith("modal")
     P = plant(m, 1, 5, "velocity", form="physical")
     A = np.block([[P.A, P.B], [-5.0 * P.C / tau, -np.ones((1, 1)) / tau]])
@@ -37,17 +30,17 @@ def test_actuator_lag_is_exact():
 
 def test_rk4_path_agrees_with_the_exact_path_and_converges_at_fourth_order():
     """Inactive saturation: RK4 -> exact linear result; error / 16 per halving of the step."""
-    m = _model()
-    exact = simulate(m, 0.02, 10e3, controller=_gain(5.0))
+    m = beam_model()
+    exact = simulate(m, 0.02, 10e3, controller=static_feedback(5.0))
     errs = []
     for sub in (2, 4, 8):
-        r = simulate(m, 0.02, 10e3, controller=_gain(5.0),
+        r = simulate(m, 0.02, 10e3, controller=static_feedback(5.0),
                      actuator_model=Actuator(saturation=1e9), substeps=sub)
         assert r.method.startswith("rk4")
         errs.append(np.max(np.abs(r.displacements - exact.displacements)))
     ratios = [errs[0] / errs[1], errs[1] / errs[2]]
     assert all(12 < q < 20 for q in ratios), ratios
-    default = simulate(m, 0.02, 10e3, controller=_gain(5.0),
+    default = simulate(m, 0.02, 10e3, controller=static_feedback(5.0),
                        actuator_model=Actuator(saturation=1e9))
     assert np.max(np.abs(default.displacements - exact.displacements)) \
         < 1e-8 * abs(exact.tip_displacement[0])
@@ -57,14 +50,14 @@ def test_rk4_path_agrees_with_the_exact_path_and_converges_at_fourth_order():
 
 @pytest.mark.parametrize("sampled", [False, True])
 def test_saturation_limits_the_force_and_converges(sampled):
-    m = _model()
+    m = beam_model()
     dt = 1e-4 if sampled else None
     act = Actuator(saturation=0.5)
-    r = simulate(m, 0.03, 10e3, controller=_gain(7.0, dt), actuator_model=act)
-    lin = simulate(m, 0.03, 10e3, controller=_gain(7.0, dt))
+    r = simulate(m, 0.03, 10e3, controller=static_feedback(7.0, dt), actuator_model=act)
+    lin = simulate(m, 0.03, 10e3, controller=static_feedback(7.0, dt))
     assert np.max(np.abs(r.force)) <= 0.5 + 1e-12
     assert np.max(np.abs(lin.force)) > 2.0          # the limit is active
-    fine = simulate(m, 0.03, 10e3, controller=_gain(7.0, dt), actuator_model=act,
+    fine = simulate(m, 0.03, 10e3, controller=static_feedback(7.0, dt), actuator_model=act,
                     substeps=2 * r.metadata["substeps"])
     assert np.max(np.abs(r.tip_displacement - fine.tip_displacement)) \
         < 1e-6 * abs(r.tip_displacement[0])
@@ -74,11 +67,11 @@ def test_saturation_limits_the_force_and_converges(sampled):
 
 def test_bouc_wen_hysteresis_changes_the_force_and_keeps_the_energy_balance():
     """F = F_a - h with |h| <= alpha / (beta + gamma) = 0.5 N; the loop still removes energy."""
-    m = _model()
+    m = beam_model()
     bw = BoucWen(alpha=0.3, beta=0.4, gamma=0.2, n=1.0)
     act = Actuator(time_constant=5e-4, hysteresis=bw)
-    r = simulate(m, 0.05, 10e3, controller=_gain(5.0), actuator_model=act)
-    lag = simulate(m, 0.05, 10e3, controller=_gain(5.0),
+    r = simulate(m, 0.05, 10e3, controller=static_feedback(5.0), actuator_model=act)
+    lag = simulate(m, 0.05, 10e3, controller=static_feedback(5.0),
                    actuator_model=Actuator(time_constant=5e-4))
     off = simulate(m, 0.05, 10e3)
     assert np.max(np.abs(r.force)) < np.max(np.abs(lag.force)) + 0.5
@@ -95,12 +88,13 @@ def test_bouc_wen_needs_a_lag():
 
 @pytest.mark.parametrize("sampled", [False, True])
 def test_sensor_noise_is_seeded_and_enters_the_force(sampled):
-    m = _model()
+    m = beam_model()
     dt = 1e-4 if sampled else None
-    a = simulate(m, 0.05, 10e3, controller=_gain(5.0, dt), sensor_noise=1e-3, noise_seed=3)
-    b = simulate(m, 0.05, 10e3, controller=_gain(5.0, dt), sensor_noise=1e-3, noise_seed=3)
-    c = simulate(m, 0.05, 10e3, controller=_gain(5.0, dt), sensor_noise=1e-3, noise_seed=4)
-    q = simulate(m, 0.05, 10e3, controller=_gain(5.0, dt))
+    k = static_feedback(5.0, dt)
+    a = simulate(m, 0.05, 10e3, controller=k, sensor_noise=1e-3, noise_seed=3)
+    b = simulate(m, 0.05, 10e3, controller=k, sensor_noise=1e-3, noise_seed=3)
+    c = simulate(m, 0.05, 10e3, controller=k, sensor_noise=1e-3, noise_seed=4)
+    q = simulate(m, 0.05, 10e3, controller=k)
     np.testing.assert_array_equal(a.tip_displacement, b.tip_displacement)
     assert not np.allclose(a.force, c.force)
     # F = -T_D (v_N + n): the noise is visible in the sensor signal and the force
@@ -113,8 +107,8 @@ def test_sensor_noise_is_seeded_and_enters_the_force(sampled):
 
 def test_sampled_noise_sequence_is_the_same_on_the_rk4_and_exact_paths():
     """One noise value per controller sample (k // msteps) on both paths, same seed."""
-    m = _model()
-    ctrl = _gain(5.0, 5e-4)                     # Ts = 5 output samples
+    m = beam_model()
+    ctrl = static_feedback(5.0, 5e-4)                     # Ts = 5 output samples
     exact = simulate(m, 0.05, 10e3, controller=ctrl, sensor_noise=1e-3, noise_seed=7)
     rk4 = simulate(m, 0.05, 10e3, controller=ctrl, sensor_noise=1e-3, noise_seed=7,
                    actuator_model=Actuator(saturation=1e9))     # inactive: linear loop

@@ -13,25 +13,15 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import scipy.linalg as sla
+from _helpers import beam_model, static_feedback
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from beamavc import Beam, LumpedBeam
 from beamavc.control import FeedbackLoop, LTIController, PDController, VelocityFeedback
 from beamavc.simulation import Actuator, Impulse, InitialCondition, Step, release_state, simulate
 from beamavc.simulation._eigen import rank_one_eig
-from beamavc.statespace import StateSpace
 
 FAST = "rank-one secular equation (first-order start)"
-
-
-def _model(n):
-    return LumpedBeam(Beam(), n_elements=n)
-
-
-def _static(gain, dt=None):
-    """F = -gain * signal as a StateSpace (the feedback sign included)."""
-    return StateSpace(np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)), [[-gain]], dt=dt)
 
 
 def _modal_parts(model):
@@ -78,7 +68,7 @@ def _loop(model, kind, gain, q, r):
     if kind == "velocity":
         return FeedbackLoop(model, VelocityFeedback(gain), actuator=q, sensor=r), {}, 0.0, gain
     if kind == "displacement":
-        return _static(gain), {"actuator": q, "sensor": r, "sensor_type": "displacement"}, \
+        return static_feedback(gain), {"actuator": q, "sensor": r, "sensor_type": "displacement"}, \
             gain, 0.0
     kp = 300.0 * gain
     return FeedbackLoop(model, PDController(kp=kp, gain=gain), actuator=q, sensor=r), {}, \
@@ -89,7 +79,7 @@ def _loop(model, kind, gain, q, r):
 @pytest.mark.parametrize("kind", ["velocity", "displacement", "pd"])
 def test_rank_one_path_matches_dense_expm_release_and_random_state(n, kind):
     """Release test (eq. 26) and a random initial state, paper loop (1 -> N) and another."""
-    model = _model(n)
+    model = beam_model(n)
     rng = np.random.default_rng(n)
     ic_rand = InitialCondition(1e-3 * rng.standard_normal(n), 1e-1 * rng.standard_normal(n))
     for q, r, ic in ((1, n, release_state(model)), (n // 2 + 1, 2, ic_rand)):
@@ -107,7 +97,7 @@ def test_rank_one_path_matches_dense_expm_release_and_random_state(n, kind):
 @pytest.mark.parametrize("kind", ["velocity", "displacement", "pd"])
 def test_rank_one_path_matches_dense_expm_with_a_step_force_and_an_impulse(n, kind):
     """From rest: a held 2 N force at node 2 (ZOH, exact) plus an impulse at the tip."""
-    model = _model(n)
+    model = beam_model(n)
     ctrl, kw, kp, kd = _loop(model, kind, 4.0, 1, n)
     res = simulate(model, 0.04, 25e3, controller=ctrl, initial="rest",
                    disturbances=[Step(2, 2.0), Impulse(n, 1e-3)], **kw)
@@ -130,7 +120,7 @@ def test_rank_one_path_matches_dense_expm_with_a_step_force_and_an_impulse(n, ki
 
 def test_paper_loop_n100_fast_path_matches_dense_expm():
     """The paper's loop at N = 100 (T_D = 5, 0.2 s): the secular path vs dense expm."""
-    model = _model(100)
+    model = beam_model(100)
     loop = FeedbackLoop(model, VelocityFeedback(5.0))
     fast = simulate(model, 0.2, 10e3, controller=loop)
     assert fast.metadata["eigen_path"] == FAST
@@ -144,8 +134,8 @@ def test_paper_loop_n100_fast_path_matches_dense_expm():
 def test_large_gain_uses_the_dense_start_and_stays_exact():
     """A gain that moves the poles far: Newton from the first-order roots is not trusted,
     the dense eigenvalue start is used (and named), and the result is still exact."""
-    model = _model(5)
-    res = simulate(model, 0.02, 20e3, controller=_static(5000.0), sensor_type="velocity")
+    model = beam_model(5)
+    res = simulate(model, 0.02, 20e3, controller=static_feedback(5000.0), sensor_type="velocity")
     assert res.metadata["eigen_path"] == "rank-one secular equation (dense eigenvalue start)"
     A, V, _, _ = _closed(model, 1, 5, 0.0, 5000.0)
     x0 = _x0(model, release_state(model))
@@ -158,7 +148,7 @@ def test_large_gain_uses_the_dense_start_and_stays_exact():
 
 def test_absent_structure_is_named_in_the_metadata():
     """Dynamic controllers and actuator lags are not rank-one updates: the dense path."""
-    model = _model(5)
+    model = beam_model(5)
     lti = LTIController.from_tf([5.0, 0.0], [1e-3, 1.0])
     r = simulate(model, 0.01, 10e3, controller=FeedbackLoop(model, lti))
     assert "dynamic controller" in r.metadata["eigen_path_fallback"]
@@ -166,7 +156,7 @@ def test_absent_structure_is_named_in_the_metadata():
     r = simulate(model, 0.01, 10e3, controller=FeedbackLoop(model, VelocityFeedback(5.0)),
                  actuator_model=Actuator(time_constant=1e-4))
     assert "actuator lag" in r.metadata["eigen_path_fallback"]
-    r = simulate(model, 0.01, 10e3, controller=_static(5.0, dt=1e-4))
+    r = simulate(model, 0.01, 10e3, controller=static_feedback(5.0, dt=1e-4))
     assert "sampled" in r.metadata["eigen_path"]
     r = simulate(model, 0.01, 10e3, controller=FeedbackLoop(model, VelocityFeedback(5.0)),
                  actuator_model=Actuator(saturation=1.0))
@@ -174,7 +164,7 @@ def test_absent_structure_is_named_in_the_metadata():
 
 
 def _dense_closed_eigs(n, q, r, kp, kd):
-    model = _model(n)
+    model = beam_model(n)
     A, _, b, c = _closed(model, q, r, kp, kd)
     modes = model.modes()
     return model, A, b, -c, modes.omega, model.damping_ratios(modes)
@@ -216,7 +206,7 @@ def test_property_collocated_velocity_feedback_only_removes_energy(n, node, td):
     """Collocated velocity feedback is dissipative: dE/dt = -q'^T C q' - T_D v^2 <= 0, so
     the mechanical energy never grows and the loop is stable (Balas 1979)."""
     node = min(node, n)
-    model = _model(n)
+    model = beam_model(n)
     res = simulate(model, 0.05, 10e3, controller=FeedbackLoop(
         model, VelocityFeedback(td), actuator=node, sensor=node))
     assert res.metadata["eigen_path"].startswith("rank-one secular equation")
