@@ -201,3 +201,10 @@ def test_open_loop_status_classes():
     assert integrator_count(np.zeros((2, 2))) == 2
     assert integrator_count(np.eye(2), 1e-3) == 2 and integrator_count(np.eye(2)) == 0
     assert integrator_count(np.zeros((0, 0))) == 0
+
+
+def test_damping_ratio_of_poles():
+    from beamavc.stability import damping_ratio
+
+    s = np.array([-3 + 4j, 0.0, complex(-np.inf, 0.0), 2j, 1.0])
+    np.testing.assert_allclose(damping_ratio(s), [0.6, 0.0, 1.0, 0.0, -1.0], rtol=1e-15)

@@ -25,6 +25,7 @@ __all__ = [
     "LOOP_MARGIN",
     "OPEN_LOOP_STATES",
     "boundary_distance",
+    "damping_ratio",
     "growth_rate",
     "growth_tolerance",
     "is_growing",
@@ -184,3 +185,12 @@ def open_loop_status(poles, sample_time: float | None = None, integrators: int =
     if boundary_distance(p, sample_time) > growth_tolerance(p, sample_time):
         return "unstable"
     return "marginally stable"
+
+
+def damping_ratio(s) -> np.ndarray:
+    """Damping ratio ``-Re(s) / |s|`` of continuous poles s [rad/s] [-]: 0 at s = 0,
+    1 at Re(s) = -inf (a delay pole z = 0 mapped by :func:`z_to_s`)."""
+    s = np.asarray(s)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        zeta = np.where(np.abs(s) > 0, -s.real / np.abs(s), 0.0)
+    return np.where(np.isinf(s.real), 1.0, zeta)

@@ -116,7 +116,7 @@ def mimo_loop(args, model, gain=None):
     from .._validation import check_choice, check_finite, check_int, check_sample_period
     from ..control.mimo import MimoLoop
     from ..statespace import QUANTITIES
-    from ._options import loop_transducers, quantity_option
+    from ._options import loop_transducers, quantity_option, transducer_named
 
     ns = vars(args)
     for dest, default, option in _SISO_ONLY:
@@ -124,7 +124,7 @@ def mimo_loop(args, model, gain=None):
             raise ValueError(f"{option} applies to a SISO loop; a MIMO loop (several "
                              "--actuator/--sensor channels) takes velocity feedback gains "
                              "(--gain G or G1,G2,...) and [[transducer]] names")
-    from .._validation import check_node, suggest
+    from .._validation import check_node
 
     acts, sens = loop_transducers(args, model)
     acts = acts if isinstance(acts, list) else [acts]
@@ -134,12 +134,7 @@ def mimo_loop(args, model, gain=None):
         for i, v in enumerate(items):
             label = f"{option}[{i}]" if len(items) > 1 else option
             if isinstance(v, str):
-                if v not in by_name:
-                    names = ", ".join(map(repr, by_name)) or "none (no --config [[transducer]])"
-                    raise ValueError(f"{label} must be a node 1..{model.n_nodes} or the name "
-                                     f"of a [[transducer]] of the study file ({names}), got "
-                                     f"{v!r}{suggest(v, list(by_name))}")
-                items[i] = by_name[v]
+                items[i] = transducer_named(label, v, by_name, model.n_nodes)
             elif isinstance(v, int):
                 check_node(label, v, model.n_nodes)
     quantity = check_choice(quantity_option(args), args.quantity, QUANTITIES)

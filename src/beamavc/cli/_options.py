@@ -702,6 +702,20 @@ def add_transducer_options(group, role_help: str = "") -> None:
     group.set_defaults(transducers=(), patch_values={})
 
 
+def transducer_named(option: str, name: str, by_name, n_nodes: int):
+    """The ``[[transducer]]`` of the study file called ``name`` (given to ``option``,
+    e.g. '--actuator' or '--sensor[1]'); one error line naming the option, the valid
+    names and the nearest one otherwise."""
+    if name not in by_name:
+        from .._validation import suggest
+
+        names = ", ".join(map(repr, by_name)) or "none (no --config [[transducer]])"
+        raise ValueError(f"{option} must be a node 1..{n_nodes} or the name of a "
+                         f"[[transducer]] of the study file ({names}), got "
+                         f"{name!r}{suggest(name, list(by_name))}")
+    return by_name[name]
+
+
 def loop_transducers(args, model):
     """(actuator, sensor) of the options: node numbers or transducer objects.
 
@@ -717,14 +731,7 @@ def loop_transducers(args, model):
 
     def pick(option, value):
         if isinstance(value, str):
-            if value not in by_name:
-                from .._validation import suggest
-
-                names = ", ".join(map(repr, by_name)) or "none (no --config [[transducer]])"
-                raise ValueError(f"{option} must be a node 1..{model.n_nodes} or the name of "
-                                 f"a [[transducer]] of the study file ({names}), got "
-                                 f"{value!r}{suggest(value, list(by_name))}")
-            return by_name[value]
+            return transducer_named(option, value, by_name, model.n_nodes)
         return value
 
     actuator = pick("--actuator", args.actuator)

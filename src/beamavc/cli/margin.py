@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from ._mimo import ChannelAction, channel_list, gain_list
+from ._mimo import ChannelAction, _num, channel_list, gain_list
 from ._options import (
     add_model_options,
     add_output_options,
@@ -297,16 +297,6 @@ def run(args) -> int:
               "(overdamped): their closed-loop pairing means little; give damping that fits "
               "the beam (--rayleigh-ratios Z1 F1 Z2 F2 or --damping-ratio ZETA)")
     return 0
-
-
-def _num(v, fmt: str, unit: str = "") -> str:
-    import math
-
-    if v is None:
-        return "-"
-    if isinstance(v, float) and math.isinf(v):
-        return ("inf" if v > 0 else "-inf") + unit
-    return f"{v:{fmt}}{unit}"
 
 
 def _margin_rows(d: dict) -> list[list[str]]:

@@ -177,14 +177,21 @@ def _feedback_poles(plant: StateSpace, ctrl: StateSpace, g: float = 1.0) -> np.n
     return np.linalg.eigvals(closed_loop_state_matrix(plant, K))
 
 
+def _pair_systems(pair) -> tuple:
+    """(plant, controller) of a ``(plant, controller)`` pair as StateSpace systems
+    (a model's ``state_space()``, a controller's ``realization()``)."""
+    plant, ctrl = pair
+    if hasattr(plant, "state_space"):
+        plant = plant.state_space()
+    if hasattr(ctrl, "realization"):
+        ctrl = ctrl.realization()
+    return plant, ctrl
+
+
 def loop_kernel(loop):
     """(kernel, nominal gain) of a FeedbackLoop or a ``(plant, controller)`` pair."""
     if isinstance(loop, tuple) and len(loop) == 2:
-        plant, ctrl = loop
-        if hasattr(plant, "state_space"):
-            plant = plant.state_space()
-        if hasattr(ctrl, "realization"):
-            ctrl = ctrl.realization()
+        plant, ctrl = _pair_systems(loop)
         return PairKernel(plant, ctrl), 1.0
     if hasattr(loop, "kernel"):
         return loop.kernel, float(loop.gain)
@@ -512,11 +519,7 @@ def negated_kernel(loop):
     positive one (the fixed part of the controller, e.g. k_P, is unchanged).
     """
     if isinstance(loop, tuple) and len(loop) == 2:
-        plant, ctrl = loop
-        if hasattr(plant, "state_space"):
-            plant = plant.state_space()
-        if hasattr(ctrl, "realization"):
-            ctrl = ctrl.realization()
+        plant, ctrl = _pair_systems(loop)
         return PairKernel(plant, StateSpace(ctrl.A, ctrl.B, -np.asarray(ctrl.C),
                                             -np.asarray(ctrl.D), dt=ctrl.dt))
     from ._kernel import Kernel

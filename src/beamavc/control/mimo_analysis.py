@@ -72,7 +72,7 @@ import numpy as np
 
 from .. import stability
 from .._display import displayed
-from .analysis import analyse_poles
+from .analysis import analyse_poles, critical_gain_keys
 
 __all__ = [
     "LoopAlgebra",
@@ -435,20 +435,7 @@ class MimoCriticalGain:
 
     def to_dict(self) -> dict:
         """The JSON keys of ``CriticalGain.to_dict()`` and the channel names."""
-        return {"critical_gain": self.gain, "crossover_hz": self.crossover_hz,
-                "stable_for_every_gain": self.stable_for_every_gain,
-                "unstable_for_every_gain": self.unstable_for_every_gain,
-                "unstable_mode": self.unstable_mode,
-                "method_agreement": self.method_agreement,
-                "frequency_method_gain": self.frequency_gain,
-                "eigenvalue_method_gain": self.eigenvalue_gain, "status": self.status,
-                "open_loop_stable": self.open_loop_stable, "open_loop": self.open_loop,
-                "crossings": [{"gain": g, "hz": f} for g, f in self.crossings],
-                "stable_intervals": [list(iv) for iv in self.stable_intervals],
-                "unstable_modes": list(self.unstable_modes),
-                "gain_name": self.gain_name, "gain_unit": self.gain_unit,
-                "sample_time": self.sample_time, "delay_samples": self.delay_samples,
-                "n_modes": self.n_modes, "truncation_bound": self.truncation_bound,
+        return {**critical_gain_keys(self),
                 "actuator_channels": list(self.actuator_channels),
                 "sensor_channels": list(self.sensor_channels),
                 "determinant_residual": self.determinant_residual}
@@ -688,10 +675,7 @@ class MimoRootLocus:
     @property
     def damping(self) -> np.ndarray:
         """Damping ratio -Re(s)/|s| of every pole [-]."""
-        s = self.s_poles
-        with np.errstate(invalid="ignore", divide="ignore"):
-            zeta = np.where(np.abs(s) > 0, -s.real / np.abs(s), 0.0)
-        return np.where(np.isinf(s.real), 1.0, zeta)
+        return stability.damping_ratio(self.s_poles)    # delay poles z = 0: 1
 
     def to_dict(self) -> dict:
         s = self.s_poles

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .._display import displayed
-from ..stability import z_to_s
+from ..stability import damping_ratio, z_to_s
 from .loop import as_loop
 
 __all__ = ["RootLocus", "root_locus"]
@@ -82,10 +82,7 @@ class RootLocus:
     @property
     def damping(self) -> np.ndarray:
         """Damping ratio -Re(s)/|s| of every pole [-]."""
-        s = self.s_poles
-        with np.errstate(invalid="ignore", divide="ignore"):
-            zeta = np.where(np.abs(s) > 0, -s.real / np.abs(s), 0.0)
-        return np.where(np.isinf(s.real), 1.0, zeta)      # delay poles z = 0: s = -inf
+        return damping_ratio(self.s_poles)      # delay poles z = 0: 1
 
     def to_dict(self) -> dict:
         s = self.s_poles
