@@ -439,7 +439,7 @@ def critical_gain(model, actuator: int = 1, sensor: int | None = None,
     meta = {"crossings": tuple((g, _x_to_hz(K, x)) for g, x in positive),
             "open_loop_stable": base_stable, "gain_name": parts.gain_name,
             "open_loop": stability.open_loop_status(base, loop.sample_time,
-                                                    _integrators(loop.controller)),
+                                                    _integrators(loop)),
             "gain_unit": parts.gain_unit, "sample_time": loop.sample_time,
             "delay_samples": loop.delay_samples, "n_modes": loop.n_modes}
     used = {"dense": sec is None}
@@ -521,14 +521,12 @@ def critical_gain(model, actuator: int = 1, sensor: int | None = None,
                         unstable_modes=_unstable_modes(loop, first[3], K, sec))
 
 
-def _integrators(controller) -> int:
-    """The controller's pure integrators (poles at s = 0 of its continuous
-    realization, z = 1 of a discrete one): 0 for a static or a non-dynamic one."""
-    if not hasattr(controller, "realization"):
-        return 0
-    ts = getattr(controller, "sample_time", None)       # a discrete one: its own Ts
-    sys = controller.realization() if ts is None else controller.realization(ts)
-    return stability.integrator_count(sys.A, sys.dt)
+def _integrators(loop) -> int:
+    """The controller's pure integrators: poles at s = 0 (z = 1 of a discrete part)
+    of the fixed and the scanned part of its gain split (IFF g/s: one)."""
+    parts = loop.gain_split
+    return sum(stability.integrator_count(sys.A, sys.dt)
+               for sys in (parts.fixed, parts.variable) if hasattr(sys, "A"))
 
 
 def truncation_bound(loop, omega: float) -> float | None:
