@@ -104,11 +104,16 @@ window.__beamavc_anim = setInterval(frame, 50);
 # the end of every update: the server sets status.tags = [count, server_ms, step] last;
 # ``step`` is the gain step's new data (see _App._step) or null after a full redraw. A gain
 # step arrives as this one message: its columns are written into the sources in place
-# (one websocket message instead of one per source, no echo of the data ranges). Two
-# animation frames later the plots have been painted (the latency probe of the tests).
+# (one websocket message instead of one per source, no echo of the data ranges). The stamp
+# (the latency probe of the tests) is set once the plots and the page have been painted.
 _STAMP_JS = """
 const [n, ms, step] = cb_obj.tags;
 window.__beamavc_received_at = performance.now();
+function stamp() {
+  window.__beamavc_draws = n;
+  window.__beamavc_drawn_at = performance.now();
+  window.__beamavc_busy = 0;     // the mode-shape animation resumes once this is painted
+}
 if (step) {
   // step = [values, layout, verdict]: one float64 array, [source, column, start, stop]
   // rows saying where each column is in it, and the verdict bar's HTML
@@ -118,18 +123,41 @@ if (step) {
     sources[name].data[column] = values.slice(start, stop);
     touched.add(sources[name]);
   }
+  // the plots to wait for: those on screen that show a changed source; each notes when it
+  // has painted its canvas (BokehJS paints in an animation frame)
+  const since = performance.now();
+  const views = [];
+  for (const p of plots) {
+    const v = Bokeh.index.find_one(p);
+    if (v == null || !p.renderers.some((r) => touched.has(r.data_source))) continue;
+    if (!v.__beamavc_noted) {
+      const repaint = v.repaint;
+      v.repaint = function () { repaint.call(this); this.__beamavc_painted_at = performance.now(); };
+      v.__beamavc_noted = true;
+    }
+    views.push(v);
+  }
   for (const src of touched) src.change.emit();
   table.view.change.emit();      // DataTable redraws on a change of its view
   // the verdict bar: new content without re-rendering the Div (and the page's layout)
   verdict.setv({text: step[2]}, {silent: true});
   const bar = Bokeh.index.find_one(verdict);
   if (bar) bar.markup_el.innerHTML = step[2];
+  // painted: once every such plot has repainted (checked in each animation frame, after
+  // BokehJS's own frame callbacks), a task posted from that frame runs after its rendering
+  // update (style, layout and paint of the page, with the table and the verdict bar)
+  const check = () => {
+    if (views.every((v) => !v.is_displayed || v.__beamavc_painted_at >= since)) {
+      setTimeout(stamp, 0);
+    } else {
+      requestAnimationFrame(check);
+    }
+  };
+  requestAnimationFrame(check);
+} else {
+  // after a full redraw (the layout may change too): two animation frames
+  requestAnimationFrame(() => requestAnimationFrame(stamp));
 }
-requestAnimationFrame(() => requestAnimationFrame(() => {
-  window.__beamavc_draws = n;
-  window.__beamavc_drawn_at = performance.now();
-  window.__beamavc_busy = 0;     // the mode-shape animation resumes once this is painted
-}));
 """
 
 # a slider move shows its value in the typed-gain box at once, without a change event
@@ -345,7 +373,10 @@ class _App:
             r = p.line(x, y, source=self.src_locus, line_width=2, color=_C[5], alpha=0.7)
             p.add_tools(HoverTool(renderers=[r], tooltips=tips))
             o = p.scatter(x, y, source=self.src_open, marker="x", size=9, color="black")
-            c = p.scatter(x, y, source=now, size=9, color=_C[1], line_color="white")
+            # on the overlay layer: a gain step repaints that layer alone, not the locus,
+            # axes and labels under it (its extent lies on the locus: the ranges stay)
+            c = p.scatter(x, y, source=now, size=9, color=_C[1], line_color="white",
+                          level="overlay")
             p.add_layout(Span(location=0, dimension="height", line_color="#c00000",
                               line_dash="dashed", line_width=1.2))
             _legend_above(p, [("locus, T_D from 0 up", [r]), ("open loop (T_D = 0)", [o]),
@@ -456,7 +487,9 @@ class _App:
             self.doc.add_root(root)
         self.doc.template = _TEMPLATE
         self.status.js_on_change("tags", CustomJS(code=_STAMP_JS, args={
-            "table": self.table, "verdict": self.verdict, "sources": {
+            "table": self.table, "verdict": self.verdict,
+            "plots": [self.f_mag, self.f_phase, self.f_zeta, self.f_splane, self.f_decay],
+            "sources": {
                 "mag": self.src_mag, "phase": self.src_phase, "poles": self.src_poles,
                 "poles_s": self.src_poles_s, "decay": self.src_decay,
                 "table": self.src_table}}))
