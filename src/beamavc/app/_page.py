@@ -123,19 +123,29 @@ if (step) {
     sources[name].data[column] = values.slice(start, stop);
     touched.add(sources[name]);
   }
-  // the plots to wait for: those on screen that show a changed source; each notes when it
-  // has painted its canvas (BokehJS paints in an animation frame)
-  const since = performance.now();
-  const views = [];
+  // the plots to wait for: those on screen that show a changed source. BokehJS paints a
+  // plot's canvas in an animation frame; when the last of them has painted, a task posted
+  // from there runs after that frame's rendering update (style, layout and paint of the
+  // page, with the table and the verdict bar): then the new data is on screen
+  let waiting = 0;
+  const painted = () => { if (--waiting === 0) setTimeout(stamp, 0); };
   for (const p of plots) {
     const v = Bokeh.index.find_one(p);
-    if (v == null || !p.renderers.some((r) => touched.has(r.data_source))) continue;
+    if (v == null || !v.is_displayed || !p.renderers.some((r) => touched.has(r.data_source))) {
+      continue;
+    }
     if (!v.__beamavc_noted) {
       const repaint = v.repaint;
-      v.repaint = function () { repaint.call(this); this.__beamavc_painted_at = performance.now(); };
+      v.repaint = function () {
+        repaint.call(this);
+        const then = this.__beamavc_then;
+        this.__beamavc_then = null;
+        if (then) then();
+      };
       v.__beamavc_noted = true;
     }
-    views.push(v);
+    v.__beamavc_then = painted;
+    waiting += 1;
   }
   for (const src of touched) src.change.emit();
   table.view.change.emit();      // DataTable redraws on a change of its view
@@ -143,17 +153,7 @@ if (step) {
   verdict.setv({text: step[2]}, {silent: true});
   const bar = Bokeh.index.find_one(verdict);
   if (bar) bar.markup_el.innerHTML = step[2];
-  // painted: once every such plot has repainted (checked in each animation frame, after
-  // BokehJS's own frame callbacks), a task posted from that frame runs after its rendering
-  // update (style, layout and paint of the page, with the table and the verdict bar)
-  const check = () => {
-    if (views.every((v) => !v.is_displayed || v.__beamavc_painted_at >= since)) {
-      setTimeout(stamp, 0);
-    } else {
-      requestAnimationFrame(check);
-    }
-  };
-  requestAnimationFrame(check);
+  if (waiting === 0) requestAnimationFrame(() => setTimeout(stamp, 0));
 } else {
   // after a full redraw (the layout may change too): two animation frames
   requestAnimationFrame(() => requestAnimationFrame(stamp));
