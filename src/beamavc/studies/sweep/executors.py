@@ -348,19 +348,28 @@ def shutdown_pools() -> None:
 
 def run_processes(workers: int, spec: dict, chunks: list, finish) -> None:
     """Chunks on the session's pool of ``workers`` processes (:func:`shared_pool`)."""
-    from concurrent.futures import as_completed
-
     pool = shared_pool(workers)
     with worker_env():  # workers are spawned during submit()
         futures = [pool.submit(run_chunk, spec, ch) for ch in chunks]
+    try:
+        _drain(futures, finish)
+    except BaseException:
+        _POOLS.pop(workers, None)
+        pool.shutdown(wait=True, cancel_futures=True)
+        raise
+
+
+def _drain(futures: list, finish) -> None:
+    """``finish(result)`` of each future as it completes; on any error the rest are
+    cancelled and the error is raised."""
+    from concurrent.futures import as_completed
+
     try:
         for fut in as_completed(futures):
             finish(fut.result())
     except BaseException:
         for fut in futures:
             fut.cancel()
-        _POOLS.pop(workers, None)
-        pool.shutdown(wait=True, cancel_futures=True)
         raise
 
 
@@ -371,17 +380,10 @@ def run_threads(workers: int, spec: dict, chunks: list, finish) -> None:
     models and loops, the pole matching, the rows) runs under one lock, the
     stacked eigenvalue call (LAPACK, the GIL released) outside it, in parallel.
     """
-    from concurrent.futures import ThreadPoolExecutor, as_completed
+    from concurrent.futures import ThreadPoolExecutor
 
     with ThreadPoolExecutor(max_workers=workers, thread_name_prefix="beamavc-sweep") as pool:
-        futures = [pool.submit(run_chunk, spec, ch) for ch in chunks]
-        try:
-            for fut in as_completed(futures):
-                finish(fut.result())
-        except BaseException:
-            for fut in futures:
-                fut.cancel()
-            raise
+        _drain([pool.submit(run_chunk, spec, ch) for ch in chunks], finish)
 
 
 #: seconds to wait for a Dask scheduler to answer
