@@ -128,7 +128,12 @@ if (step) {
   // from there runs after that frame's rendering update (style, layout and paint of the
   // page, with the table and the verdict bar): then the new data is on screen
   let waiting = 0;
-  const painted = () => { if (--waiting === 0) setTimeout(stamp, 0); };
+  let stamped = false;
+  const once = () => { if (!stamped) { stamped = true; stamp(); } };
+  const painted = () => { if (--waiting === 0) setTimeout(once, 0); };
+  // a plot that skips its repaint must not keep the animation paused: stamp at the latest
+  // after one second (an outlier in the latency record, never a hang)
+  setTimeout(once, 1000);
   for (const p of plots) {
     const v = Bokeh.index.find_one(p);
     if (v == null || !v.is_displayed || !p.renderers.some((r) => touched.has(r.data_source))) {
@@ -153,7 +158,7 @@ if (step) {
   verdict.setv({text: step[2]}, {silent: true});
   const bar = Bokeh.index.find_one(verdict);
   if (bar) bar.markup_el.innerHTML = step[2];
-  if (waiting === 0) requestAnimationFrame(() => setTimeout(stamp, 0));
+  if (waiting === 0) requestAnimationFrame(() => setTimeout(once, 0));
 } else {
   // after a full redraw (the layout may change too): two animation frames
   requestAnimationFrame(() => requestAnimationFrame(stamp));
