@@ -230,3 +230,59 @@ def test_broken_pipe_is_quiet():
                        env={**os.environ, "PYTHONWARNINGS": ""})
     assert r.stdout.startswith("Lumped cantilever") and r.stdout.count("\n") == 1
     assert r.stderr == ""
+
+
+# a Ctrl-C that lands inside a C extension which turns it into another error (pybind11,
+# e.g. matplotlib's affine_transform, reports it as a TypeError of the call whose
+# arguments it was converting): the run still ends as interrupted, nothing left behind
+_CONVERTED = textwrap.dedent("""
+    import sys, time, types
+    from beamavc import cli
+    from beamavc.cli import _options
+    from beamavc._io import atomic_path
+
+    def register(sub):
+        p = sub.add_parser("convert")
+        _options.output_option(p, "--csv")
+        p.add_argument("--force", action="store_true")
+        p.set_defaults(run=run)
+
+    def extension_call():
+        try:
+            time.sleep(0.001)
+        except KeyboardInterrupt:
+            raise TypeError("affine_transform(): incompatible function arguments") from None
+
+    def run(args):
+        with atomic_path(args.csv) as tmp, open(tmp, "w") as f:
+            f.write("t,y\\n")
+            f.flush()
+            print("writing", flush=True)
+            for i in range(10**6):
+                extension_call()
+        return 0
+
+    mod = types.ModuleType("beamavc.cli.convert")
+    mod.register, mod.run = register, run
+    sys.modules["beamavc.cli.convert"] = mod
+    cli.COMMANDS["convert"] = "convert"
+    sys.argv = ["beamavc", "convert", "--csv", sys.argv[1]]
+    sys.exit(cli.main())         # the console script (argv None)
+""")
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_interrupt_converted_by_an_extension_is_still_an_interruption(tmp_path, sig):
+    out = tmp_path / "c.csv"
+    proc = subprocess.Popen([sys.executable, "-c", _CONVERTED, str(out)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        assert proc.stdout.readline().strip() == "writing"
+        proc.send_signal(sig)
+        _, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 130, err
+    assert err.strip() == "beamavc convert: interrupted"
+    assert _leftovers(tmp_path) == []

@@ -629,7 +629,7 @@ def test_reproduce_interrupted_at_a_random_point_leaves_nothing(tmp_path, sig):
     if p.returncode == 130:
         assert left == [] and err.strip() == "beamavc reproduce: interrupted"
     else:  # finished before the signal: whole
-        assert p.returncode == 0 and left == ["res"]
+        assert p.returncode == 0 and left == ["res"], err
 
 
 def test_reproduce_killed_hard_is_cleaned_by_the_next_run(tmp_path, core_steps_only):

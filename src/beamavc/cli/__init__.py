@@ -188,7 +188,15 @@ def _apply_config(parser: argparse.ArgumentParser, argv: list[str]) -> str | Non
 _FILE_VALUES: dict[str, dict] = {}
 
 
+#: the signals received during this run (see :func:`_raise_keyboard_interrupt`)
+_SIGNALLED: list[int] = []
+
+
 def _raise_keyboard_interrupt(signum, frame):  # SIGTERM -> same clean-up as Ctrl-C
+    """Raise KeyboardInterrupt and remember the signal: a C extension that turns the
+    interrupt into another exception (pybind11 reports it as a TypeError of the call it
+    was converting arguments for) still ends the run as interrupted."""
+    _SIGNALLED.append(signum)
     raise KeyboardInterrupt
 
 
@@ -243,6 +251,9 @@ def main(argv: list[str] | None = None) -> int:
     if sys.stdout is None:  # started with stdout closed (`beamavc modes >&-`)
         print(f"beamavc {command}: error: standard output is closed", file=sys.stderr)
         return 1
+    _SIGNALLED.clear()
+    if console and signal.getsignal(signal.SIGINT) is signal.default_int_handler:
+        signal.signal(signal.SIGINT, _raise_keyboard_interrupt)   # (an ignored one stays)
     try:
         code = _main(argv)
         sys.stdout.flush()  # a full stdout (/dev/full) fails here, inside the funnel
@@ -297,7 +308,7 @@ def _funnel(command: str, exc: BaseException, console: bool = True) -> int:
 
     if isinstance(exc, SystemExit):  # argparse (--help, usage errors)
         raise exc
-    if isinstance(exc, KeyboardInterrupt):
+    if isinstance(exc, KeyboardInterrupt) or (_SIGNALLED and isinstance(exc, Exception)):
         print(f"beamavc {command}: interrupted", file=sys.stderr)
         return 130
     if isinstance(exc, BrokenPipeError) or (isinstance(exc, OSError)
