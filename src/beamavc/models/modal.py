@@ -46,7 +46,14 @@ class Modes:
         [1/sqrt(kg)]. Sign convention: the displacement of the free end
         (node N) is positive in every mode.
     tip_dof : int
-        Index of the free-end translational degree of freedom in ``shapes``.
+        Index of the free-end translational degree of freedom of the model
+        (a global degree-of-freedom index, as in ``dofs``).
+    dofs : ndarray of int or None
+        The global degrees of freedom whose rows ``shapes`` holds, ascending;
+        None (default): every degree of freedom, ``shapes`` has ``n_dof``
+        rows. A large model's all-mode solve keeps only the rows of its
+        transducers (O(n_dof) memory per mode instead of O(n_dof^2)); use
+        :meth:`rows` and :meth:`project`, which work with either.
 
     Notes
     -----
@@ -57,6 +64,64 @@ class Modes:
     omega: np.ndarray
     shapes: np.ndarray
     tip_dof: int
+    dofs: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        if self.dofs is not None:
+            d = np.asarray(self.dofs, dtype=np.intp).reshape(-1)
+            if d.size != self.shapes.shape[0] or np.any(np.diff(d) <= 0):
+                raise ValueError(f"dofs must be {self.shapes.shape[0]} ascending degree-of-"
+                                 f"freedom indices (one per row of shapes), got {d.size}")
+            object.__setattr__(self, "dofs", readonly(d))
+
+    @property
+    def complete(self) -> bool:
+        """True when ``shapes`` holds every degree of freedom's row."""
+        return self.dofs is None
+
+    def holds(self, dofs) -> bool:
+        """True when the rows of the global degrees of freedom ``dofs`` are held."""
+        d = np.atleast_1d(np.asarray(dofs, dtype=np.intp))
+        if self.dofs is None:
+            return bool(np.all((d >= 0) & (d < self.shapes.shape[0])))
+        return bool(np.all(np.isin(d, self.dofs)))
+
+    def _positions(self, dofs, what: str) -> np.ndarray:
+        d = np.atleast_1d(np.asarray(dofs, dtype=np.intp))
+        if self.dofs is None:
+            return d
+        pos = np.searchsorted(self.dofs, d)
+        ok = (pos < self.dofs.size) & (self.dofs[np.minimum(pos, self.dofs.size - 1)] == d)
+        if not np.all(ok):
+            missing = sorted({int(x) for x in d[~ok]})[:5]
+            raise ValueError(f"{what} reaches degrees of freedom {missing} whose mode-shape "
+                             f"rows these modes do not hold (they hold {self.dofs.size} rows: "
+                             f"ask model.modes(..., dofs=...) for them)")
+        return pos
+
+    def rows(self, dofs) -> np.ndarray:
+        """Mode-shape rows of the global degrees of freedom ``dofs``, shape (len, k)."""
+        return self.shapes[self._positions(dofs, "dofs")]
+
+    def project(self, vectors) -> np.ndarray:
+        """V^T B for force distributions B (n_dof, m), dense or sparse: shape (k, m).
+
+        For a sensor selection S (p, n_dof), ``S V = project(S.T).T``. With
+        held rows only (``dofs``), B must vanish outside them.
+        """
+        if hasattr(vectors, "tocsr"):                       # scipy.sparse
+            B = vectors.tocsr()
+            nz = np.unique(B.nonzero()[0])
+            if self.dofs is None:
+                return np.asarray(B.T @ self.shapes).T
+            return self.rows(nz).T @ np.asarray(B[nz].toarray())
+        B = np.asarray(vectors, dtype=float)
+        if B.ndim == 1:
+            return self.project(B[:, None])[:, 0]
+        if self.dofs is None:
+            return self.shapes.T @ B
+        nz = np.flatnonzero(np.any(B != 0, axis=1))
+        return self.shapes[self._positions(nz, "a force or sensor vector")].T @ B[nz]
 
     @property
     def frequencies_hz(self) -> np.ndarray:
@@ -75,7 +140,8 @@ class Modes:
         """A subset of modes, e.g. ``modes[:3]``."""
         idx = np.arange(self.count)[index]
         idx = np.atleast_1d(idx)
-        return Modes(readonly(self.omega[idx]), readonly(self.shapes[:, idx]), self.tip_dof)
+        return Modes(readonly(self.omega[idx]), readonly(self.shapes[:, idx]), self.tip_dof,
+                     self.dofs)
 
     def __repr__(self) -> str:
         f = ", ".join(f"{x:.4g}" for x in self.frequencies_hz[:6])
