@@ -58,7 +58,7 @@ from __future__ import annotations
 import numpy as np
 import scipy.linalg as sla
 
-__all__ = ["CERTIFY_MODES", "SecularProblem", "damping_is_proportional",
+__all__ = ["CERTIFY_MODES", "STACKED_STATES", "SecularProblem", "damping_is_proportional",
            "secular_problem"]
 
 EPS = float(np.finfo(float).eps)
@@ -69,6 +69,9 @@ _CHUNK = 512
 _BLOCK = 128
 #: open-loop poles closer than this (relative) form a cluster whose roots are not resolved
 CLUSTER = 1e-6
+#: states up to which :meth:`SecularProblem.stacked_poles` (one stacked dense eigenvalue
+#: call for all gains) starts the roots of a root locus (above: continuation in g)
+STACKED_STATES = 40
 
 
 def damping_is_proportional(model, modes=None, rtol: float = 1e-9) -> bool:
@@ -231,8 +234,8 @@ class SecularProblem:
             Displacements of the roots from their origins [rad/s].
         oidx : ndarray of int
             Index of each root's origin in :attr:`origin`.
-        g : float
-            The scanned gain.
+        g : float or ndarray
+            The scanned gain (or one per root).
 
         Returns
         -------
@@ -260,10 +263,9 @@ class SecularProblem:
                 num = self.bq[cols] + s[rows, None] * self.bv[cols]
                 O[rows] = num * q[:, None]
                 Od[rows] = self.bv[cols] * q[:, None] - O[rows] * q[:, None]
-            mult = np.where(self.cvar, g, 1.0)
-            Kt = mult[:, None] * self.cres                                       # (nc, ny)
-            Kc = self.Df + g * self.Dv
-            Kr = np.broadcast_to(Kc, (n, Kc.size)).astype(complex)
+            # g: one gain, or one per root (the roots of many gains at once)
+            gr = np.broadcast_to(np.asarray(g, dtype=float), (n,))[:, None]      # (n, 1)
+            Kr = (self.Df + gr * self.Dv).astype(complex)                        # (n, ny)
             Krd = np.zeros_like(Kr)
             Q = np.zeros_like(Kr)
             if self.n_controller:
@@ -271,9 +273,11 @@ class SecularProblem:
                 crow = np.flatnonzero(self.octrl[oidx] >= 0)
                 ccol = self.octrl[oidx[crow]]
                 Ti[crow, ccol] = 0.0
-                Kr = Kr + _mm(Ti, Kt)
-                Krd = -_mm(Ti * Ti, Kt)
-                Q[crow] = Kt[ccol]
+                fx, vr = ~self.cvar, self.cvar
+                Kr = Kr + _mm(Ti[:, fx], self.cres[fx]) + gr * _mm(Ti[:, vr], self.cres[vr])
+                Ti2 = Ti * Ti
+                Krd = -(_mm(Ti2[:, fx], self.cres[fx]) + gr * _mm(Ti2[:, vr], self.cres[vr]))
+                Q[crow] = np.where(self.cvar[ccol, None], gr[crow], 1.0) * self.cres[ccol]
             G = 1.0 + np.sum(Kr * P, axis=1)
             f = delta * G + np.sum(Kr * O, axis=1) + np.sum(Q * P, axis=1)
             df = (G + delta * (np.sum(Krd * P, axis=1) + np.sum(Kr * Pd, axis=1))
@@ -313,8 +317,10 @@ class SecularProblem:
         np.negative(TdB, out=TdB)
         return TB, TdB
 
-    def newton(self, delta, oidx, g: float, max_iter: int = 40, avoid=None):
+    def newton(self, delta, oidx, g, max_iter: int = 40, avoid=None):
         """Newton's method on ``f`` from ``delta`` (vectorised over roots).
+
+        ``g``: the gain, or one per root (roots of several gains at once).
 
         ``avoid`` (optional, per root, nan = none): a root already found
         that this one must not converge to; Newton then runs on the deflated
@@ -333,11 +339,12 @@ class SecularProblem:
         scale = np.maximum(np.abs(self.origin[oidx]), 1e-300)
         conv = np.zeros(delta.size, bool)
         last = np.full(delta.size, np.inf)
+        per_root = np.ndim(g) > 0                  # one gain per root (many gains at once)
         for _ in range(max_iter):
             idx = np.flatnonzero(~conv)
             if idx.size == 0:
                 break
-            f, df = self.evaluate(delta[idx], oidx[idx], g)
+            f, df = self.evaluate(delta[idx], oidx[idx], g[idx] if per_root else g)
             with np.errstate(all="ignore"):
                 if avoid is not None:
                     a = avoid[idx]
@@ -603,6 +610,61 @@ class SecularProblem:
         if ok:
             return delta, oidx
         return None
+
+    def stacked_poles(self, gains):
+        """All closed-loop poles at many gains at once (a small problem): :meth:`_direct`
+        vectorised over the gains, with every mode in the dense problem.
+
+        The eigenvalues of the closed-loop matrices of all gains in one stacked
+        call (the matrix is affine in g, ``A_0 + (g / h) (A_h - A_0)``, unless a
+        feedthrough makes the algebraic loop depend on g: then each is formed),
+        each mapped to its nearest origin, Newton on the full secular equation
+        for the roots of every gain together (6 steps, as :meth:`_direct`), and per
+        gain the certificate of :meth:`refine` (every root converged, no two
+        coincide). O(G n^3) for the eigenvalues: for :data:`STACKED_STATES` states
+        and fewer.
+
+        Parameters
+        ----------
+        gains : array_like
+            The gains (>= 0), any order.
+
+        Returns
+        -------
+        delta, oidx : ndarray
+            (G, n) displacements and origin indices of the roots of each gain.
+        certified : ndarray of bool
+            (G,) per gain: its n roots are certified (else use :meth:`poles`).
+        """
+        g = np.asarray(gains, dtype=float).ravel()
+        m, n, G = self.m, self.n, g.size
+        h = float(g.max()) if G and g.max() > 0 else 1.0
+        A0 = self._reduced_matrix(0.0, m)
+        if float(np.dot(self.Dv, self.D)) == 0.0:      # no gain in the algebraic loop
+            dA = self._reduced_matrix(h, m) - A0
+            A = A0[None] + (g / h)[:, None, None] * dA[None]
+        else:
+            A = np.stack([self._reduced_matrix(float(x), m) for x in g]) if G else \
+                np.zeros((0, n, n))
+        mu = np.linalg.eigvals(A) if G else np.zeros((0, n), complex)
+        oidx = np.argmin(np.abs(mu[:, :, None] - self.origin[None, None, :]), axis=2)
+        delta, conv = self.newton((mu - self.origin[oidx]).ravel(), oidx.ravel(),
+                                  np.repeat(g, n), max_iter=6)
+        err = self._last_error.reshape(G, n)
+        delta, conv = delta.reshape(G, n), conv.reshape(G, n)
+        s = self.origin[oidx] + delta
+        # distinct: each root's nearest other root farther than their accuracy (the
+        # rule of :meth:`_close_pairs`, which decides the gains where one is not)
+        D = np.abs(s[:, :, None] - s[:, None, :])
+        D[:, np.arange(n), np.arange(n)] = np.inf
+        j = np.argmin(D, axis=2) if n > 1 else np.zeros((G, n), int)
+        dj = np.take_along_axis(D, j[:, :, None], axis=2)[:, :, 0] if n > 1 else \
+            np.full((G, n), np.inf)
+        close = dj <= 10.0 * (err + np.take_along_axis(err, j, axis=1)) + 8 * EPS * np.abs(s)
+        ok = conv.all(axis=1)
+        for k in np.flatnonzero(ok & close.any(axis=1)):
+            ok[k] = self._close_pairs(s[k], err[k])[0].shape[0] == 0
+        return delta, oidx, ok
 
     def _settle(self, guess, oidx, g: float, every_root: bool = True, newton_iter: int = 12):
         """Newton on every root from ``guess``, then the Aberth iteration on the roots

@@ -21,7 +21,7 @@ import numpy as np
 
 from ..._blas import small_problem
 from ..loop import as_loop
-from .modal_damping import track
+from .modal_damping import match
 from .results import RootLocus
 
 __all__ = ["RootLocus", "root_locus"]
@@ -183,11 +183,13 @@ def _secular_locus(K, g, max_points, tol, scale):
     between two others continues from the lower one, so every column stays
     one branch (no assignment step).
     """
-    from ..secular import secular_problem
+    from ..secular import STACKED_STATES, secular_problem
 
     sec, _ = secular_problem(K)
     if sec is None:
         return None
+    if sec.n <= STACKED_STATES:
+        return _stacked_locus(sec, g, max_points, tol, scale)
     path = sec.locus(g)
     if path is None:
         return None
@@ -218,10 +220,74 @@ def _secular_locus(K, g, max_points, tol, scale):
     return gs, tracked[:, order]
 
 
+def _stacked_locus(sec, g, max_points, tol, scale):
+    """The locus of a small secular problem: the certified roots of all gains at once
+    (:meth:`~beamavc.control.secular.SecularProblem.stacked_poles`, one stacked dense
+    eigenvalue call + Newton on the secular equation), columns tracked from gain to
+    gain (:func:`_tracked`), the grid refined by the rule of the continuation path
+    (each round of new gains in one call); None when a gain does not certify."""
+
+    def solve(gains):
+        delta, oidx, ok = sec.stacked_poles(gains)
+        s = sec.roots(delta, oidx)
+        for k in np.flatnonzero(~ok):            # the per-gain path (Aberth, continuation)
+            p = sec.poles(float(gains[k]))
+            if p is None:
+                return None
+            s[k] = sec.roots(*p)
+        return s
+
+    g = np.asarray(g, dtype=float)
+    rows = solve(g)
+    if rows is None:
+        return None
+    cache = {float(x): r for x, r in zip(g, rows)}
+    ref = np.abs(cache[0.0])
+    floor = max(np.median(ref) * 1e-3, 1e-9) if ref.size else 1.0
+    while len(cache) < max_points:
+        gs = np.array(sorted(cache))
+        bad = _refine_mask(_tracked(gs, cache), gs, tol, floor)[: max_points - len(cache)]
+        if bad.size == 0:
+            break
+        a, b = gs[bad], gs[bad + 1]
+        mid = np.where(a > 0, np.sqrt(a * b),
+                       np.where(b > 10 * scale * 1e-6, b / 10.0, b / 2))
+        rows = solve(mid)
+        if rows is None:
+            return None
+        cache.update({float(x): r for x, r in zip(mid, rows)})
+    gs = np.array(sorted(cache))
+    return gs, _tracked(gs, cache)
+
+
 def _tracked(gs, cache) -> np.ndarray:
-    first = cache[float(gs[0])]
+    """The poles of every gain, columns as branches: the first gain's sorted by (real,
+    imag), each next gain's matched to the last by :func:`~.modal_damping.match` (a
+    minimum total-distance assignment, as :func:`~.modal_damping.track`). Where every
+    pole's nearest pole at the next gain is a different one, that nearest matching is
+    such an assignment (each pair costs its row's minimum, a lower bound of any
+    assignment): it is found for all gains at once."""
+    raw = np.array([cache[float(x)] for x in gs])
+    G, n = raw.shape
+    first = raw[0]
     order = np.lexsort((first.imag, first.real))
-    rows = [first[order]]
-    for x in gs[1:]:
-        rows.append(track(rows[-1], cache[float(x)]))
-    return np.array(rows)
+    nxt = np.zeros((max(G - 1, 0), n), int)
+    unique = np.zeros(max(G - 1, 0), bool)
+    step = max(1, 2 ** 18 // max(n * n, 1))                  # (gains x n x n) in blocks
+    for c0 in range(0, G - 1, step):
+        c1 = min(c0 + step, G - 1)
+        with np.errstate(invalid="ignore"):
+            d = np.abs(raw[c0:c1, :, None] - raw[c0 + 1:c1 + 1, None, :])
+        nxt[c0:c1] = np.argmin(d, axis=2)
+        unique[c0:c1] = np.all(np.sort(nxt[c0:c1], axis=1) == np.arange(n), axis=1)
+    finite = np.all(np.isfinite(raw), axis=1)
+    out = np.empty_like(raw)
+    out[0] = first[order]
+    perm = order
+    for k in range(G - 1):
+        if unique[k] and finite[k] and finite[k + 1]:
+            perm = nxt[k][perm]
+        else:                                                 # conflicts: the assignment
+            perm = match(out[k], raw[k + 1])[1]
+        out[k + 1] = raw[k + 1][perm]
+    return out
