@@ -378,3 +378,68 @@ def test_duplicates_reports_a_close_pair_whose_nearest_relation_is_not_mutual():
     assert not sec._distinct(s, err)
     err[0] = 1e-12
     assert sec._distinct(s, err)
+
+
+def _condition_radius(A):
+    """Per eigenvalue of A: the first-order rounding radius kappa_i n eps ||A||_F
+    (kappa_i = 1 / |y_i^H x_i|, left and right eigenvectors normalised; Wilkinson)."""
+    import scipy.linalg as sla
+
+    lam, left, right = sla.eig(A, left=True, right=True)
+    cos = np.abs(np.einsum("ij,ij->j", left.conj(), right))
+    cos /= np.linalg.norm(left, axis=0) * np.linalg.norm(right, axis=0)
+    return lam, A.shape[0] * np.finfo(float).eps * np.linalg.norm(A) / cos
+
+
+@pytest.mark.parametrize("n", [3, 10])
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_stacked_poles_are_the_dense_eigenvalues_of_every_gain(n, case):
+    """All gains at once (one stacked eigenvalue call + Newton on the secular equation)
+    = numpy's eigenvalues of each gain's closed-loop matrix, as multisets, to the
+    eigenvalue's rounding radius (its condition) plus Newton's stopping rule 1e-12 |s|;
+    and = the per-gain path (:meth:`SecularProblem.poles`). The gains in any order."""
+    loop = as_loop(LumpedBeam(n_elements=n), **CASES[case])
+    K = loop.kernel
+    sec, why = secular_problem(K)
+    assert sec is not None, why
+    gains = np.random.default_rng(n).permutation(
+        np.concatenate([[0.0], np.geomspace(1e-3, 30.0, 24) * K.gain_scale()]))
+    delta, oidx, ok = sec.stacked_poles(gains)
+    assert delta.shape == oidx.shape == (gains.size, sec.n) and ok.all()
+    for g, d, o in zip(gains, delta, oidx):
+        s = sec.roots(d, o)
+        if case == "velocity":                          # the closed loop built from scratch
+            A = _dense_modal(sec.omega, sec.zeta, sec._b, sec._Cq, sec._Cv, sec.D,
+                             np.array([float(g)]))
+        else:
+            A = K.state_matrix(float(g))
+        dense, radius = _condition_radius(A)
+        c = np.abs(s[:, None] - dense[None, :])
+        r, k = linear_sum_assignment(c)
+        assert np.all(c[r, k] <= 10.0 * radius[k] + 1e-11 * np.abs(dense[k])), (case, g)
+        single = sec.roots(*sec.poles(float(g)))
+        err, _, _ = _match(s, single)
+        assert err < 1e-10, (case, g)
+
+
+def test_stacked_poles_with_a_gain_in_the_algebraic_loop_form_each_matrix():
+    """Acceleration feedback through a static gain: 1 + g D_v D depends on g, the
+    closed-loop matrix is not affine in g; each gain's matrix is formed and the roots
+    are those of python-control's feedback loop."""
+    control = pytest.importorskip("control")
+    from beamavc.lti.plant import plant
+
+    m = LumpedBeam(n_elements=4)
+    loop = as_loop(m, **CASES["acceleration"])
+    sec, _ = secular_problem(loop.kernel)
+    assert float(np.dot(sec.Dv, sec.D)) != 0.0
+    gains = np.array([0.1, 1.0, 5.0]) * loop.kernel.gain_scale()
+    delta, oidx, ok = sec.stacked_poles(gains)
+    assert ok.all()
+    P = plant(m, 1, 4, "acceleration").to_control()
+    for g, d, o in zip(gains, delta, oidx):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            ref = control.feedback(P, float(g)).poles()
+        err, _, _ = _match(sec.roots(d, o), ref)
+        assert err < 1e-8

@@ -46,3 +46,36 @@ def test_root_locus_vs_python_control_root_locus_map_small():
         i = int(np.argmin(np.abs(rl.gains - g)))
         ref = control.feedback(P, g).poles()
         np.testing.assert_allclose(sorted_poles(rl.poles[i]), sorted_poles(ref), rtol=1e-8)
+
+
+def _nearest_steps(poles):
+    """Per gain step and branch: whether the branch's next pole is the pole of the next
+    gain nearest its last one (nearest-neighbour continuity)."""
+    d = np.abs(poles[:-1, :, None] - poles[1:, None, :])
+    return np.argmin(d, axis=2) == np.arange(poles.shape[1])[None, :]
+
+
+@pytest.mark.parametrize("n", [5, 10])
+def test_stacked_root_locus_equals_the_continuation_path(monkeypatch, n):
+    """Small loop: every gain at once (stacked eigenvalues + Newton, branches matched
+    from gain to gain) = the continuation on the secular equation (branches by
+    construction, STACKED_STATES = 0): same refined grid, same poles in the same
+    columns; every branch step goes to the nearest pole of the next gain."""
+    import beamavc.control.secular as secular
+
+    m = beam_model(n)
+    stacked = root_locus(m)
+    assert stacked.path == "secular"
+    monkeypatch.setattr(secular, "STACKED_STATES", 0)
+    cont = root_locus(m)
+    assert cont.path == "secular"
+    np.testing.assert_array_equal(stacked.gains, cont.gains)
+    scale = np.abs(cont.poles) + 1.0
+    assert np.max(np.abs(stacked.poles - cont.poles) / scale) < 1e-10
+    assert _nearest_steps(stacked.poles).all()
+    # and each gain's poles are the dense closed-loop eigenvalues (python-control)
+    P = plant(m, 1, n, "velocity").to_control()
+    for i in (1, stacked.gains.size // 2, -1):
+        ref = control.feedback(P, float(stacked.gains[i])).poles()
+        np.testing.assert_allclose(sorted_poles(stacked.poles[i]), sorted_poles(ref),
+                                   rtol=1e-8)
