@@ -225,7 +225,7 @@ class SecularProblem:
         self._b, self._Cq, self._Cv = b, np.asarray(Cq, float), np.asarray(Cv, float)
 
     # ------------------------------------------------------------ the secular function
-    def evaluate(self, delta, oidx, g: float):
+    def evaluate(self, delta, oidx, g):
         """``f(delta) = delta F(o + delta)`` and ``f'`` for roots about origins ``oidx``.
 
         Parameters
@@ -242,6 +242,15 @@ class SecularProblem:
         f, df : ndarray of complex
             The pole-free secular function and its derivative in s.
         """
+        f0, f1, d0, d1 = self.affine(delta, oidx)
+        g = np.asarray(g, dtype=float)
+        return f0 + g * f1, d0 + g * d1
+
+    def affine(self, delta, oidx):
+        """``f`` and ``f'`` at fixed points as functions of the gain: (f0, f1, d0, d1)
+        with ``f = f0 + g f1`` and ``f' = d0 + g d1`` (the controller ``K_f + g K_v``
+        enters F linearly), so that one evaluation gives the Newton step of every
+        gain at these points (see :meth:`locus`)."""
         delta = np.asarray(delta, dtype=complex)
         o = self.origin[oidx]
         s = o + delta
@@ -263,27 +272,38 @@ class SecularProblem:
                 num = self.bq[cols] + s[rows, None] * self.bv[cols]
                 O[rows] = num * q[:, None]
                 Od[rows] = self.bv[cols] * q[:, None] - O[rows] * q[:, None]
-            # g: one gain, or one per root (the roots of many gains at once)
-            gr = np.broadcast_to(np.asarray(g, dtype=float), (n,))[:, None]      # (n, 1)
-            Kr = (self.Df + gr * self.Dv).astype(complex)                        # (n, ny)
-            Krd = np.zeros_like(Kr)
-            Q = np.zeros_like(Kr)
+            # the controller row K_r = K0 + g K1 (fixed / scanned part), its derivative
+            # Kd0 + g Kd1, and the residue Q0 + g Q1 of a root's own controller pole
+            K0 = np.broadcast_to(self.Df, (n, ny)).astype(complex)
+            K1 = np.broadcast_to(self.Dv, (n, ny)).astype(complex)
+            Kd0, Kd1 = np.zeros_like(K0), np.zeros_like(K0)
+            Q0, Q1 = np.zeros_like(K0), np.zeros_like(K0)
             if self.n_controller:
                 Ti = 1.0 / (s[:, None] - self.cpoles[None, :])
                 crow = np.flatnonzero(self.octrl[oidx] >= 0)
                 ccol = self.octrl[oidx[crow]]
                 Ti[crow, ccol] = 0.0
-                fx, vr = ~self.cvar, self.cvar
-                Kr = Kr + _mm(Ti[:, fx], self.cres[fx]) + gr * _mm(Ti[:, vr], self.cres[vr])
                 Ti2 = Ti * Ti
-                Krd = -(_mm(Ti2[:, fx], self.cres[fx]) + gr * _mm(Ti2[:, vr], self.cres[vr]))
-                Q[crow] = np.where(self.cvar[ccol, None], gr[crow], 1.0) * self.cres[ccol]
-            G = 1.0 + np.sum(Kr * P, axis=1)
-            f = delta * G + np.sum(Kr * O, axis=1) + np.sum(Q * P, axis=1)
-            df = (G + delta * (np.sum(Krd * P, axis=1) + np.sum(Kr * Pd, axis=1))
-                  + np.sum(Krd * O, axis=1) + np.sum(Kr * Od, axis=1)
-                  + np.sum(Q * Pd, axis=1))
-        return f, df
+                fx, vr = ~self.cvar, self.cvar
+                K0 += _mm(Ti[:, fx], self.cres[fx])
+                K1 += _mm(Ti[:, vr], self.cres[vr])
+                Kd0 -= _mm(Ti2[:, fx], self.cres[fx])
+                Kd1 -= _mm(Ti2[:, vr], self.cres[vr])
+                own = self.cvar[ccol, None]
+                Q0[crow] = np.where(own, 0.0, self.cres[ccol])
+                Q1[crow] = np.where(own, self.cres[ccol], 0.0)
+
+            def dot(x, y):
+                return np.sum(x * y, axis=1)
+
+            G0, G1 = 1.0 + dot(K0, P), dot(K1, P)
+            f0 = delta * G0 + dot(K0, O) + dot(Q0, P)
+            f1 = delta * G1 + dot(K1, O) + dot(Q1, P)
+            d0 = (G0 + delta * (dot(Kd0, P) + dot(K0, Pd)) + dot(Kd0, O) + dot(K0, Od)
+                  + dot(Q0, Pd))
+            d1 = (G1 + delta * (dot(Kd1, P) + dot(K1, Pd)) + dot(Kd1, O) + dot(K1, Od)
+                  + dot(Q1, Pd))
+        return f0, f1, d0, d1
 
     def _modal_sums(self, s, md):
         """``sum_k T_k(s) [bq_k, bv_k]`` and the same with ``dT_k/ds``, (n, 2 ny) each.
@@ -317,7 +337,7 @@ class SecularProblem:
         np.negative(TdB, out=TdB)
         return TB, TdB
 
-    def newton(self, delta, oidx, g, max_iter: int = 40, avoid=None):
+    def newton(self, delta, oidx, g, max_iter: int = 40, avoid=None, anchors=None):
         """Newton's method on ``f`` from ``delta`` (vectorised over roots).
 
         ``g``: the gain, or one per root (roots of several gains at once).
@@ -325,6 +345,13 @@ class SecularProblem:
         ``avoid`` (optional, per root, nan = none): a root already found
         that this one must not converge to; Newton then runs on the deflated
         ``f / (s - avoid)`` (splits two trackers that meet on the real axis).
+
+        ``anchors`` (optional): per root the point of its last evaluation and
+        f there as a function of the gain (:meth:`affine`; the ``_anchors`` a
+        previous call left, at another gain). A root whose Newton step from its
+        anchor at ``g`` - known without evaluating anything - is already below
+        the tolerance is converged there (the step applied); only the others are
+        iterated. Each call leaves the anchors of its roots in ``_anchors``.
 
         Returns
         -------
@@ -336,15 +363,32 @@ class SecularProblem:
         """
         delta = np.array(delta, dtype=complex)
         oidx = np.asarray(oidx)
+        n = delta.size
         scale = np.maximum(np.abs(self.origin[oidx]), 1e-300)
-        conv = np.zeros(delta.size, bool)
-        last = np.full(delta.size, np.inf)
+        conv = np.zeros(n, bool)
+        last = np.full(n, np.inf)
         per_root = np.ndim(g) > 0                  # one gain per root (many gains at once)
+        point, parts, valid = delta.copy(), np.zeros((4, n), complex), np.zeros(n, bool)
+        if anchors is not None:
+            a_point, a_parts, a_valid = anchors
+            with np.errstate(all="ignore"):
+                fa, da = a_parts[0] + g * a_parts[1], a_parts[2] + g * a_parts[3]
+                step = np.where(fa == 0, 0.0, fa / da)
+            new = a_point - step
+            size = np.abs(step)
+            tol = 1e-12 * np.maximum(np.abs(self.origin[oidx] + new), 1e-6 * scale)
+            held = a_valid & np.isfinite(step) & (size <= tol)
+            delta[held], conv[held], last[held] = new[held], True, size[held]
+            point[held], parts[:, held], valid[held] = a_point[held], a_parts[:, held], True
         for _ in range(max_iter):
             idx = np.flatnonzero(~conv)
             if idx.size == 0:
                 break
-            f, df = self.evaluate(delta[idx], oidx[idx], g[idx] if per_root else g)
+            f0, f1, d0, d1 = self.affine(delta[idx], oidx[idx])
+            gi = g[idx] if per_root else g
+            f, df = f0 + gi * f1, d0 + gi * d1
+            point[idx], valid[idx] = delta[idx], True
+            parts[:, idx] = f0, f1, d0, d1
             with np.errstate(all="ignore"):
                 if avoid is not None:
                     a = avoid[idx]
@@ -361,6 +405,7 @@ class SecularProblem:
         s = np.abs(self.origin[oidx] + delta)
         conv |= last <= 1e-8 * np.maximum(s, 1e-6 * scale)
         self._last_error = np.where(np.isfinite(last), last, np.inf)
+        self._anchors = (point, parts, valid)
         return delta, conv
 
     def roots(self, delta, oidx) -> np.ndarray:
@@ -666,11 +711,14 @@ class SecularProblem:
             ok[k] = self._close_pairs(s[k], err[k])[0].shape[0] == 0
         return delta, oidx, ok
 
-    def _settle(self, guess, oidx, g: float, every_root: bool = True, newton_iter: int = 12):
-        """Newton on every root from ``guess``, then the Aberth iteration on the roots
-        Newton did not settle or merged, the others held (see :meth:`aberth`), then
-        (``every_root``) on all roots; (delta, certified) as :meth:`refine`."""
-        new, conv = self.newton(guess, oidx, g, max_iter=newton_iter)
+    def _settle(self, guess, oidx, g: float, every_root: bool = True, newton_iter: int = 12,
+                anchors=None):
+        """Newton on every root from ``guess`` (``anchors``: see :meth:`newton`), then the
+        Aberth iteration on the roots Newton did not settle or merged, the others held
+        (see :meth:`aberth`), then (``every_root``) on all roots; (delta, certified) as
+        :meth:`refine`. ``_anchors`` is left valid for the roots Newton settled."""
+        new, conv = self.newton(guess, oidx, g, max_iter=newton_iter, anchors=anchors)
+        point, parts, valid = self._anchors
         err = self._last_error
         dup, seen = self._close_pairs(self.roots(new, oidx), err)
         if conv.all() and dup.shape[0] == 0:
@@ -681,10 +729,12 @@ class SecularProblem:
         done[dup.ravel()] = False
         guess = self._off_axis(guess, oidx, dup)
         start = np.where(done, new, guess)
+        self._anchors = (point, parts, np.zeros_like(valid))
         if done.sum() < 0.5 * done.size:
             return self.refine(guess, oidx, g) if every_root else (new, False)
         new, ok = self.refine(start, oidx, g, done, err)
         if ok or not every_root:
+            self._anchors = (point, parts, valid & done)        # held by the Aberth step
             return new, ok
         return self.refine(guess, oidx, g)                        # every root free
 
@@ -775,7 +825,11 @@ class SecularProblem:
         """Tracked roots along ascending gains (continuation + Newton), or None.
 
         Each step predicts the roots by the secant of the last step (only
-        over at most 4 times that step's length), runs Newton on every root
+        over at most 4 times that step's length), takes as converged the roots
+        whose Newton step from their last evaluated point is already below the
+        tolerance at the new gain (f is affine in g at a fixed point,
+        :meth:`affine`: no evaluation; most roots of a large model barely move),
+        runs Newton on every other root
         and the Aberth iteration on the roots Newton did not settle or merged,
         the settled ones held (:meth:`_settle`; all roots free only when that
         fails), and accepts the set by the certificate of :meth:`refine`.
@@ -804,6 +858,7 @@ class SecularProblem:
         delta, oidx = first
         out = [(delta, oidx)]
         g0, slope, h_prev = float(gains[0]), None, 0.0
+        anchors = None                       # f at the last evaluated points, for any gain
         for g1 in gains[1:]:
             g1 = float(g1)
             target, halvings = g1, 0
@@ -815,8 +870,9 @@ class SecularProblem:
                 guess = delta if slope is None or h > 4.0 * h_prev else delta + slope * h
                 # Newton first (no O(n) repulsion sum per root), Aberth on the roots it
                 # did not settle or merged (the others held), on all of them last
-                new, ok = self._settle(guess, oidx, target)
+                new, ok = self._settle(guess, oidx, target, anchors=anchors)
                 if ok:
+                    anchors = self._anchors
                     slope, h_prev = (new - delta) / h, h
                     delta, g0 = new, target
                     target, halvings = g1, max(halvings - 1, 0)
