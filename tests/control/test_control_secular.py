@@ -443,3 +443,80 @@ def test_stacked_poles_with_a_gain_in_the_algebraic_loop_form_each_matrix():
             ref = control.feedback(P, float(g)).poles()
         err, _, _ = _match(sec.roots(d, o), ref)
         assert err < 1e-8
+
+
+@pytest.mark.parametrize("case", ["velocity", "pd", "lti"])
+def test_affine_secular_function_is_one_plus_the_loop_gain(case):
+    """f0 + g f1 = delta (1 + sum_j (K_f + g K_v)_j(s) P_j(s)) at points off the poles:
+    P_j the plant to each signal the controller reads (displacement, velocity) from
+    its state space, K from the controller's (python-control's evaluation); f' against
+    a central difference of that reference."""
+    control = pytest.importorskip("control")
+    from beamavc.lti.plant import plant
+
+    m = LumpedBeam(n_elements=6)
+    loop = as_loop(m, **CASES[case])
+    K = loop.kernel
+    sec, _ = secular_problem(K)
+    Ps = [plant(m, 1, 6, q).to_control() for q in K.signals]
+
+    def ss(sys):
+        return None if sys is None else control.ss(sys.A, sys.B, sys.C, sys.D)
+
+    kf, kv = ss(K.fixed), ss(K.variable)
+
+    def F(s, g):
+        row = g * np.atleast_1d(np.asarray(kv(s))).ravel()
+        if kf is not None:
+            row = row + np.atleast_1d(np.asarray(kf(s))).ravel()
+        return 1.0 + sum(complex(r) * complex(P(s)) for r, P in zip(row, Ps))
+
+    rng = np.random.default_rng(3)
+    oidx = rng.integers(0, sec.n, 8)
+    delta = (0.05 + 0.1 * rng.random(8)) * np.abs(sec.origin[oidx]) * np.exp(
+        2j * np.pi * rng.random(8))
+    f0, f1, d0, d1 = sec.affine(delta, oidx)
+    for g in (0.5 * K.gain_scale(), 20.0 * K.gain_scale()):
+        for i in range(8):
+            s = sec.origin[oidx[i]] + delta[i]
+            Fs = F(s, g)
+            assert abs(f0[i] + g * f1[i] - delta[i] * Fs) <= 1e-9 * abs(delta[i]) * (
+                1 + abs(Fs - 1))
+            h = 1e-6 * abs(delta[i])
+            dref = ((delta[i] + h) * F(s + h, g) - (delta[i] - h) * F(s - h, g)) / (2 * h)
+            assert abs(d0[i] + g * d1[i] - dref) <= 1e-5 * (1 + abs(Fs - 1) + abs(dref))
+
+
+def test_newton_from_anchors_holds_the_roots_that_do_not_move():
+    """Anchored Newton (each root's last evaluated point, f affine in g there): at a
+    nearby gain the roots whose step from the anchor is below the tolerance are taken
+    without evaluation; the set equals plain Newton's and numpy's dense eigenvalues."""
+    loop = as_loop(LumpedBeam(n_elements=100))
+    K = loop.kernel
+    sec, _ = secular_problem(K)
+    g0 = 2.0 * K.gain_scale()
+    delta, oidx = sec.poles(g0)
+    delta, conv = sec.newton(delta, oidx, g0)
+    assert conv.all()
+    anchors = sec._anchors
+    g1 = g0 * (1 + 1e-7)
+    calls = []
+    orig = sec.affine
+
+    def counted(d, o):
+        calls.append(np.size(d))
+        return orig(d, o)
+
+    sec.affine = counted
+    new, ok = sec.newton(delta, oidx, g1, anchors=anchors)
+    del sec.affine
+    assert ok.all() and 0 < (calls[0] if calls else 0) < sec.n      # some held, some not
+    plain, ok2 = sec.newton(delta, oidx, g1)
+    assert ok2.all()
+    s_new, s_plain = sec.roots(new, oidx), sec.roots(plain, oidx)
+    ok = _resolved(sec, s_plain)
+    rel = np.abs(s_new - s_plain) / np.abs(s_plain)
+    assert np.max(rel[ok]) < 1e-10
+    err, r, k = _match(s_new, np.linalg.eigvals(K.state_matrix(g1)))
+    assert np.max((np.abs(s_new[r] - np.linalg.eigvals(K.state_matrix(g1))[k])
+                   / np.abs(s_new[r]))[_resolved(sec, s_new)[r]]) < 1e-7
