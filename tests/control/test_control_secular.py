@@ -285,10 +285,10 @@ def _exactly_real_on_the_axis(monkeypatch):
     in numpy's complex products): real roots then stay exactly real under Newton."""
     evaluate = SecularProblem.evaluate
 
-    def real_on_axis(self, delta, oidx, g):
-        f, df = evaluate(self, delta, oidx, g)
+    def real_on_axis(self, delta, oidx, g, **kw):       # kw: slopes (newton's anchors)
+        out = evaluate(self, delta, oidx, g, **kw)
         real = (self.origin[np.asarray(oidx)] + np.asarray(delta, complex)).imag == 0
-        return np.where(real, f.real, f), np.where(real, df.real, df)
+        return tuple(np.where(real, x.real, x) for x in out)
 
     monkeypatch.setattr(SecularProblem, "evaluate", real_on_axis)
 
@@ -501,15 +501,15 @@ def test_newton_from_anchors_holds_the_roots_that_do_not_move():
     anchors = sec._anchors
     g1 = g0 * (1 + 1e-7)
     calls = []
-    orig = sec.affine
+    orig = sec.evaluate
 
-    def counted(d, o):
+    def counted(d, o, g, **kw):
         calls.append(np.size(d))
-        return orig(d, o)
+        return orig(d, o, g, **kw)
 
-    sec.affine = counted
+    sec.evaluate = counted
     new, ok = sec.newton(delta, oidx, g1, anchors=anchors)
-    del sec.affine
+    del sec.evaluate
     assert ok.all() and 0 < (calls[0] if calls else 0) < sec.n      # some held, some not
     plain, ok2 = sec.newton(delta, oidx, g1)
     assert ok2.all()

@@ -225,7 +225,7 @@ class SecularProblem:
         self._b, self._Cq, self._Cv = b, np.asarray(Cq, float), np.asarray(Cv, float)
 
     # ------------------------------------------------------------ the secular function
-    def evaluate(self, delta, oidx, g):
+    def evaluate(self, delta, oidx, g, slopes: bool = False):
         """``f(delta) = delta F(o + delta)`` and ``f'`` for roots about origins ``oidx``.
 
         Parameters
@@ -236,21 +236,18 @@ class SecularProblem:
             Index of each root's origin in :attr:`origin`.
         g : float or ndarray
             The scanned gain (or one per root).
+        slopes : bool
+            Also return ``df/dg`` and ``df'/dg`` at these points: the controller
+            ``K_f + g K_v`` enters F linearly, so ``f`` at a fixed point is affine in
+            g and one evaluation gives the Newton step of every gain there (see
+            :meth:`newton`'s anchors).
 
         Returns
         -------
         f, df : ndarray of complex
-            The pole-free secular function and its derivative in s.
+            The pole-free secular function and its derivative in s
+            (and ``f1, d1`` with ``slopes``).
         """
-        f0, f1, d0, d1 = self.affine(delta, oidx)
-        g = np.asarray(g, dtype=float)
-        return f0 + g * f1, d0 + g * d1
-
-    def affine(self, delta, oidx):
-        """``f`` and ``f'`` at fixed points as functions of the gain: (f0, f1, d0, d1)
-        with ``f = f0 + g f1`` and ``f' = d0 + g d1`` (the controller ``K_f + g K_v``
-        enters F linearly), so that one evaluation gives the Newton step of every
-        gain at these points (see :meth:`locus`)."""
         delta = np.asarray(delta, dtype=complex)
         o = self.origin[oidx]
         s = o + delta
@@ -272,37 +269,45 @@ class SecularProblem:
                 num = self.bq[cols] + s[rows, None] * self.bv[cols]
                 O[rows] = num * q[:, None]
                 Od[rows] = self.bv[cols] * q[:, None] - O[rows] * q[:, None]
-            # the controller row K_r = K0 + g K1 (fixed / scanned part), its derivative
-            # Kd0 + g Kd1, and the residue Q0 + g Q1 of a root's own controller pole
-            K0 = np.broadcast_to(self.Df, (n, ny)).astype(complex)
-            K1 = np.broadcast_to(self.Dv, (n, ny)).astype(complex)
-            Kd0, Kd1 = np.zeros_like(K0), np.zeros_like(K0)
-            Q0, Q1 = np.zeros_like(K0), np.zeros_like(K0)
+            # g: one gain, or one per root (the roots of many gains at once)
+            gr = np.broadcast_to(np.asarray(g, dtype=float), (n,))[:, None]      # (n, 1)
+            Kr = (self.Df + gr * self.Dv).astype(complex)                        # (n, ny)
+            K1 = np.broadcast_to(self.Dv, (n, ny)).astype(complex)   # d/dg of the rows
+            Krd, Kd1 = np.zeros_like(Kr), np.zeros_like(Kr)
+            Q, Q1 = np.zeros_like(Kr), np.zeros_like(Kr)
             if self.n_controller:
                 Ti = 1.0 / (s[:, None] - self.cpoles[None, :])
                 crow = np.flatnonzero(self.octrl[oidx] >= 0)
                 ccol = self.octrl[oidx[crow]]
                 Ti[crow, ccol] = 0.0
+                mult = np.where(self.cvar[None, :], gr, 1.0)                     # (n, nc)
                 Ti2 = Ti * Ti
-                fx, vr = ~self.cvar, self.cvar
-                K0 += _mm(Ti[:, fx], self.cres[fx])
+                Kr += _mm(Ti * mult, self.cres)
+                Krd = -_mm(Ti2 * mult, self.cres)
+                Q[crow] = mult[crow, ccol][:, None] * self.cres[ccol]
+                vr = self.cvar
                 K1 += _mm(Ti[:, vr], self.cres[vr])
-                Kd0 -= _mm(Ti2[:, fx], self.cres[fx])
-                Kd1 -= _mm(Ti2[:, vr], self.cres[vr])
-                own = self.cvar[ccol, None]
-                Q0[crow] = np.where(own, 0.0, self.cres[ccol])
-                Q1[crow] = np.where(own, self.cres[ccol], 0.0)
+                Kd1 = -_mm(Ti2[:, vr], self.cres[vr])
+                Q1[crow] = np.where(vr[ccol, None], self.cres[ccol], 0.0)
+            # every row product at once: (Kr, Krd, Q, K1, Kd1, Q1) x (P, O, Pd, Od)
+            M = np.einsum("knj,lnj->kln", np.stack([Kr, Krd, Q, K1, Kd1, Q1]),
+                          np.stack([P, O, Pd, Od]))
+            (KrP, KrO, KrPd, KrOd), (KrdP, KrdO, _, _), (QP, _, QPd, _) = M[0], M[1], M[2]
+            G = 1.0 + KrP
+            f = delta * G + KrO + QP
+            df = G + delta * (KrdP + KrPd) + KrdO + KrOd + QPd
+            if not slopes:
+                return f, df
+            (K1P, K1O, K1Pd, K1Od), (Kd1P, Kd1O, _, _), (Q1P, _, Q1Pd, _) = M[3], M[4], M[5]
+            f1 = delta * K1P + K1O + Q1P
+            d1 = K1P + delta * (Kd1P + K1Pd) + Kd1O + K1Od + Q1Pd
+        return f, df, f1, d1
 
-            def dot(x, y):
-                return np.sum(x * y, axis=1)
-
-            G0, G1 = 1.0 + dot(K0, P), dot(K1, P)
-            f0 = delta * G0 + dot(K0, O) + dot(Q0, P)
-            f1 = delta * G1 + dot(K1, O) + dot(Q1, P)
-            d0 = (G0 + delta * (dot(Kd0, P) + dot(K0, Pd)) + dot(Kd0, O) + dot(K0, Od)
-                  + dot(Q0, Pd))
-            d1 = (G1 + delta * (dot(Kd1, P) + dot(K1, Pd)) + dot(Kd1, O) + dot(K1, Od)
-                  + dot(Q1, Pd))
+    def affine(self, delta, oidx):
+        """``f`` and ``f'`` at fixed points as functions of the gain: (f0, f1, d0, d1)
+        with ``f = f0 + g f1`` and ``f' = d0 + g d1`` (:meth:`evaluate` at g = 0 with
+        its slopes)."""
+        f0, d0, f1, d1 = self.evaluate(delta, oidx, 0.0, slopes=True)
         return f0, f1, d0, d1
 
     def _modal_sums(self, s, md):
@@ -368,27 +373,33 @@ class SecularProblem:
         conv = np.zeros(n, bool)
         last = np.full(n, np.inf)
         per_root = np.ndim(g) > 0                  # one gain per root (many gains at once)
-        point, parts, valid = delta.copy(), np.zeros((4, n), complex), np.zeros(n, bool)
+        # anchors: per root its last evaluated point, the gain there, and (f, df/dg, f',
+        # df'/dg) at it: f(g') = f + (g' - g) df/dg exactly (affine in g)
+        point, at = delta.copy(), np.zeros(n)
+        parts, valid = np.zeros((4, n), complex), np.zeros(n, bool)
         if anchors is not None:
-            a_point, a_parts, a_valid = anchors
+            a_point, a_at, a_parts, a_valid = anchors
             with np.errstate(all="ignore"):
-                fa, da = a_parts[0] + g * a_parts[1], a_parts[2] + g * a_parts[3]
+                dg = g - a_at
+                fa, da = a_parts[0] + dg * a_parts[1], a_parts[2] + dg * a_parts[3]
                 step = np.where(fa == 0, 0.0, fa / da)
             new = a_point - step
             size = np.abs(step)
             tol = 1e-12 * np.maximum(np.abs(self.origin[oidx] + new), 1e-6 * scale)
-            held = a_valid & np.isfinite(step) & (size <= tol)
+            # not inside a cluster of open-loop poles, where f's poles are as near as its
+            # roots (next to a pole the Newton step -(s - o) is small too)
+            held = a_valid & np.isfinite(step) & (size <= tol) & ~self._crowded()[oidx]
             delta[held], conv[held], last[held] = new[held], True, size[held]
-            point[held], parts[:, held], valid[held] = a_point[held], a_parts[:, held], True
+            point[held], at[held], valid[held] = a_point[held], a_at[held], True
+            parts[:, held] = a_parts[:, held]
         for _ in range(max_iter):
             idx = np.flatnonzero(~conv)
             if idx.size == 0:
                 break
-            f0, f1, d0, d1 = self.affine(delta[idx], oidx[idx])
             gi = g[idx] if per_root else g
-            f, df = f0 + gi * f1, d0 + gi * d1
-            point[idx], valid[idx] = delta[idx], True
-            parts[:, idx] = f0, f1, d0, d1
+            f, df, f1, d1 = self.evaluate(delta[idx], oidx[idx], gi, slopes=True)
+            point[idx], at[idx], valid[idx] = delta[idx], gi, True
+            parts[:, idx] = f, f1, df, d1
             with np.errstate(all="ignore"):
                 if avoid is not None:
                     a = avoid[idx]
@@ -405,7 +416,7 @@ class SecularProblem:
         s = np.abs(self.origin[oidx] + delta)
         conv |= last <= 1e-8 * np.maximum(s, 1e-6 * scale)
         self._last_error = np.where(np.isfinite(last), last, np.inf)
-        self._anchors = (point, parts, valid)
+        self._anchors = (point, at, parts, valid)
         return delta, conv
 
     def roots(self, delta, oidx) -> np.ndarray:
@@ -718,7 +729,7 @@ class SecularProblem:
         (see :meth:`aberth`), then (``every_root``) on all roots; (delta, certified) as
         :meth:`refine`. ``_anchors`` is left valid for the roots Newton settled."""
         new, conv = self.newton(guess, oidx, g, max_iter=newton_iter, anchors=anchors)
-        point, parts, valid = self._anchors
+        point, at, parts, valid = self._anchors
         err = self._last_error
         dup, seen = self._close_pairs(self.roots(new, oidx), err)
         if conv.all() and dup.shape[0] == 0:
@@ -729,12 +740,12 @@ class SecularProblem:
         done[dup.ravel()] = False
         guess = self._off_axis(guess, oidx, dup)
         start = np.where(done, new, guess)
-        self._anchors = (point, parts, np.zeros_like(valid))
+        self._anchors = (point, at, parts, np.zeros_like(valid))
         if done.sum() < 0.5 * done.size:
             return self.refine(guess, oidx, g) if every_root else (new, False)
         new, ok = self.refine(start, oidx, g, done, err)
         if ok or not every_root:
-            self._anchors = (point, parts, valid & done)        # held by the Aberth step
+            self._anchors = (point, at, parts, valid & done)    # held by the Aberth step
             return new, ok
         return self.refine(guess, oidx, g)                        # every root free
 
@@ -811,6 +822,15 @@ class SecularProblem:
                 return None
             target = g0 + 0.5 * (target - g0)
         return delta
+
+    def _crowded(self) -> np.ndarray:
+        """Per origin: another origin within :data:`CLUSTER` (relative) of it."""
+        if getattr(self, "_crowd", None) is None:
+            pts = np.column_stack([self.origin.real, self.origin.imag])
+            count = self._origin_tree().query_ball_point(
+                pts, CLUSTER * np.abs(self.origin), return_length=True)
+            self._crowd = np.asarray(count) >= 2
+        return self._crowd
 
     def _separation(self) -> np.ndarray:
         """Per origin: the distance to the nearest other origin (open-loop pole)."""
