@@ -221,8 +221,13 @@ def test_property_two_mode_system_is_recovered(f1, ratio, z1, z2, a1, a2, flip):
     H = (A / (wn ** 2 - w[:, None] ** 2 + 2j * zn * wn * w[:, None])).sum(axis=1)
     chart = lscf(f, H[:, None, None], max_order=12)
     poles = select_poles(chart, n_modes=2)
-    # noise-free: limited by the conditioning of the over-determined high orders
-    np.testing.assert_allclose(np.abs(poles), wn, rtol=1e-5)
+    # noise-free, yet not exact: LSCF's common denominator is a polynomial in
+    # z = exp(-j w dt), which represents a continuous-time receptance only
+    # approximately at a finite order, so the poles carry a model bias. Over the
+    # corners of this box (3 x 3 x 2^5 cases, order 12) it peaks at 2.7e-5 in the
+    # frequency (close modes, ratio 1.6, a weak heavily damped second mode) and
+    # 1.7e-4 in the damping ratio; the bounds below leave ~4x and ~6x for the interior
+    np.testing.assert_allclose(np.abs(poles), wn, rtol=1e-4)
     np.testing.assert_allclose(-poles.real / np.abs(poles), zn, rtol=1e-3)
     Afit, *_ = lsfd(f, H[:, None, None], poles, "displacement")
     np.testing.assert_allclose(Afit[0, 0], A, rtol=1e-3, atol=1e-4 * np.abs(A).max())
