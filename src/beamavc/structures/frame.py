@@ -25,7 +25,7 @@ from __future__ import annotations
 import numpy as np
 
 from .._validation import check_positive
-from ._assembly import assemble
+from ._assembly import assemble_members, held_dofs, member_layout
 
 __all__ = ["DIRECTIONS_6", "frame_element", "space_frame"]
 
@@ -145,20 +145,8 @@ def space_frame(node_ids, coordinates_m, members, *, youngs_modulus, shear_modul
     """
     from ..models.matrix import MatrixModel
 
-    ids = [int(i) for i in node_ids]
-    c = np.asarray(coordinates_m, dtype=float)
-    if c.ndim != 2 or c.shape != (len(ids), 3):
-        raise ValueError(f"coordinates_m must have shape ({len(ids)}, 3), got {c.shape}")
-    where = {n: k for k, n in enumerate(ids)}
-    if len(where) != len(ids):
-        raise ValueError("node_ids must be unique, got a repeated id")
-    members = [tuple(int(v) for v in m) for m in members]
-    if not members:
-        raise ValueError("members must name at least one member (a pair of node ids), got "
-                         "none")
-    for i, m in enumerate(members):
-        if len(m) != 2 or m[0] not in where or m[1] not in where:
-            raise ValueError(f"members[{i}] must be two node ids of node_ids, got {m}")
+    ids, c, where, members = member_layout(node_ids, coordinates_m, members, planar=False,
+                                           what="member")
     E = check_positive("youngs_modulus", youngs_modulus, "Pa")
     G = check_positive("shear_modulus", shear_modulus, "Pa")
     rho = check_positive("density", density, "kg/m^3")
@@ -171,21 +159,11 @@ def space_frame(node_ids, coordinates_m, members, *, youngs_modulus, shear_modul
     if oris.shape != (len(members), 3):
         raise ValueError(f"orientation must be one 3-vector or one per member, got shape "
                          f"{ori.shape}")
-    Ke, Me, dofs = [], [], []
-    for e, (i, j) in enumerate(members):
-        k, m = frame_element(c[where[i]], c[where[j]], axial_rigidity=E * Ar,
-                             torsional_rigidity=G * J, bending_rigidity_y=E * Iy,
-                             bending_rigidity_z=E * Iz, mass_per_length=rho * Ar,
-                             polar_inertia_per_length=rho * (Iy + Iz), orientation=oris[e])
-        Ke.append(k)
-        Me.append(m)
-        dofs.append([6 * where[i] + d for d in range(6)] + [6 * where[j] + d for d in range(6)])
-    n = 6 * len(ids)
-    K = assemble(n, np.array(dofs), np.array(Ke))
-    M = assemble(n, np.array(dofs), np.array(Me))
+    K, M = assemble_members(where, members, 6, lambda e, i, j: frame_element(
+        c[where[i]], c[where[j]], axial_rigidity=E * Ar, torsional_rigidity=G * J,
+        bending_rigidity_y=E * Iy, bending_rigidity_z=E * Iz, mass_per_length=rho * Ar,
+        polar_inertia_per_length=rho * (Iy + Iz), orientation=oris[e]))
     table = [(i, d) for i in ids for d in DIRECTIONS_6]
-    held = []
-    for node, d in supports:
-        held.extend((int(node), x) for x in (DIRECTIONS_6 if d == "all" else (d,)))
+    held = held_dofs(supports, DIRECTIONS_6)
     return MatrixModel.from_fe(M, K, damping, node_ids=ids, coordinates_m=c, dofs=table,
                                constrained=held, name=name)

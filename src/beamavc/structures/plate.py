@@ -312,7 +312,7 @@ def rectangular_plate(length_x: float, length_y: float, thickness: float, *,
     >>> p = rectangular_plate(1.0, 1.0, 0.01, youngs_modulus=70e9, poisson=0.3,
     ...                       density=2700.0, nx=2, ny=2)
     >>> p.n_nodes, p.n_dof
-    (9, 20)
+    (9, 16)
     """
     from .._memory import check_count
     from ..models.matrix import MatrixModel

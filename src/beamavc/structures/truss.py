@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from .._validation import check_array, check_choice, check_nonnegative, check_positive
-from ._assembly import assemble
+from ._assembly import assemble_members, held_dofs, member_layout
 
 __all__ = ["TRUSS_MASS_MODELS", "bar_element", "space_truss"]
 
@@ -50,14 +50,6 @@ def check_point(name: str, p) -> np.ndarray:
         raise ValueError(f"{name} must be a point (x, y, z) of three finite coordinates [m], "
                          f"got {x.size}")
     return x
-
-
-def _items(name: str, value, what: str) -> list:
-    """``value`` as a list: a sequence (not a string), else one ValueError line."""
-    if isinstance(value, (str, bytes)) or not isinstance(value, (list, tuple, range,
-                                                                 np.ndarray)):
-        raise ValueError(f"{name} must be a sequence of {what}, got {value!r}"[:200])
-    return list(value)
 
 
 def space_truss(node_ids, coordinates_m, members, *, area, youngs_modulus, density,
@@ -103,25 +95,8 @@ def space_truss(node_ids, coordinates_m, members, *, area, youngs_modulus, densi
     from ..models.matrix import MatrixModel
 
     mass_model = check_choice("mass_model", mass_model, TRUSS_MASS_MODELS)
-    from .._validation import check_int
-
-    ids = [check_int("node_ids", i) for i in _items("node_ids", node_ids, "node ids")]
-    xyz = np.zeros((len(ids), 3))
-    c = check_array("coordinates_m", coordinates_m, "node coordinates [m], shape (n, 3)")
-    if c.ndim != 2 or c.shape[0] != len(ids) or not 2 <= c.shape[1] <= 3:
-        raise ValueError(f"coordinates_m must have shape ({len(ids)}, 3), got {c.shape}")
-    xyz[:, :c.shape[1]] = c
-    where = {n: k for k, n in enumerate(ids)}
-    if len(where) != len(ids):
-        raise ValueError("node_ids must be unique, got a repeated id")
-    members = [tuple(check_int(f"members[{i}]", v) for v in _items(f"members[{i}]", m,
-                                                                  "two node ids"))
-               for i, m in enumerate(_items("members", members, "(node id, node id) bars"))]
-    if not members:
-        raise ValueError("members must name at least one bar (a pair of node ids), got none")
-    for i, m in enumerate(members):
-        if len(m) != 2 or m[0] not in where or m[1] not in where:
-            raise ValueError(f"members[{i}] must be two node ids of node_ids, got {m}")
+    ids, xyz, where, members = member_layout(node_ids, coordinates_m, members, planar=True,
+                                             what="bar")
 
     def per_bar(label, v, unit):
         arr = check_array(label, v, f"one value [{unit}] or one per bar", finite=False)
@@ -136,24 +111,9 @@ def space_truss(node_ids, coordinates_m, members, *, area, youngs_modulus, densi
     A = per_bar("area", area, "m^2")
     E = per_bar("youngs_modulus", youngs_modulus, "Pa")
     rho = per_bar("density", density, "kg/m^3")
-    Ke, Me, dofs = [], [], []
-    for e, (i, j) in enumerate(members):
-        k, m = bar_element(xyz[where[i]], xyz[where[j]], E[e] * A[e], rho[e] * A[e],
-                           mass_model)
-        Ke.append(k)
-        Me.append(m)
-        dofs.append([3 * where[i] + d for d in range(3)] + [3 * where[j] + d for d in range(3)])
-    n = 3 * len(ids)
-    K = assemble(n, np.array(dofs), np.array(Ke))
-    M = assemble(n, np.array(dofs), np.array(Me))
+    K, M = assemble_members(where, members, 3, lambda e, i, j: bar_element(
+        xyz[where[i]], xyz[where[j]], E[e] * A[e], rho[e] * A[e], mass_model))
     table = [(i, d) for i in ids for d in _AXES]
-    held = []
-    for s in _items("supports", supports, "(node id, direction) pairs"):
-        if not (isinstance(s, (tuple, list)) and len(s) == 2 and (s[1] == "all" or s[1] in
-                                                                   _AXES)):
-            raise ValueError(f"supports must be (node id, direction) pairs with direction "
-                             f"one of {', '.join(_AXES)} or 'all', got {s!r}"[:200])
-        node, d = s
-        held.extend((int(node), x) for x in (_AXES if d == "all" else (d,)))
+    held = held_dofs(supports, _AXES)
     return MatrixModel.from_fe(M, K, damping, node_ids=ids, coordinates_m=xyz, dofs=table,
                                constrained=held, name=name)
