@@ -34,6 +34,22 @@ def _sorted(p):
 def test_lft_poles_are_the_rebuilt_loops_poles(loop, d):
     lp = uncertain_pencil(loop, "youngs_modulus=5,gain=0.5:1.5" if loop.is_mimo
                           else "alpha=50,gain=3:7")
+    _same_poles(lp, loop, d)
+
+
+@pytest.mark.parametrize("box", ["tip_mass=0:0.02,youngs_modulus=5",
+                                 "sensor_position=0.42:0.5,alpha=50",
+                                 "actuator_position=0.02:0.1,density=3"])
+@settings(max_examples=6, deadline=None)
+@given(d=st.lists(st.floats(-1, 1), min_size=2, max_size=2))
+def test_lft_of_tip_mass_and_positions_is_the_rebuilt_loops(box, d):
+    # the parameters mu gained by building on the certifier's pencil: a tip mass on node
+    # N (rebuilt as a MatrixModel with M + m e e^T), a transducer's position inside an
+    # element (rebuilt as a velocity sensor / point force there: the row interpolates)
+    _same_poles(uncertain_pencil(SISO, box), SISO, d)
+
+
+def _same_poles(lp, loop, d):
     got = lp.poles(d)
     want = loop_at(loop, lp.point(d)).poles()
     assert got.size == want.size
@@ -116,8 +132,12 @@ def test_verdicts_agree_with_dense_eigenvalues_on_the_box():
 def test_bad_input_one_line():
     with pytest.raises(ValueError, match="youngs_modulus and beta enter the loop as a product"):
         uncertain_pencil(SISO, "youngs_modulus=5,beta=50")
-    with pytest.raises(ValueError, match="mu: uncertain parameter 'tip_mass'"):
-        uncertain_pencil(SISO, "tip_mass=0:0.02")
+    with pytest.raises(ValueError, match="uncertain parameter 'length'"):
+        uncertain_pencil(SISO, {"length": (0.4, 0.5)})
+    with pytest.raises(ValueError, match="tip_mass and alpha enter the loop as a product"):
+        uncertain_pencil(SISO, "tip_mass=0:0.02,alpha=50")
+    with pytest.raises(ValueError, match="mu: sensor_position: positions vary on a SISO"):
+        uncertain_pencil(MIMO, "sensor_position=0.45:0.5")
     with pytest.raises(ValueError, match="sampled"):
         uncertain_pencil(FeedbackLoop(MODEL, 5.0, sample_time=1e-4), "alpha=5")
     with pytest.raises(ValueError, match="frequency_hz"):
@@ -141,7 +161,7 @@ def test_cli_robust_mu_json_and_errors(capsys):
     assert data["mu_lower"] == pytest.approx(2 / (GC - 5), rel=1e-6)
     assert data["mu_lower"] <= data["mu_upper"]
     for argv, words in ((["--uncertainty", "gain=3:7", "--certify"], "exclude each other"),
-                        (["--uncertainty", "tip_mass=0:0.02"], "mu: uncertain parameter"),
+                        (["--uncertainty", "tip_mass=0:0.02,alpha=50"], "as a product"),
                         (["--uncertainty", "gain=3:7", "--mu-rtol", "0"], "--mu-rtol")):
         assert main(["robust", "--mu", *argv]) == 2
         err = capsys.readouterr().err.strip().splitlines()

@@ -85,8 +85,18 @@ def test_root_locus_cloud_is_the_rebuilt_loops_eigenvalues():
 def test_bad_input():
     with pytest.raises(ValueError, match="frequency_hz"):
         loop_band(SISO, "alpha=5", [0.0])
-    with pytest.raises(ValueError, match="tip_mass"):
-        loop_band(SISO, "tip_mass=0:0.01", F)
+    with pytest.raises(ValueError, match="tip_mass and alpha enter the loop as a product"):
+        loop_band(SISO, "tip_mass=0:0.01,alpha=5", F)
+
+
+def test_a_tip_mass_band_holds_the_rebuilt_loops():
+    # a tip mass enters the band through the certifier's pencil (M + m e e^T); the loops
+    # rebuilt at points of the box (a MatrixModel with that mass) lie inside the enclosure
+    band = loop_band(SISO, "tip_mass=0:0.01", F, samples=4)
+    for m in (0.0, 0.0037, 0.01):
+        L = _smax(loop_at(SISO, {"tip_mass": m}).loop_response(F))
+        assert np.all(L >= band.enclosed_low * (1 - 1e-9))
+        assert np.all(L <= band.enclosed_high * (1 + 1e-9))
 
 
 def test_plots_draw(tmp_path):

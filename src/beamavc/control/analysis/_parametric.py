@@ -1,6 +1,6 @@
 """The closed loop as a pencil ``s E(p) - A(p)`` polynomial in its uncertain parameters.
 
-For the certifier (:mod:`.certify`). The loop's physical (not modal)
+For the certifier (:mod:`.certify`) and mu's LFT (:mod:`.mu`). The loop's physical (not modal)
 matrices are used, so that every parameter enters by an exact law and no
 mode is left out:
 
@@ -22,10 +22,12 @@ State x = [q, q', x_k] (displacements, velocities, controller states):
 
 with the controller (Ak, [Bd Bv], Ck, [Dd Dv]) on the displacement and
 velocity of the sensor (feedback sign included, as in
-:meth:`FeedbackLoop.realization`). Every entry of E and A is a polynomial
-(a sum of monomials) in the parameter values; :class:`Pencil` stores it as
-``{monomial: matrix}``. The certificate is about this pencil: the model's
-matrices as assembled in floating point, scaled by the exact laws above.
+:meth:`FeedbackLoop.realization`); a MIMO loop has one column b_i per actuator
+and one row c_j per sensor, and ``b Dd c^T`` is the sum over the pairs. Every
+entry of E and A is a polynomial (a sum of monomials) in the parameter values;
+:class:`Pencil` stores it as ``{monomial: matrix}``. The certificate is about
+this pencil: the model's matrices as assembled in floating point, scaled by the
+exact laws above.
 """
 
 from __future__ import annotations
@@ -84,6 +86,9 @@ class Pencil:
         Variable name -> offset: user value = offset + scale * variable.
     n_dof : int
         Degrees of freedom of the structure (state size 2 n_dof + controller).
+    inputs, outputs : ndarray or None
+        The open loop's B_o (states x actuators) and C_o (actuators x states):
+        L = -C_o (s E - A)^-1 B_o (:func:`loop_pencil` with ``open_loop``).
     """
 
     e_terms: dict
@@ -91,6 +96,8 @@ class Pencil:
     variables: dict
     offsets: dict
     n_dof: int
+    inputs: np.ndarray | None = None
+    outputs: np.ndarray | None = None
 
     @property
     def n_states(self) -> int:
@@ -194,7 +201,7 @@ def _position_rows(model, name, lo, hi):
 
 def _controller_parts(loop):
     """(Ak, Bk, C0, C1, D0, D1): the realisation is Ak, Bk, C0 + g C1, D0 + g D1."""
-    if not hasattr(loop.controller, "with_gain"):
+    if not loop.is_mimo and not hasattr(loop.controller, "with_gain"):   # MIMO: multiplier
         raise ValueError(f"the controller {type(loop.controller).__name__} has no scalar gain")
     r = [loop.with_gain(g).realization().controller for g in (0.0, 1.0, 2.0)]
     for k in ("A", "B"):
@@ -211,47 +218,86 @@ def _controller_parts(loop):
     return r[0].A, r[0].B, C0, C1, D0, D1
 
 
-def loop_pencil(loop, ranges: dict) -> Pencil:
-    """The :class:`Pencil` of a continuous SISO FeedbackLoop with node transducers.
+def loop_pencil(loop, ranges: dict, *, open_loop: bool = False) -> Pencil:
+    """The :class:`Pencil` of a continuous FeedbackLoop on a model's nodes (SISO or MIMO).
 
     Parameters
     ----------
     loop : FeedbackLoop
     ranges : dict
-        Parameter name (:data:`PARAMETERS`) -> (low, high) in its units.
+        Parameter name (:data:`PARAMETERS`) -> (low, high) in its units; the
+        parameters named become variables of the pencil (the others enter at
+        their nominal values; they are variables too, at fixed values).
+    open_loop : bool
+        The loop opened at the actuator inputs: the pencil without the
+        controller's action on the structure, and in ``inputs``/``outputs``
+        the constant B_o, C_o with the loop transfer L = -C_o (s E - A)^-1 B_o
+        (the controller's output u = C_o x, the feedback sign included;
+        closing gives A + B_o C_o). ``gain`` and the positions cannot then vary.
 
     Raises
     ------
     ValueError
-        A loop the certifier does not cover (sampled, truncated to
-        ``n_modes``, transducer objects, non-Rayleigh damping, an
-        acceleration signal), an unknown parameter.
+        A loop the pencil does not cover (sampled, truncated to ``n_modes``,
+        on a bare plant, transducer objects, an acceleration signal), a
+        parameter the loop cannot vary (alpha or beta without Rayleigh damping,
+        a position of a MIMO loop), an unknown parameter.
     """
     from ..._validation import suggest
     from ...models.damping import RayleighDamping
+    from ...models.matrix import MatrixDamping
 
     for name in ranges:
         if name not in PARAMETERS:
             raise ValueError(f"uncertain parameter {name!r} must be one of "
                              f"{', '.join(PARAMETERS)}{suggest(name, PARAMETERS)}")
     if loop.is_sampled:
-        raise ValueError("certify: sampled loops are not covered (continuous loops only); "
-                         f"got sample_time = {loop.sample_time:g} s")
+        raise ValueError("sampled loops are not covered (continuous loops only); got "
+                         f"sample_time = {loop.sample_time:g} s")
+    if loop.on_plant:
+        raise ValueError("the parametric pencil needs the loop's structural model; a loop on "
+                         "a bare plant has no physical matrices to vary")
     model = loop.model
     if loop.n_modes is not None and loop.n_modes < model.n_dof:
-        raise ValueError(f"certify works on the full model (all {model.n_dof} degrees of "
-                         f"freedom); the loop keeps n_modes = {loop.n_modes}: drop n_modes")
+        raise ValueError(f"the parametric pencil works on the full model (all {model.n_dof} "
+                         f"degrees of freedom); the loop keeps n_modes = {loop.n_modes}: "
+                         "drop n_modes")
     if loop.has_transducers:
-        raise ValueError("certify: the loop's actuator and sensor must be nodes (vary their "
-                         "positions with actuator_position / sensor_position)")
-    if not isinstance(model.damping, RayleighDamping):
-        raise ValueError(f"certify needs Rayleigh damping (C = alpha M + beta K), got "
-                         f"{type(model.damping).__name__}")
-    signals = loop.gain_split.signals
+        raise ValueError("the loop's actuators and sensors must be nodes for the parametric "
+                         "pencil (vary their positions with actuator_position / "
+                         "sensor_position)")
+    damp = model.damping
+    rayleigh = isinstance(damp, RayleighDamping)
+    structural = {"youngs_modulus", "density", "tip_mass"} & set(ranges)
+    if not rayleigh and ({"alpha", "beta"} & set(ranges)):
+        raise ValueError(f"alpha and beta vary Rayleigh damping (C = alpha M + beta K); the "
+                         f"model has {type(damp).__name__}")
+    if not rayleigh and not isinstance(damp, MatrixDamping) and structural:
+        raise ValueError(f"{sorted(structural)[0]}: the model's {type(damp).__name__} "
+                         "depends on the modes, so C is not a known law of M and K; vary "
+                         "it on a model with Rayleigh damping (or a fixed damping matrix)")
+    mimo = loop.is_mimo
+    if mimo:
+        signals = [loop.quantity] * loop.n_sensors
+        sensor_nodes = [int(r) for r in loop.sensors]
+        actuator_nodes = [int(q) for q in loop.actuators]
+        held = {"sensor_position", "actuator_position"} & set(ranges)
+        if held:
+            raise ValueError(f"{sorted(held)[0]}: positions vary on a SISO loop only (a MIMO "
+                             "loop has several actuators and sensors)")
+    else:
+        signals = list(loop.gain_split.signals)
+        sensor_nodes = [loop.sensor_node] * len(signals)
+        actuator_nodes = [loop.actuator_node]
     bad = [s for s in signals if s not in ("displacement", "velocity")]
     if bad:
-        raise ValueError(f"certify: the controller reads the sensor's {bad[0]}; displacement "
-                         "and velocity signals only")
+        raise ValueError(f"the controller reads the sensor's {bad[0]}; the parametric "
+                         "pencil takes displacement and velocity signals only")
+    if open_loop:
+        held = {"gain", "sensor_position", "actuator_position"} & set(ranges)
+        if held:
+            raise ValueError(f"{sorted(held)[0]} cannot vary on the open loop (it enters "
+                             "its input or output, not the pencil)")
     n = model.n_dof
     M0, K0 = _dense(model.mass_matrix), _dense(model.stiffness_matrix)
     scales = {}
@@ -260,18 +306,21 @@ def loop_pencil(loop, ranges: dict) -> Pencil:
         if name in ranges:
             _check_linear(name, model, matrix, attr)
             scales[name] = float(model.physical_parameter(name))
-    damp = model.damping
     variables = {"youngs_modulus": (1.0, scales.get("youngs_modulus", 1.0)),
                  "density": (1.0, scales.get("density", 1.0)),
-                 "alpha": (float(damp.alpha), 1.0), "beta": (float(damp.beta), 1.0),
                  "tip_mass": (0.0, 1.0), "gain": (float(loop.gain), 1.0)}
+    if rayleigh:
+        variables.update(alpha=(float(damp.alpha), 1.0), beta=(float(damp.beta), 1.0))
     offsets = {}
     et = np.zeros((n, n))
     et[model.tip_dof, model.tip_dof] = 1.0
     Mp = {_mono("density"): M0, _mono("tip_mass"): et}
     Kp = {_mono("youngs_modulus"): K0}
-    Cp = _terms_add(_product({_mono("alpha"): 1.0}, Mp, lambda a, b: a * b),
-                    _product({_mono("beta"): 1.0}, Kp, lambda a, b: a * b))
+    if rayleigh:
+        Cp = _terms_add(_product({_mono("alpha"): 1.0}, Mp, lambda a, b: a * b),
+                        _product({_mono("beta"): 1.0}, Kp, lambda a, b: a * b))
+    else:                                    # a fixed damping matrix (or none varied)
+        Cp = {(): _dense(model.damping_matrix)}
 
     def row_poly(name, node, kind):
         if name in ranges:
@@ -283,16 +332,26 @@ def loop_pencil(loop, ranges: dict) -> Pencil:
         vec = model.input_vector(node) if kind == "b" else model.output_vector(node)
         return {(): np.asarray(vec, dtype=float)}
 
-    bp = row_poly("actuator_position", loop.actuator_node, "b")
-    cp = row_poly("sensor_position", loop.sensor_node, "c")
-    Ak, Bk, C0, C1, D0, D1 = _controller_parts(loop)
+    bps = [row_poly("actuator_position", q, "b") for q in actuator_nodes]
+    cps = [row_poly("sensor_position", r, "c") for r in sensor_nodes]
+    try:                                     # the gain is a variable when it can be one
+        Ak, Bk, C0, C1, D0, D1 = _controller_parts(loop)
+    except ValueError:
+        if "gain" in ranges:
+            raise
+        ctrl = loop.realization().controller     # fixed at its value: any realisation
+        Ak, Bk, C0, D0 = (np.atleast_2d(np.asarray(x, dtype=float))
+                          for x in (ctrl.A, ctrl.B, ctrl.C, ctrl.D))
+        C1, D1 = np.zeros_like(C0), np.zeros_like(D0)
+    Ak = Ak if Ak.size else np.zeros((0, 0))
+    g0 = variables["gain"][0]
     m = Ak.shape[0]
     N = 2 * n + m
 
-    def dpoly(j):                       # D entry of signal j: D0 + gain D1
-        out = {(): float(D0[0, j])} if D0[0, j] else {}
-        if D1[0, j]:
-            out[_mono("gain")] = float(D1[0, j])
+    def dpoly(i, j):                    # D entry (actuator i, signal j): D0 + gain D1
+        out = {(): float(D0[i, j])} if D0[i, j] else {}
+        if D1[i, j]:
+            out[_mono("gain")] = float(D1[i, j])
         return out
 
     def place(terms, i0, j0, dst):
@@ -301,7 +360,6 @@ def loop_pencil(loop, ranges: dict) -> Pencil:
             big = dst.setdefault(mono, np.zeros((N, N)))
             big[i0:i0 + G.shape[0], j0:j0 + G.shape[1]] += G
 
-    outer = _product(bp, cp, np.outer)             # b c^T
     E: dict = {}
     A: dict = {}
     place({(): np.eye(n)}, 0, 0, E)
@@ -311,17 +369,32 @@ def loop_pencil(loop, ranges: dict) -> Pencil:
     place({(): np.eye(n)}, 0, n, A)
     place({k: -v for k, v in Kp.items()}, n, 0, A)
     place({k: -v for k, v in Cp.items()}, n, n, A)
-    for j, sig in enumerate(signals):
+    Co = np.zeros((len(actuator_nodes), N))
+    for j, (sig, cp) in enumerate(zip(signals, cps)):
         col = 0 if sig == "displacement" else n
-        place(_product(dpoly(j), outer, lambda a, b: a * b), n, col, A)
+        for i, bp in enumerate(bps):
+            if open_loop:                    # the controller at the loop's gain
+                Co[i, col:col + n] += (D0[i, j] + g0 * D1[i, j]) * cp[()]
+            else:
+                place(_product(dpoly(i, j), _product(bp, cp, np.outer), lambda a, b: a * b),
+                      n, col, A)
         if m:
             place(_product({(): Bk[:, [j]]}, cp, lambda a, b: np.outer(a, b)), 2 * n, col, A)
     if m:
-        cpoly = {(): C0} if np.any(C0) else {}
-        if np.any(C1):
-            cpoly[_mono("gain")] = C1
-        place(_product(bp, cpoly, lambda a, b: np.outer(a, b)), n, 2 * n, A)
+        for i, bp in enumerate(bps):
+            cpoly = {(): C0[i]} if np.any(C0[i]) else {}
+            if np.any(C1[i]):
+                cpoly[_mono("gain")] = C1[i]
+            if open_loop:
+                Co[i, 2 * n:] = C0[i] + g0 * C1[i]
+            else:
+                place(_product(bp, cpoly, lambda a, b: np.outer(a, b)), n, 2 * n, A)
         place({(): Ak}, 2 * n, 2 * n, A)
     E = {k: v for k, v in E.items() if np.any(v)}
     A = {k: v for k, v in A.items() if np.any(v)}
-    return Pencil(E, A, variables, offsets, n)
+    if not open_loop:
+        return Pencil(E, A, variables, offsets, n)
+    Bo = np.zeros((N, len(actuator_nodes)))
+    for i, bp in enumerate(bps):
+        Bo[n:2 * n, i] = bp[()]
+    return Pencil(E, A, variables, offsets, n, Bo, Co)

@@ -573,7 +573,10 @@ def _prepare(loop, ranges):
                          f"{'a MIMO loop' if loop.is_mimo else 'a loop on a bare plant'} "
                          "(robust_critical_gain takes it, uncertified)")
     rng = parameter_ranges(loop, ranges)
-    pencil = loop_pencil(loop, rng)
+    try:
+        pencil = loop_pencil(loop, rng)
+    except ValueError as err:
+        raise ValueError(f"certify: {err}") from None
     var = {n: _variable_range(pencil, n, lo, hi) for n, (lo, hi) in rng.items()}
     return rng, pencil, var
 

@@ -1,12 +1,16 @@
 """The structured singular value mu of parametric uncertainty on any loop (SISO or MIMO).
 
 The uncertain parameters p_i = mid_i + half_i delta_i, delta_i real in [-1, 1]
-(``youngs_modulus``, ``density``, ``alpha``, ``beta``, ``gain``: the box of
+(``youngs_modulus``, ``density``, ``alpha``, ``beta``, ``tip_mass``,
+``sensor_position``, ``actuator_position``, ``gain``: the box of
 :func:`beamavc.control.analysis.certify.parameter_ranges`), enter the closed loop's
 descriptor pencil ``s E(delta) - A(delta)`` (state [q, q', x_k], the full
 physical model: M, C = alpha M + beta K, K, the actuator columns, the sensor rows
-and the controller, every channel of a MIMO loop). Each enters affinely
-(checked: a product such as beta * E, both uncertain, is refused in one line), so
+and the controller, every channel of a MIMO loop). The pencil is the certifier's,
+:func:`beamavc.control.analysis._parametric.loop_pencil`, which writes each entry as
+a polynomial in the parameters by their exact laws; mu takes each parameter's
+coefficient from it. Each must enter affinely (a product such as beta * E, both
+uncertain, is refused in one line), so
 ``s E - A = T0(s) + sum_i delta_i U_i S_i(s) V_i^H`` with U_i, V_i the column and
 row spaces of (E_i, A_i), and by Sylvester's determinant identity
 
@@ -63,94 +67,28 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ._parametric import PARAMETERS, loop_pencil
+
 __all__ = ["MU_PARAMETERS", "MuBounds", "MuPeak", "UncertainPencil", "box_samples",
            "d_scaled_norm", "mu_bounds", "mu_peak", "open_loop", "uncertain_pencil"]
 
-#: the parameters mu varies (they enter the loop's matrices affinely)
-MU_PARAMETERS = ("youngs_modulus", "density", "alpha", "beta", "gain")
+#: the parameters mu varies: those of the loop's parametric pencil
+#: (:data:`beamavc.control.analysis._parametric.PARAMETERS`), each entering affinely
+MU_PARAMETERS = tuple(PARAMETERS)
 _SAFE = 1e-9                  # relative inflation of floating-point norms
 
 
 # ---------------------------------------------------------------- the LFT
-def _parts(loop) -> dict:
-    """The physical parts of a node loop: M, C, K, B, the signal rows Cd, Cv and the
-    controller (Ak, Bk, Ck, Dk) with u = Ck x_k + Dk y (the feedback sign included)."""
-    model = loop.model
-    if loop.on_plant or loop.has_transducers:
-        raise ValueError("mu: the loop's actuators and sensors must be nodes of a structural "
-                         "model (transducer objects and bare plants are not covered)")
-    if loop.is_sampled:
-        raise ValueError(f"mu: sampled loops are not covered (continuous loops only); got "
-                         f"sample_time = {loop.sample_time:g} s")
-    if loop.n_modes is not None and loop.n_modes < model.n_dof:
-        raise ValueError(f"mu works on the full model (all {model.n_dof} degrees of freedom); "
-                         f"the loop keeps n_modes = {loop.n_modes}: drop n_modes")
-    ctrl = loop.realization().controller          # u = ctrl(y), the feedback sign included
-    Ak, Bk, Ck, Dk = (np.atleast_2d(np.asarray(x, dtype=float))
-                      for x in (ctrl.A, ctrl.B, ctrl.C, ctrl.D))
-    if loop.is_mimo:
-        signals = [loop.quantity] * loop.n_sensors
-        rows = [model.output_vector(int(s)) for s in loop.sensors]
-    else:
-        signals = list(loop.gain_split.signals)
-        rows = [model.output_vector(loop.sensor_node)] * len(signals)
-    bad = [s for s in signals if s not in ("displacement", "velocity")]
-    if bad:
-        raise ValueError(f"mu: the controller reads the {bad[0]}; displacement and velocity "
-                         "signals only")
-
-    def dense(a):
-        return np.asarray(a.toarray() if hasattr(a, "toarray") else a, dtype=float)
-
-    B = np.column_stack([model.input_vector(int(a)) for a in
-                         (loop.actuators if loop.is_mimo else (loop.actuator_node,))])
-    return {"M": dense(model.mass_matrix), "K": dense(model.stiffness_matrix),
-            "C": dense(model.damping_matrix), "B": B,
-            "Cd": np.array([r if s == "displacement" else 0 * r for r, s in zip(rows, signals)]),
-            "Cv": np.array([r if s == "velocity" else 0 * r for r, s in zip(rows, signals)]),
-            "Ak": Ak if Ak.size else np.zeros((0, 0)), "Bk": Bk, "Ck": Ck, "Dk": Dk}
-
-
-def _assemble(p: dict, closed: bool):
-    """(E, A) of ``s E - A`` on state [q, q', x_k]; open (closed False): also the input
-    B_o (the actuator forces) and output C_o (the controller's output u), so that the
-    loop transfer is L = -C_o (s E - A)^-1 B_o."""
-    n, m = p["M"].shape[0], p["Ak"].shape[0]
-    N = 2 * n + m
-    E, A = np.zeros((N, N)), np.zeros((N, N))
-    E[:n, :n] = np.eye(n)
-    E[n:2 * n, n:2 * n] = p["M"]
-    A[:n, n:2 * n] = np.eye(n)
-    A[n:2 * n, :n] = -p["K"]
-    A[n:2 * n, n:2 * n] = -p["C"]
-    B, Dk = p["B"], p["Dk"]
-    if closed:
-        A[n:2 * n, :n] += B @ Dk @ p["Cd"]
-        A[n:2 * n, n:2 * n] += B @ Dk @ p["Cv"]
-    if m:
-        E[2 * n:, 2 * n:] = np.eye(m)
-        if closed:
-            A[n:2 * n, 2 * n:] = B @ p["Ck"]
-        A[2 * n:, :n] = p["Bk"] @ p["Cd"]
-        A[2 * n:, n:2 * n] = p["Bk"] @ p["Cv"]
-        A[2 * n:, 2 * n:] = p["Ak"]
-    if closed:
-        return E, A
-    Bo = np.zeros((N, B.shape[1]))
-    Bo[n:2 * n] = B
-    Co = np.hstack([Dk @ p["Cd"], Dk @ p["Cv"], p["Ck"] if m else np.zeros((Dk.shape[0], 0))])
-    return E, A, Bo, Co
-
-
 def _descriptor(loop) -> tuple[np.ndarray, np.ndarray]:
     """(E, A) of the closed loop ``s E - A`` on state [q, q', x_k] (node channels)."""
-    return _assemble(_parts(loop), closed=True)
+    return loop_pencil(loop, {}).matrices({})
 
 
 def open_loop(loop):
     """(E, A, B, C) with the loop transfer ``L(s) = -C (s E - A)^-1 B`` (the return
     ratio at the actuator inputs; :meth:`FeedbackLoop.loop_response` of a node loop)."""
-    return _assemble(_parts(loop), closed=False)
+    pencil = loop_pencil(loop, {}, open_loop=True)
+    return (*pencil.matrices({}), pencil.inputs, pencil.outputs)
 
 
 def _loop_at(loop, names, values):
@@ -257,43 +195,52 @@ def uncertain_pencil(loop, ranges, *, open_loop: bool = False) -> UncertainPenci
         if name not in MU_PARAMETERS:
             raise ValueError(f"mu: uncertain parameter {name!r} must be one of "
                              f"{', '.join(MU_PARAMETERS)}")
+    if open_loop and "gain" in names:
+        raise ValueError("the open-loop LFT varies the structure; the gain scales L exactly")
+    try:
+        pencil = loop_pencil(loop, box, open_loop=open_loop)
+    except ValueError as err:
+        raise ValueError(f"mu: {err}") from None
     lo = np.array([box[n][0] for n in names])
     hi = np.array([box[n][1] for n in names])
     mid, half = (lo + hi) / 2, (hi - lo) / 2
-    k = len(names)
+    # each parameter's variable v = (p - offset) / scale (Pencil.variables): the pencil's
+    # terms are monomials in the variables; the certain ones are fixed at their values
+    v_mid = np.array([(m - pencil.offsets.get(n, 0.0)) / pencil.variables[n][1]
+                      for n, m in zip(names, mid)])
+    v_half = np.array([h / pencil.variables[n][1] for n, h in zip(names, half)])
+    fixed = {k: v[0] for k, v in pencil.variables.items() if k not in names}
+    index = {n: i for i, n in enumerate(names)}
 
-    if open_loop and "gain" in names:
-        raise ValueError("the open-loop LFT varies the structure; the gain scales L exactly")
-    build = globals()["open_loop"] if open_loop else _descriptor
-    io = {}
+    def split(terms):
+        """(T0, [T_i]): the terms at delta = 0 and each delta_i's coefficient."""
+        T0, Ti = 0.0, [0.0] * len(names)
+        for mono, G in terms.items():
+            mine = [v for v in mono if v in index]
+            c = math.prod(fixed[v] for v in mono if v not in index)
+            if len(mine) > 1:
+                a, b = sorted(set(mine), key=index.get)[:2]
+                if a == b:
+                    raise ValueError(f"mu: {a} enters the loop squared; it must enter "
+                                     "affinely")
+                raise ValueError(f"mu: {a} and {b} enter the loop as a product (e.g. C = "
+                                 "beta K with K proportional to E); make one of them certain")
+            if not mine:
+                T0 = T0 + c * G
+                continue
+            i = index[mine[0]]
+            T0 = T0 + c * v_mid[i] * G
+            Ti[i] = Ti[i] + c * v_half[i] * G
+        return np.asarray(T0, dtype=float), Ti
 
-    def at(delta):
-        out = build(_loop_at(loop, names, mid + half * np.asarray(delta)))
-        if open_loop:
-            io.setdefault("B", out[2])
-            io.setdefault("C", out[3])
-        return out[:2]
-
-    E0, A0 = at(np.zeros(k))
-    scale = max(np.abs(E0).max(), np.abs(A0).max())
-    parts = []
-    for i in range(k):
-        e = np.eye(k)[i]
-        (Ep, Ap), (Em, Am) = at(e), at(-e)
-        curv = max(np.abs(Ep + Em - 2 * E0).max(), np.abs(Ap + Am - 2 * A0).max())
-        if curv > 1e-9 * scale:
-            raise ValueError(f"mu: {names[i]} does not enter the loop affinely")
-        parts.append(((Ep - Em) / 2, (Ap - Am) / 2))
-    for i in range(k):                 # products of two parameters (beta * E, alpha * rho)
-        for j in range(i + 1, k):
-            e = np.eye(k)[i] + np.eye(k)[j]
-            Eij, Aij = at(e)
-            err = max(np.abs(Eij - E0 - parts[i][0] - parts[j][0]).max(),
-                      np.abs(Aij - A0 - parts[i][1] - parts[j][1]).max())
-            if err > 1e-9 * scale:
-                raise ValueError(f"mu: {names[i]} and {names[j]} enter the loop as a product "
-                                 "(e.g. C = beta K with K proportional to E); make one of "
-                                 "them certain")
+    E0, Ei = split(pencil.e_terms)
+    A0, Ai = split(pencil.a_terms)
+    Nst = pencil.n_states
+    E0 = E0 if E0.ndim == 2 else np.zeros((Nst, Nst))
+    parts = [(np.asarray(e if np.ndim(e) == 2 else np.zeros((Nst, Nst)), dtype=float),
+              np.asarray(a if np.ndim(a) == 2 else np.zeros((Nst, Nst)), dtype=float))
+             for e, a in zip(Ei, Ai)]
+    io = {"B": pencil.inputs, "C": pencil.outputs}
     Us, Vs, Es, As, sizes = [], [], [], [], []
     for Ei, Ai in parts:
         u, s, _ = np.linalg.svd(np.hstack([Ei, Ai]))

@@ -272,13 +272,54 @@ class _BeamFamily:
 def loop_at(loop, values: dict):
     """``loop`` rebuilt through the public API at the parameter ``values`` [SI]: those
     of :data:`BEAM_PARAMETERS` (the model's physical parameters, its Rayleigh
-    coefficients) and ``gain`` (the controller's gain, a MIMO loop's multiplier)."""
-    phys = {n: v for n, v in values.items() if n != "gain"}
+    coefficients), ``gain`` (the controller's gain, a MIMO loop's multiplier) and
+    the certifier's geometric parameters: ``sensor_position`` / ``actuator_position``
+    [m] (a displacement or velocity sensor, as the loop reads, or a ``PointForce`` there)
+    and ``tip_mass`` [kg] (the model as a :class:`~beamavc.models.matrix.MatrixModel`
+    with ``M + m e e^T`` on the free end's translation and C = alpha M + beta K of
+    that M, one degree of freedom per node)."""
+    geometric = ("tip_mass", "sensor_position", "actuator_position")
+    phys = {n: v for n, v in values.items() if n != "gain" and n not in geometric}
     out = loop
     if phys:
         fam = _BeamFamily(loop, tuple(phys))
         out = fam.build([v / fam.nominal(n) for n, v in phys.items()])
+    moved = "sensor_position" in values or "actuator_position" in values
+    if moved and values.get("tip_mass"):
+        raise ValueError("tip_mass and a position: the public API places a transducer by "
+                         "position on a beam model, not on the MatrixModel that carries the "
+                         "tip mass; vary them one at a time")
+    if moved:
+        from ...transducers import DisplacementSensor, PointForce, VelocitySensor
+
+        if out.is_mimo:
+            raise ValueError("positions vary on a SISO loop only")
+        changes = {}
+        if "sensor_position" in values:
+            kind = VelocitySensor if out.quantity == "velocity" else DisplacementSensor
+            changes["sensor"] = kind(position=float(values["sensor_position"]))
+        if "actuator_position" in values:
+            changes["actuator"] = PointForce(position=float(values["actuator_position"]))
+        out = replace(out, **changes)
+    if values.get("tip_mass"):
+        out = replace(out, model=_with_tip_mass(out.model, float(values["tip_mass"])))
     return out.with_gain(values["gain"]) if "gain" in values else out
+
+
+def _with_tip_mass(model, mass: float):
+    """The model with a point mass on its free end's translation (a MatrixModel)."""
+    from ...models.damping import RayleighDamping
+    from ...models.matrix import MatrixModel
+
+    if model.n_dof != model.n_nodes or not isinstance(model.damping, RayleighDamping):
+        raise ValueError("tip_mass: the loop is rebuilt with a tip mass on models of one "
+                         "degree of freedom per node with Rayleigh damping only")
+    M = np.array(model.mass_matrix.toarray() if hasattr(model.mass_matrix, "toarray")
+                 else model.mass_matrix, dtype=float)
+    M[model.tip_dof, model.tip_dof] += mass
+    return MatrixModel(M, model.stiffness_matrix, model.damping, tip_dof=model.tip_dof,
+                       node_positions_m=model.dof_map.node_positions_m,
+                       name=f"{getattr(model, 'name', type(model).__name__)} + tip mass")
 
 
 def _family(system, controller, names):

@@ -200,9 +200,8 @@ def loop_band(loop, ranges, frequency_hz, *, samples: int = 48, seed: int = 0,
     if not enclose:
         return LoopBand(f, nominal, sampled, pts, mags.min(axis=0), mags.max(axis=0), low,
                         high, (), names)
-    if structural:
-        centre = loop_at(loop, {**{k: (a + b) / 2 for k, (a, b) in structural.items()}})
-        lp = uncertain_pencil(centre, structural, open_loop=True)
+    if structural:                          # the LFT is centred on the box by itself
+        lp = uncertain_pencil(loop, structural, open_loop=True)
     for i, fi in enumerate(f):
         if structural:
             parts = _enclose(lp, 2 * math.pi * fi, depth)
