@@ -296,3 +296,21 @@ def test_bad_input_one_line_errors():
         certify_stability(FeedbackLoop(MODEL, 5.0, n_modes=3), "alpha=5")
     with pytest.raises(ValueError, match="min_damping"):
         certify_stability(loop, "alpha=5", min_damping=1.5)
+
+
+def test_a_gain_box_is_certified_on_a_model_with_modal_damping():
+    # only the gain varies, so C is the model's own (fixed) damping matrix; the verdicts
+    # follow the critical gain of the secular path (an independent algorithm)
+    from beamavc import Beam, LumpedBeam
+    from beamavc.control.analysis.certify import certify_stability
+    from beamavc.models.damping import ModalDamping
+
+    loop = FeedbackLoop(LumpedBeam(Beam(), n_elements=5, damping=ModalDamping([0.01] * 5)),
+                        1.0)
+    gc = float(critical_gain(loop).gain)
+    assert certify_stability(loop.with_gain(0.5 * gc),
+                             {"gain": (0.4 * gc, 0.6 * gc)}).verdict == "certified_stable"
+    assert certify_stability(loop.with_gain(gc),
+                             {"gain": (0.9 * gc, 1.1 * gc)}).verdict == "unstable"
+    with pytest.raises(ValueError, match="certify: youngs_modulus: the model's ModalDamping"):
+        certify_stability(loop, {"youngs_modulus": 5})

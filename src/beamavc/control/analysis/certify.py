@@ -589,8 +589,11 @@ def certify_stability(loop, ranges, *, min_damping: float = 0.0, resolution: flo
     ----------
     loop : FeedbackLoop
         A continuous SISO loop with node actuator and sensor, Rayleigh
-        damping, a controller on the displacement/velocity (VelocityFeedback,
-        PDController, an LTIController with a gain).
+        damping (any damping when only the gain or the positions vary, and a
+        fixed damping matrix with any parameter but alpha and beta), a
+        controller on the
+        displacement/velocity (VelocityFeedback, PDController, an LTIController
+        with a gain).
     ranges : mapping or str
         The box; see :func:`parameter_ranges` (names in :data:`PARAMETERS`,
         including ``gain``).
