@@ -322,9 +322,8 @@ def test_package_internal_modules_stay_in_their_package():
 #: the layers, lowest first: a component imports from its own layer or lower ones only
 LAYERS = (
     ("foundation", {"_arrays", "_validation", "_display", "_memory", "_signals", "io.files",
-                    "io.matrix_market",
-                    "_banded", "_blas", "_lazy", "_moved", "defaults", "progress", "metrics",
-                    "tables"}),
+                    "io.matrix_market", "_banded", "_blas", "_pool", "_lazy", "_moved",
+                    "defaults", "progress", "metrics", "tables"}),
     # plotting takes plain data (duck-typed results): any layer may import it lazily
     ("plots", {"plots"}),
     ("structures and models", {"models", "structures", "lti.stability"}),
@@ -393,7 +392,7 @@ def test_lower_layers_never_import_higher_ones():
 PRIVATE_ACCESS = {
     # the standard library's documented underscore API
     ("beamavc.cli", "_exit"): "os._exit: the documented exit without clean-up (forked child)",
-    ("beamavc.analyses.sweep.executors", "_exit"): "os._exit in a forked worker (documented)",
+    ("beamavc._pool", "_exit"): "os._exit in a forked worker (documented)",
     ("beamavc.control.loop", "_replace"): "NamedTuple._replace (documented API)",
     ("beamavc.app._page", "_property_values"): "bokeh: the one way to set a property "
                                                "without a change event (documented there)",

@@ -623,7 +623,7 @@ def test_interrupted_robust_workers_end_fast_and_quietly(sig, to):
 
 
 def test_robust_workers_agree_with_a_serial_map(capsys):
-    from beamavc.analyses.sweep.executors import pool_map, pool_of
+    from beamavc._pool import pool_map, pool_of
     from beamavc.control.analysis.robust import parse_uncertainties, robust_critical_gain
 
     spec = "youngs_modulus=5,alpha=50"

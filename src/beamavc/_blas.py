@@ -17,7 +17,7 @@ no-op. :func:`small_problem_threads` applies it when a problem is small
 (:data:`SMALL_DOF`) or so large that only banded and sparse kernels run
 (:data:`SPARSE_DOF`); the command runner does so for every command on such a
 beam model. Worker processes of sweeps start
-with the same environment (``analyses.sweep.executors.WORKER_ENV``).
+with the same environment (``beamavc._pool.WORKER_ENV``).
 """
 
 from __future__ import annotations

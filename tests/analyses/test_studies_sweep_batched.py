@@ -293,14 +293,14 @@ def test_cli_options_columns_and_json_keys_unchanged(tmp_path, capsys):
 
 
 def test_process_pool_persists_and_is_dropped_after_a_failure():
-    from beamavc.analyses.sweep import executors
+    from beamavc import _pool
 
     sweep = sweep_from_dict({"sweep": {"study": "modes", "modes": 1, "grid": {
         "beam.density": {"start": 7000.0, "stop": 8000.0, "num": 8}}}})
     first = run_sweep(sweep, workers=2, chunk_size=2)
-    pool = executors.shared_pool(2)
+    pool = _pool.shared_pool(2)
     again = run_sweep(sweep, workers=2, chunk_size=3)
-    assert executors.shared_pool(2) is pool and first.executor == "processes"
+    assert _pool.shared_pool(2) is pool and first.executor == "processes"
     assert [r["f1_hz"] for r in again.rows] == [r["f1_hz"] for r in first.rows]
 
     def stop(done, total, elapsed):
@@ -309,7 +309,7 @@ def test_process_pool_persists_and_is_dropped_after_a_failure():
 
     with pytest.raises(RuntimeError, match="interrupted"):
         run_sweep(sweep, workers=2, chunk_size=1, progress=stop)
-    assert 2 not in executors._POOLS                    # a failed sweep ends its pool
+    assert 2 not in _pool._POOLS                    # a failed sweep ends its pool
     assert run_sweep(sweep, workers=2).rows == first.rows
-    executors.shutdown_pools()
-    assert not executors._POOLS
+    _pool.shutdown_pools()
+    assert not _pool._POOLS

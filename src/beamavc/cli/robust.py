@@ -122,7 +122,7 @@ def run(args) -> int:
     elif args.workers is not None and check_int("--workers", args.workers, 1) > 1:
         # the sweep machinery's pool: spawned workers with one BLAS thread each, ended
         # at once (not awaited) on Ctrl-C or SIGTERM
-        from ..analyses.sweep.executors import pool_map, pool_of
+        from .._pool import pool_map, pool_of
 
         with pool_of(args.workers) as pool:
             res = robust_critical_gain(loop, us, maxiter=args.maxiter, seed=args.seed,

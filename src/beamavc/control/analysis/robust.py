@@ -345,27 +345,32 @@ def _family(system, controller, names):
 
 # ---------------------------------------------------------------- parallel maps
 class _Map:
+    """``workers`` as a ``map(f, xs)``: None or 1 in this process, a callable as it is
+    (e.g. :func:`dask_map`), n > 1 on the session's pool of n processes
+    (:func:`beamavc._pool.pool_of`: ended at once on an error or Ctrl-C)."""
+
     def __init__(self, workers):
-        self.workers, self.pool = workers, None
+        self.workers, self.stack = workers, None
 
     def __enter__(self):
         w = self.workers
         if w is not None and not callable(w):
             w = check_int("workers", w, 1, 1024)
         if w is None or w == 1:
-            self.fn = lambda f, xs: list(map(f, xs))
-        elif callable(w):
-            self.fn = w
-        else:
-            from concurrent.futures import ProcessPoolExecutor
+            return lambda f, xs: list(map(f, xs))
+        if callable(w):
+            return w
+        from contextlib import ExitStack
 
-            self.pool = ProcessPoolExecutor(max_workers=w)
-            self.fn = lambda f, xs: list(self.pool.map(f, xs, chunksize=8))
-        return self.fn
+        from ..._pool import pool_map, pool_of
+
+        self.stack = ExitStack()
+        pool = self.stack.enter_context(pool_of(w))
+        return lambda f, xs: pool_map(pool, f, xs)
 
     def __exit__(self, *exc):
-        if self.pool is not None:
-            self.pool.shutdown()
+        if self.stack is not None:
+            return bool(self.stack.__exit__(*exc))
         return False
 
 
@@ -485,7 +490,10 @@ def robust_critical_gain(system, uncertainties, *, controller=None, maxiter: int
     maxiter, popsize, seed : int
         Differential evolution settings (``maxiter = 0``: corners only).
     workers : int or callable, optional
-        Processes, or a ``map(f, xs)`` callable (e.g. :func:`dask_map`).
+        Processes, or a ``map(f, xs)`` callable (e.g. :func:`dask_map`). The
+        processes are fresh interpreters (spawned, one BLAS thread each, kept
+        for later calls of the session; :mod:`beamavc._pool`): in a script,
+        call this under ``if __name__ == "__main__":``.
     tol : float
         DE relative tolerance.
 
