@@ -85,7 +85,8 @@ def test_one_class_and_the_scalar_gain_is_a_multiplier(model):
                         quantity="velocity")
     assert type(loop) is FeedbackLoop and loop.is_mimo and loop.gain == 1.0
     assert loop.actuators == (1, 5) and loop.sensors == (1, 5)
-    assert loop.sensor_type == loop.quantity == "velocity"
+    with pytest.warns(DeprecationWarning, match="FeedbackLoop.sensor_type is deprecated"):
+        assert loop.sensor_type == loop.quantity == "velocity"
     assert loop.backend == "low-rank"
     siso = FeedbackLoop(model, 3.0, 1, 5)
     assert type(siso) is FeedbackLoop and not siso.is_mimo and siso.backend == "secular"

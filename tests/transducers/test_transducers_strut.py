@@ -168,7 +168,7 @@ def test_iff_loop_on_the_strut_against_python_control_and_a_hand_integration():
     P = plant(model, s, s)
     t = tune_iff(P, 1)
     loop = FeedbackLoop(model, t.controller, s, s)
-    assert loop.sensor_type == "displacement"
+    assert loop.quantity == "displacement"
     K = t.controller.realization()
     ref = control.feedback(control.ss(P.A, P.B, P.C, P.D), control.ss(K.A, K.B, K.C, K.D))
     assert _match(loop.poles(), ref.poles()) < 1e-10

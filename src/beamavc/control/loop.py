@@ -263,7 +263,11 @@ class FeedbackLoop:
 
     @property
     def sensor_type(self) -> str:
-        """What the sensors measure (the same as :attr:`quantity`)."""
+        """Deprecated alias of :attr:`quantity` (what the sensors measure)."""
+        import warnings
+
+        warnings.warn("FeedbackLoop.sensor_type is deprecated; read quantity (the same "
+                      "value)", DeprecationWarning, stacklevel=2)
         return self.quantity
 
     @property
@@ -331,7 +335,7 @@ class FeedbackLoop:
     @property
     def sensor_order(self) -> int:
         """k of the sensor transfer function s^k."""
-        return quantity_order(self.sensor_type)
+        return quantity_order(self.quantity)
 
     @property
     def is_sampled(self) -> bool:
@@ -391,7 +395,7 @@ class FeedbackLoop:
             from ._mimo_parts import mimo_plant
 
             return mimo_plant(self)
-        return plant(self.model, self.actuator, self.sensor, self.sensor_type,
+        return plant(self.model, self.actuator, self.sensor, self.quantity,
                      n_modes=self.n_modes)
 
     @cached_property
@@ -453,7 +457,7 @@ class FeedbackLoop:
             raise TypeError("a MIMO loop or a loop on a bare plant has no modal kernel: its "
                             "algebra is algebra() (LoopAlgebra / PairKernel)")
         parts = self.gain_split
-        return Kernel(self.displacement_plant, parts.signals, self.sensor_type, parts.fixed,
+        return Kernel(self.displacement_plant, parts.signals, self.quantity, parts.fixed,
                       parts.variable, self.sample_time, self.delay_samples,
                       self.discretisation)
 
@@ -593,7 +597,7 @@ class FeedbackLoop:
                              "use discrete_closed_loop()")
         A, B, C, D = self.kernel.system(self.gain)
         return StateSpace(A, B, C, D, input_nodes=(self.actuator_node,),
-                          output_nodes=(self.sensor_node,), quantity=self.sensor_type,
+                          output_nodes=(self.sensor_node,), quantity=self.quantity,
                           inputs=self.plant.inputs, outputs=self.plant.outputs)
 
     def discrete_closed_loop(self) -> StateSpace:
@@ -607,7 +611,7 @@ class FeedbackLoop:
             return self.closed_loop()
         A, B, C, D = self.kernel.system(self.gain)
         return StateSpace(A, B, C, D, dt=self.sample_time, input_nodes=(self.actuator_node,),
-                          output_nodes=(self.sensor_node,), quantity=self.sensor_type,
+                          output_nodes=(self.sensor_node,), quantity=self.quantity,
                           inputs=self.plant.inputs, outputs=self.plant.outputs)
 
     def poles(self, gain: float | None = None) -> np.ndarray:
@@ -666,7 +670,7 @@ class FeedbackLoop:
             return t if isinstance(t, int) else t.as_dict()
 
         d = {"actuator": what(self.actuator), "sensor": what(self.sensor),
-             "sensor_type": self.sensor_type,
+             "sensor_type": self.quantity,
              "collocated": self.actuator == self.sensor,
              "controller": self._controller_summary(),
              "sample_time": self.sample_time, "delay_samples": self.delay_samples}

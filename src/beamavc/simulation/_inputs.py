@@ -128,7 +128,7 @@ def resolve_loop(model, controller, actuator, sensor, sensor_type, sample_time,
         b = plant_matrices(loop.model, loop.actuator, loop.sensor, level=True).input_matrix[:, 0]
     return ResolvedLoop(np.asarray(P.C), np.asarray(P.D), r.controller, int(r.delay_samples),
                         int(P.input_nodes[0]), int(P.output_nodes[0]),
-                        getattr(loop, "sensor_type", P.quantity), tuple(P.quantity.split("+")),
+                        getattr(loop, "quantity", P.quantity), tuple(P.quantity.split("+")),
                         b)
 
 

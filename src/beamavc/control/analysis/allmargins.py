@@ -216,7 +216,7 @@ def negated_kernel(loop):
 
     parts = loop.gain_split
     v = parts.variable
-    return Kernel(loop.displacement_plant, parts.signals, loop.sensor_type, parts.fixed,
+    return Kernel(loop.displacement_plant, parts.signals, loop.quantity, parts.fixed,
                   StateSpace(v.A, v.B, -np.asarray(v.C), -np.asarray(v.D), dt=v.dt),
                   loop.sample_time, loop.delay_samples, loop.discretisation)
 

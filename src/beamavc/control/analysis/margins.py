@@ -589,7 +589,7 @@ def _analysis_kernel(loop):
         P = plant(model, loop.actuator, loop.sensor, "displacement", form="physical",
                   level=True)
         parts = loop.gain_split
-        K = Kernel(P, parts.signals, loop.sensor_type, parts.fixed, parts.variable,
+        K = Kernel(P, parts.signals, loop.quantity, parts.fixed, parts.variable,
                    loop.sample_time, loop.delay_samples, loop.discretisation)
         return K, None, "full eigenvalues", ("non-proportional damping: the physical "
                                              "plant (states [y, y']) and its eigenvalues")
