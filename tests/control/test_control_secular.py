@@ -92,6 +92,21 @@ def test_secular_poles_match_dense_eigenvalues(n, case):
         assert err < 1e-4                                   # cluster roots too, loosely
 
 
+def test_no_reduced_start_still_finds_every_pole():
+    # certify_modes = 0 with a static controller: the reduced start problem is empty and
+    # every root starts from its open-loop pole (it once failed on an argmin of nothing)
+    loop = as_loop(LumpedBeam(n_elements=8))
+    K = loop.kernel
+    sec, _ = secular_problem(K)
+    g = 0.3 * K.gain_scale()
+    out = sec.poles(g, certify_modes=0)
+    assert out is not None
+    s = sec.roots(*out)
+    dense = np.linalg.eigvals(K.state_matrix(g))
+    err, r, k = _match(s, dense)
+    assert s.size == dense.size and err < 1e-8 * np.abs(dense).max()
+
+
 def test_secular_poles_at_n200_velocity():
     loop = as_loop(LumpedBeam(n_elements=200))
     K = loop.kernel

@@ -594,7 +594,7 @@ class SecularProblem:
         rest = np.concatenate([np.arange(r, m), m + np.arange(r, m)])
         own = np.concatenate([np.arange(r), m + np.arange(r), 2 * m + np.arange(self.n_controller)])
         d = np.abs(mu[:, None] - self.origin[own][None, :])
-        oi = own[np.argmin(d, axis=1)]
+        oi = own[np.argmin(d, axis=1)] if own.size else own   # r = 0, static: no roots
         oidx = np.concatenate([oi, rest])
         delta = np.concatenate([mu - self.origin[oi], np.zeros(rest.size, complex)])
         # 6 Newton steps: from the reduced problem's start a root settles in 3-5 or not
