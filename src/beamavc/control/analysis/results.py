@@ -271,9 +271,11 @@ class RootLocus:
     sample_time : float or None
     gain_name, gain_unit : str
     path : str
-        How the poles were computed: 'secular' (continuation on the secular
-        equation of the modal plant, every branch tracked by construction;
-        see :mod:`beamavc.control.secular`) or 'full eigenvalues' (the dense
+        How the poles were computed: 'secular' (roots of the secular equation
+        of the modal plant, certified per gain: by continuation, every branch
+        tracked by construction, or for a small loop all gains at once from one
+        stacked dense eigenvalue call, branches matched from gain to gain; see
+        :mod:`beamavc.control.secular`) or 'full eigenvalues' (the dense
         closed-loop state matrix per gain, branches matched by a minimum
         total-distance assignment: sampled loops, plants the secular path
         does not cover, or when its certificate failed; MIMO loops).

@@ -5,14 +5,20 @@ along the gain by continuation on the secular equation of the loop
 (:mod:`beamavc.control.secular`: a predictor from the last two gains, Newton
 on every root, the Aberth iteration where two roots would merge, each set
 certified complete): O(modes) per pole and gain, and every column of the
-result is one branch by construction (``path`` 'secular'). Otherwise (sampled
+result is one branch by construction (``path`` 'secular'). A small loop (up to
+:data:`~beamavc.control.secular.STACKED_STATES` states) solves all gains at once
+instead - one stacked dense eigenvalue call starts Newton on the secular
+equation for every root of every gain together, each gain certified as in the
+continuation - and its columns are matched from gain to gain (nearest pole, the
+assignment where two claim the same; also 'secular'). Otherwise (sampled
 loops, or when the certificate fails) they are the eigenvalues of the
 closed-loop state matrix at each gain (``path`` 'full eigenvalues'; no
 characteristic polynomial is formed either way). The gain grid is refined
 wherever a pole moves by more than ``tol`` (relative) between two gains,
 and every imaginary-axis crossing gain of the frequency method is included,
 so no crossing is missed. On the dense path poles are tracked from gain to
-gain by a minimum total-distance assignment.
+gain by a minimum total-distance assignment (the nearest-pole matching, found
+for all gains at once, where it is one-to-one: it is then such an assignment).
 """
 
 from __future__ import annotations
