@@ -351,12 +351,15 @@ class SecularProblem:
         that this one must not converge to; Newton then runs on the deflated
         ``f / (s - avoid)`` (splits two trackers that meet on the real axis).
 
-        ``anchors`` (optional): per root the point of its last evaluation and
-        f there as a function of the gain (:meth:`affine`; the ``_anchors`` a
-        previous call left, at another gain). A root whose Newton step from its
-        anchor at ``g`` - known without evaluating anything - is already below
-        the tolerance is converged there (the step applied); only the others are
-        iterated. Each call leaves the anchors of its roots in ``_anchors``.
+        ``anchors`` (optional): per root the point of its last evaluation, the
+        gain there, and f, f' with their gain slopes at it (f is affine in g at a
+        fixed point, :meth:`evaluate` with ``slopes``; the ``_anchors`` a previous
+        call left, at another gain). A root whose Newton step from its anchor at
+        ``g`` - known without evaluating anything - is already below the
+        tolerance, and a thousand times nearer its anchor than any other
+        open-loop pole is (next to a pole o of f the step -(s - o) is small too),
+        is converged there (the step applied); only the others are iterated.
+        Each call leaves the anchors of its roots in ``_anchors``.
 
         Returns
         -------
@@ -386,9 +389,15 @@ class SecularProblem:
             new = a_point - step
             size = np.abs(step)
             tol = 1e-12 * np.maximum(np.abs(self.origin[oidx] + new), 1e-6 * scale)
-            # not inside a cluster of open-loop poles, where f's poles are as near as its
-            # roots (next to a pole the Newton step -(s - o) is small too)
-            held = a_valid & np.isfinite(step) & (size <= tol) & ~self._crowded()[oidx]
+            held = a_valid & np.isfinite(step) & (size <= tol)
+            # ... and far from every other open-loop pole (a pole of f): next to a pole o
+            # the Newton step -(s - o) is small too
+            k = np.flatnonzero(held)
+            if k.size:
+                sk = self.origin[oidx[k]] + new[k]
+                d, j = self._origin_tree().query(np.column_stack([sk.real, sk.imag]), k=2)
+                other = np.where(j[:, 0] == oidx[k], d[:, 1], d[:, 0])
+                held[k] = other >= 1e3 * size[k]
             delta[held], conv[held], last[held] = new[held], True, size[held]
             point[held], at[held], valid[held] = a_point[held], a_at[held], True
             parts[:, held] = a_parts[:, held]
@@ -822,15 +831,6 @@ class SecularProblem:
                 return None
             target = g0 + 0.5 * (target - g0)
         return delta
-
-    def _crowded(self) -> np.ndarray:
-        """Per origin: another origin within :data:`CLUSTER` (relative) of it."""
-        if getattr(self, "_crowd", None) is None:
-            pts = np.column_stack([self.origin.real, self.origin.imag])
-            count = self._origin_tree().query_ball_point(
-                pts, CLUSTER * np.abs(self.origin), return_length=True)
-            self._crowd = np.asarray(count) >= 2
-        return self._crowd
 
     def _separation(self) -> np.ndarray:
         """Per origin: the distance to the nearest other origin (open-loop pole)."""
