@@ -217,11 +217,14 @@ def test_pair_and_bare_plant_have_the_one_critical_gain(model):
 
 
 def test_a_pair_that_cannot_be_analysed_refuses_in_one_line(model):
+    from beamavc.control.protocol import static_gain
     from beamavc.lti.plant import plant
 
-    P2 = plant(model, [1, 5], [1, 5], "velocity")
-    with pytest.raises(ValueError, match="SISO plant"):
-        critical_gain(P2)
+    P2 = plant(model, [1, 5], [1, 5], "velocity")       # a MIMO plant is a MIMO loop now
+    with pytest.raises(ValueError, match="controller must have 2 inputs"):
+        critical_gain((P2, static_gain(np.eye(3))))
+    with pytest.raises(ValueError, match="controller of a MIMO loop must be a 2 x 2 .actuators x sensors. gain"):
+        critical_gain((P2, "x"))
 
 
 def test_a_loop_on_a_bare_plant_is_the_pair_and_refuses_what_it_cannot_be(model):

@@ -92,3 +92,24 @@ def test_a_bare_mimo_loop_refuses_what_it_cannot_take(kwargs, match):
     kw = {"controller": np.eye(2), **kwargs}
     with pytest.raises(ValueError, match=match):
         FeedbackLoop(P, **kw)
+
+
+def test_the_analysis_functions_take_a_bare_mimo_plant_or_pair():
+    # critical_gain(P), critical_gain((P, K)) and all_margins(P | (P, K)) build the MIMO
+    # loop on the bare plant (they once refused 'a SISO plant'); P alone is closed by K = I
+    loop = _structural_loop()
+    P, Ks = loop.plant, loop.controller_system
+    pair = critical_gain((P, Ks)).gain
+    np.testing.assert_allclose(pair, critical_gain(loop).gain, rtol=1e-8)
+    unit = critical_gain(P).gain
+    ref = _dense_critical(np.asarray(P.A), np.asarray(P.B), np.asarray(P.C),
+                          np.asarray(P.D), np.eye(2))
+    assert ref is not None
+    np.testing.assert_allclose(unit, ref, rtol=1e-7)
+    a, b = all_margins((P, Ks), 0.5), all_margins(loop, 0.5)
+    np.testing.assert_allclose(a.disk_margin, b.disk_margin, rtol=1e-8)
+    assert all_margins(P, 0.1).critical_gain == pytest.approx(unit, rel=1e-8)
+    from beamavc.control import best_damping_gain
+
+    with pytest.raises(TypeError, match="best_damping_gain needs a FeedbackLoop"):
+        best_damping_gain(P)

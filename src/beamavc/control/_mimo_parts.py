@@ -148,7 +148,12 @@ def _normalise(loop, c) -> StateSpace:
         else:
             sys = c.realization()
     else:
-        arr = np.asarray(c, dtype=float)
+        try:
+            arr = np.asarray(c, dtype=float)
+        except (TypeError, ValueError):
+            raise ValueError(f"controller of a MIMO loop must be a {shape} gain matrix, a "
+                             f"gain per channel, a scalar gain, a StateSpace or a controller "
+                             f"object, got {type(c).__name__} {c!r}"[:240]) from None
         if arr.ndim == 1:                     # decentralised: one gain per channel
             if m != p or arr.size != m:
                 raise ValueError(f"controller: {arr.size} decentralised gains need as "

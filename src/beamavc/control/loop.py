@@ -780,8 +780,15 @@ def mimo_loop_of(model, actuator=1, sensor=None, controller=None, *, kp: float =
     """
     if isinstance(model, FeedbackLoop):
         return model if model.is_mimo else None
-    if isinstance(model, tuple):
+    if isinstance(model, tuple):                 # (plant, controller): MIMO plants only
+        plant, ctrl = model if len(model) == 2 else (None, None)
+        if isinstance(plant, StateSpace) and (plant.n_inputs, plant.n_outputs) != (1, 1):
+            return FeedbackLoop(plant, ctrl)
         return None
+    if isinstance(model, StateSpace) and (model.n_inputs, model.n_outputs) != (1, 1):
+        # a bare MIMO plant: unit output feedback u = w - g y unless a controller is given
+        return FeedbackLoop(model, np.eye(model.n_inputs, model.n_outputs)
+                            if controller is None else controller)
     if not mimo_arguments(controller, actuator, sensor):
         return None
     if kp:

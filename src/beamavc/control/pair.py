@@ -185,16 +185,22 @@ def as_pair(model):
     """A ``(plant, controller)`` pair, or a bare StateSpace plant (with the unit static
     feedback ``u = w - g y``): the pair; None for a model or a FeedbackLoop."""
     if isinstance(model, tuple) and len(model) == 2:
-        return model
+        return None if _is_mimo_plant(model[0]) else model
     if getattr(model, "on_plant", False):           # a FeedbackLoop on a bare plant: its
         if model.is_mimo:                           # MIMO: the loop's own algebra
             return None
         return (model.model, model.controller_system)   # controller, scanned by g (K -> g K)
     if isinstance(model, StateSpace):
+        if _is_mimo_plant(model):                   # MIMO: a loop on the bare plant
+            return None
         from .protocol import static_gain
 
         return (model, static_gain(np.eye(model.n_inputs, model.n_outputs)))
     return None
+
+
+def _is_mimo_plant(plant) -> bool:
+    return isinstance(plant, StateSpace) and (plant.n_inputs, plant.n_outputs) != (1, 1)
 
 
 def _is_matrix_controller(c) -> bool:

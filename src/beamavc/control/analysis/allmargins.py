@@ -154,11 +154,13 @@ def all_margins(loop, gain: float | None = None) -> Margins:
 
     Parameters
     ----------
-    loop : FeedbackLoop or tuple (plant, controller)
+    loop : FeedbackLoop, tuple (plant, controller) or StateSpace
         A :class:`~beamavc.control.FeedbackLoop` (continuous or sampled), or
-        a SISO plant (StateSpace or ModalPlant) with a controller
-        (StateSpace or an object with ``realization()``), closed as
-        ``u = w - g K y``.
+        a plant (StateSpace or ModalPlant) with a controller (StateSpace or
+        an object with ``realization()``), closed as ``u = w - g K y``; a bare
+        StateSpace plant is closed by the unit feedback ``K = I``. A MIMO
+        plant makes a MIMO loop, as :func:`~beamavc.control.analysis.margins.critical_gain`
+        does.
     gain : float, optional
         Operating gain g0 (default: the loop's own gain; 1 for a pair, i.e.
         the controller as given). A negative g0 (positive feedback, or a
@@ -184,6 +186,11 @@ def all_margins(loop, gain: float | None = None) -> Margins:
     docstring. For a sampled loop the delay margin is in seconds of
     continuous delay (PM / omega_c); crossover frequencies are below Nyquist.
     """
+    if isinstance(loop, (tuple, StateSpace)):          # a bare plant or a pair
+        from ..loop import mimo_loop_of
+        from ..pair import as_pair
+
+        loop = mimo_loop_of(loop) or as_pair(loop) or loop
     if getattr(loop, "is_mimo", False):      # the m x m algebra, loop-at-a-time by channel
         from ..mimo_algebra import margins_mimo
 

@@ -828,7 +828,7 @@ def best_damping_gain(model, actuator: int = 1, sensor: int | None = None,
     from ..loop import mimo_loop_of  # MIMO loops: K -> g K
     from ..pair import as_pair
 
-    if as_pair(model) is not None:
+    if as_pair(model) is not None or isinstance(model, tuple) or hasattr(model, "n_inputs"):
         raise TypeError("best_damping_gain needs a FeedbackLoop or a structural model (it "
                         "maximises the damping of the structural modes, which a bare plant or "
                         "a (plant, controller) pair does not name); use critical_gain or "
