@@ -223,7 +223,8 @@ def test_a_pair_that_cannot_be_analysed_refuses_in_one_line(model):
     P2 = plant(model, [1, 5], [1, 5], "velocity")       # a MIMO plant is a MIMO loop now
     with pytest.raises(ValueError, match="controller must have 2 inputs"):
         critical_gain((P2, static_gain(np.eye(3))))
-    with pytest.raises(ValueError, match="controller of a MIMO loop must be a 2 x 2 .actuators x sensors. gain"):
+    with pytest.raises(ValueError,
+                       match="controller of a MIMO loop must be a 2 x 2 .actuators x"):
         critical_gain((P2, "x"))
 
 

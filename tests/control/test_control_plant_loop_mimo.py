@@ -83,7 +83,8 @@ def test_margins_root_locus_and_simulation_run_on_a_bare_mimo_loop():
 
 
 @pytest.mark.parametrize(("kwargs", "match"), [
-    ({"actuator": 2}, "closes all its channels"),
+    ({"actuator": 3}, "the plant.s inputs 1..2"),
+    ({"actuator": 2}, "must be 1 x 2"),        # input 2, every output: a 1 x 2 controller
     ({"sample_time": 1e-3}, "no sampling"),
     ({"controller": np.ones((3, 3))}, "must be 2 x 2"),
 ])
@@ -113,3 +114,36 @@ def test_the_analysis_functions_take_a_bare_mimo_plant_or_pair():
 
     with pytest.raises(TypeError, match="best_damping_gain needs a FeedbackLoop"):
         best_damping_gain(P)
+
+
+def test_a_loop_on_some_channels_of_a_bare_plant_is_the_structural_loop_on_them():
+    # actuator/sensor choose the plant's inputs/outputs (1-based): one channel pair is a
+    # SISO loop, several a MIMO loop; each equals the loop built on the model's nodes
+    model = LumpedBeam(Beam(), n_elements=6)
+    from beamavc.lti.plant import plant
+
+    P = plant(model, [1, 3, 5], [6, 4], "velocity")     # inputs: nodes 1, 3, 5
+    siso = FeedbackLoop(P, 1.0, actuator=3, sensor=1)   # node 5 -> node 6
+    assert siso.on_plant and not siso.is_mimo
+    np.testing.assert_allclose(critical_gain(siso).gain,
+                               critical_gain(FeedbackLoop(model, 1.0, 5, 6, "velocity")).gain,
+                               rtol=1e-9)
+    mimo = FeedbackLoop(P, np.eye(2), actuator=[1, 2], sensor=[2, 1])
+    twin = FeedbackLoop(model, np.eye(2), [1, 3], [4, 6], "velocity")
+    assert mimo.is_mimo and mimo.plant.n_inputs == 2
+    np.testing.assert_allclose(critical_gain(mimo).gain, critical_gain(twin).gain, rtol=1e-8)
+    np.testing.assert_allclose(all_margins(mimo).disk_margin, all_margins(twin).disk_margin,
+                               rtol=1e-8)
+    np.testing.assert_allclose(np.sort_complex(mimo.with_gain(2.0).poles()),
+                               np.sort_complex(np.linalg.eigvals(
+                                   twin.with_gain(2.0).closed_loop().A)), rtol=1e-8,
+                               atol=1e-8)
+    r_bare = simulate(mimo.with_gain(2.0), duration=0.02, sample_rate=5000.0,
+                      initial=np.ones(P.n_states) * 1e-6)
+    assert np.all(np.isfinite(np.asarray(r_bare.outputs if hasattr(r_bare, "outputs")
+                                         else r_bare.y)))
+    assert mimo.describe()["plant"]["output_channels"] == [2, 1]
+    for bad, words in ((dict(actuator=4), "inputs 1..3"), (dict(actuator=[1, 1]), "once"),
+                       (dict(sensor=3), "outputs 1..2")):
+        with pytest.raises(ValueError, match=words):
+            FeedbackLoop(P, 1.0, **bad)

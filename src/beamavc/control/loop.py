@@ -389,8 +389,8 @@ class FeedbackLoop:
         MIMO: a sensor read by integral force feedback (an active strut's force, a
         charge-driven patch's own voltage: a feed-through D) is read as it is, the
         others at ``quantity`` (:func:`beamavc.control.mimo.mimo_plant`)."""
-        if self._on_plant:
-            return self.model
+        if self._on_plant:                   # the bare plant, cut to the loop's channels
+            return self.__dict__.get("_selected_plant", self.model)
         if self._is_mimo:
             from ._mimo_parts import mimo_plant
 
@@ -528,7 +528,7 @@ class FeedbackLoop:
                 K = (tustin if self.discretisation == "tustin" else zoh_system)(
                     K, self.sample_time)
             ctrl = StateSpace(K.A, K.B, -np.asarray(K.C), -np.asarray(K.D), dt=K.dt)
-            return Realization(plant=self.model if self._on_plant else self.plant,
+            return Realization(plant=self.plant,
                                controller=ctrl,
                                delay_samples=self.delay_samples, sample_time=self.sample_time)
 
@@ -586,7 +586,7 @@ class FeedbackLoop:
         if self._on_plant:
             from .closed_loop import assemble_closed_loop
 
-            return assemble_closed_loop(self.model, self.scaled_controller()).system(
+            return assemble_closed_loop(self.plant, self.scaled_controller()).system(
                 ("w",), ("y",))
         if self._is_mimo:
             return self.assembled().system(("w",), ("y",), input_nodes=self.actuators,
@@ -654,9 +654,11 @@ class FeedbackLoop:
 
     def describe(self) -> dict:
         if self._on_plant:
-            P = self.model
+            P = self.plant
             return {"plant": {"states": P.n_states, "inputs": list(P.input_names or ()),
-                              "outputs": list(P.output_names or ())},
+                              "outputs": list(P.output_names or ()),
+                              "input_channels": list(np.atleast_1d(self.actuator).tolist()),
+                              "output_channels": list(np.atleast_1d(self.sensor).tolist())},
                     "controller": (self.controller.describe()
                                    if hasattr(self.controller, "describe") else
                                    {"states": self.controller_system.n_states}),

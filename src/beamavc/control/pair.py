@@ -189,7 +189,7 @@ def as_pair(model):
     if getattr(model, "on_plant", False):           # a FeedbackLoop on a bare plant: its
         if model.is_mimo:                           # MIMO: the loop's own algebra
             return None
-        return (model.model, model.controller_system)   # controller, scanned by g (K -> g K)
+        return (model.plant, model.controller_system)   # controller, scanned by g (K -> g K)
     if isinstance(model, StateSpace):
         if _is_mimo_plant(model):                   # MIMO: a loop on the bare plant
             return None
@@ -214,6 +214,35 @@ def _is_matrix_controller(c) -> bool:
         return False
 
 
+def _chosen_channels(loop, P):
+    """(input numbers, output numbers) the loop's actuator/sensor choose on the bare plant
+    ``P`` (1-based), or None for all of them (actuator 1, the default, and no sensor)."""
+    a, s = loop.actuator, loop.sensor
+    if s is None and not isinstance(a, (list, tuple, np.ndarray)) and a == 1:
+        return None
+
+    def numbers(name, value, count):
+        if value is None:
+            return tuple(range(1, count + 1))
+        items = [value] if np.ndim(value) == 0 else list(np.asarray(value).ravel()) \
+            if not isinstance(value, (list, tuple)) else list(value)
+        out = []
+        for v in items:
+            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) \
+                    or not 1 <= v <= count:
+                raise ValueError(f"{name} = {value!r}: on a bare plant the {name}s are the "
+                                 f"plant's {'inputs' if name == 'actuator' else 'outputs'} "
+                                 f"1..{count} (channel numbers)")
+            out.append(int(v))
+        if len(set(out)) != len(out):
+            raise ValueError(f"{name} = {value!r}: each channel once")
+        return tuple(out)
+
+    chosen = (numbers("actuator", a, P.n_inputs), numbers("sensor", s, P.n_outputs))
+    full = (tuple(range(1, P.n_inputs + 1)), tuple(range(1, P.n_outputs + 1)))
+    return None if chosen == full else chosen
+
+
 def _setup_mimo_plant_loop(loop, everything) -> None:
     """The MIMO loop on all the channels of a bare plant (see :func:`setup_plant_loop`)."""
     from .._validation import check_finite
@@ -222,12 +251,6 @@ def _setup_mimo_plant_loop(loop, everything) -> None:
     P = loop.model
     if not isinstance(P, StateSpace):         # pragma: no cover - setup_plant_loop decides
         raise TypeError(f"model must be a StateSpace here, got {type(P).__name__}")
-    for name, value, default, alls in (("actuator", loop.actuator, 1, everything[0]),
-                                       ("sensor", loop.sensor, None, everything[1])):
-        if value != default and tuple(np.atleast_1d(value).tolist()) != alls:
-            raise ValueError(f"{name} = {value!r}: a loop on a bare plant closes all its "
-                             f"channels ({P.n_inputs} inputs, {P.n_outputs} outputs); "
-                             "leave actuator and sensor out")
     for name, value, default in (("sample_time", loop.sample_time, None),
                                  ("delay_samples", loop.delay_samples, 0),
                                  ("n_modes", loop.n_modes, None)):
@@ -248,12 +271,14 @@ def _setup_mimo_plant_loop(loop, everything) -> None:
 def setup_plant_loop(loop) -> None:
     """Validate a FeedbackLoop on a bare plant (in place): a continuous StateSpace, a
     controller (a number: the static gain, a StateSpace or any controller with
-    ``realization()``; MIMO: also a gain matrix or one gain per channel), no channels,
-    timing or mode options (the plant is as given).
+    ``realization()``; MIMO: also a gain matrix or one gain per channel), no timing or
+    mode options (the plant is as given).
 
-    A plant with more than one input or output (or a controller that is not 1 x 1)
-    makes a MIMO loop on all the plant's channels: ``actuators`` are its inputs
-    1..m, ``sensors`` its outputs 1..p, and the analyses run on the MIMO algebra."""
+    The loop closes all the plant's channels (actuator 1, the default, and no sensor),
+    or those ``actuator`` and ``sensor`` choose: the plant's input and output numbers
+    (1-based; a sensor left out is every output). More than one channel (or a
+    controller that is not 1 x 1) makes a MIMO loop: ``actuators`` are its inputs,
+    ``sensors`` its outputs, and the analyses run on the MIMO algebra."""
     from .._validation import check_finite
     from .protocol import static_gain
 
@@ -263,12 +288,23 @@ def setup_plant_loop(loop) -> None:
     if P.is_discrete:
         raise ValueError(f"model: a loop on a bare plant needs a continuous plant, got dt = "
                          f"{P.dt!r}")
+    chosen = _chosen_channels(loop, P)
+    if chosen is not None:                    # some of the plant's channels
+        P = P.select(*chosen)
+        loop.__dict__["_selected_plant"] = P
+        everything = chosen
+    else:
+        everything = (tuple(range(1, P.n_inputs + 1)), tuple(range(1, P.n_outputs + 1)))
     m, p = P.n_inputs, P.n_outputs
-    everything = (tuple(range(1, m + 1)), tuple(range(1, p + 1)))
     if (m, p) != (1, 1) or _is_matrix_controller(loop.controller):
         _setup_mimo_plant_loop(loop, everything)
         return
-    for name, value, default in (("actuator", loop.actuator, 1), ("sensor", loop.sensor, None),
+    if chosen is not None:
+        object.__setattr__(loop, "actuator", chosen[0][0])
+        object.__setattr__(loop, "sensor", chosen[1][0])
+    for name, value, default in (("actuator", loop.actuator, everything[0][0]),
+                                 ("sensor", loop.sensor, None if chosen is None
+                                  else everything[1][0]),
                                  ("sample_time", loop.sample_time, None),
                                  ("delay_samples", loop.delay_samples, 0),
                                  ("n_modes", loop.n_modes, None)):

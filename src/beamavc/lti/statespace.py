@@ -132,6 +132,38 @@ class StateSpace:
                                  f"{name.split('_')[0]}, got {len(value)}")
             object.__setattr__(self, name, value)
 
+    def select(self, inputs=None, outputs=None) -> StateSpace:
+        """The subsystem from some inputs to some outputs (the same states).
+
+        Parameters
+        ----------
+        inputs, outputs : int, str or sequence of them, optional
+            Channels, 1-based numbers or names (:attr:`input_names` /
+            :attr:`output_names`), in the order wanted; default all.
+
+        Returns
+        -------
+        StateSpace
+            B, C, D and every per-channel tuple (nodes, channels, names,
+            units) cut to the channels chosen; states, modes and parameters
+            kept.
+        """
+        qi = _channel_indices("inputs", inputs, self.n_inputs, self.input_names)
+        ri = _channel_indices("outputs", outputs, self.n_outputs, self.output_names)
+        from dataclasses import replace
+
+        def cut(values, idx):
+            return values if not values else tuple(values[i] for i in idx)
+
+        return replace(self, B=self.B[:, qi], C=self.C[ri], D=self.D[np.ix_(ri, qi)],
+                       input_nodes=cut(self.input_nodes, qi),
+                       output_nodes=cut(self.output_nodes, ri),
+                       inputs=cut(self.inputs, qi), outputs=cut(self.outputs, ri),
+                       input_names=cut(self.input_names, qi),
+                       output_names=cut(self.output_names, ri),
+                       input_units=cut(self.input_units, qi),
+                       output_units=cut(self.output_units, ri))
+
     def to_mat(self, path, **kwargs):
         """Write the plant to a MATLAB .mat file (see :func:`beamavc.io.plant_export.write_mat`)."""
         from ..io.plant_export import write_mat
@@ -256,3 +288,27 @@ def __getattr__(name: str):
 
         return getattr(importlib.import_module(f".{_MOVED_NAMES[name]}", __package__), name)
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def _channel_indices(name: str, chosen, count: int, names) -> list[int]:
+    """0-based indices of the channels ``chosen`` (1-based numbers or names; None: all)."""
+    if chosen is None:
+        return list(range(count))
+    items = [chosen] if isinstance(chosen, (int, str, np.integer)) else list(chosen)
+    if not items:
+        raise ValueError(f"{name} must name at least one of the {count} channels, got none")
+    out = []
+    for v in items:
+        if isinstance(v, str):
+            if not names or v not in names:
+                raise ValueError(f"{name}: no channel named {v!r}; the channels are "
+                                 f"{', '.join(names or ()) or 'unnamed'}"[:240])
+            out.append(list(names).index(v))
+        elif isinstance(v, (int, np.integer)) and not isinstance(v, bool) and 1 <= v <= count:
+            out.append(int(v) - 1)
+        else:
+            raise ValueError(f"{name} must be channel numbers 1..{count} or channel names, "
+                             f"got {v!r}")
+    if len(set(out)) != len(out):
+        raise ValueError(f"{name}: each channel once, got {items!r}")
+    return out

@@ -187,7 +187,7 @@ def simulate_bare_plant(obj, t, initial, controller, inputs, **structural) -> Si
         if controller is not None:
             raise ValueError("simulate(loop): the FeedbackLoop is the controller; do not "
                              "give controller= as well")
-        system, controller = obj.model, obj.scaled_controller()
+        system, controller = obj.plant, obj.scaled_controller()
     else:
         system = obj
     if isinstance(initial, str):
