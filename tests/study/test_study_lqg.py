@@ -40,38 +40,40 @@ lqg_measurement_noise = 1.0e-8
 
 
 def _oracle(model, actuator=1, sensor=5, modes=2, q=1e4, r=1.0, w=1.0, v=1e-8):
-    """(closed-loop state matrix as a function of the multiplier g, K(s) matrices)."""
+    """(closed-loop state matrix as a function of the multiplier g, K(s) matrices);
+    lists of actuator and sensor nodes make the MIMO design (R = r I, W = w I, V = v I)."""
     M = model.mass_matrix.toarray()
     K = model.stiffness_matrix.toarray()
     C = model.damping_matrix.toarray()
     n = M.shape[0]
     lam, phi = sla.eigh(K, M)
     om = np.sqrt(lam)
-    b = np.zeros(n)
-    b[model.dof(actuator)] = 1.0
-    c = np.zeros(n)
-    c[model.dof(sensor)] = 1.0
+    acts, sens = np.atleast_1d(actuator), np.atleast_1d(sensor)
+    b = np.zeros((n, acts.size))
+    b[[model.dof(int(a)) for a in acts], np.arange(acts.size)] = 1.0
+    c = np.zeros((sens.size, n))
+    c[np.arange(sens.size), [model.dof(int(x)) for x in sens]] = 1.0
     # design model: the lowest modes, mass-normalised, [eta, eta']
     p = phi[:, :modes]
     cm = np.diag(p.T @ C @ p)                 # 2 zeta omega (Rayleigh: diagonal)
     Ad = np.block([[np.zeros((modes, modes)), np.eye(modes)],
                    [-np.diag(om[:modes] ** 2), -np.diag(cm)]])
-    Bd = np.concatenate([np.zeros(modes), p.T @ b])[:, None]
-    Cd = np.concatenate([np.zeros(modes), p.T @ c])[None, :]      # velocity
+    Bd = np.vstack([np.zeros((modes, acts.size)), p.T @ b])
+    Cd = np.hstack([np.zeros((sens.size, modes)), c @ p])          # velocity
     Q = np.diag(np.concatenate([om[:modes] ** 2 * q, np.full(modes, q)]))
-    P = sla.solve_continuous_are(Ad, Bd, Q, np.array([[r]]))
+    P = sla.solve_continuous_are(Ad, Bd, Q, r * np.eye(acts.size))
     Klqr = Bd.T @ P / r
-    S = sla.solve_continuous_are(Ad.T, Cd.T, w * Bd @ Bd.T, np.array([[v]]))
+    S = sla.solve_continuous_are(Ad.T, Cd.T, w * Bd @ Bd.T, v * np.eye(sens.size))
     L = S @ Cd.T / v
     Ak, Bk, Ck = Ad - Bd @ Klqr - L @ Cd, L, Klqr
     Minv = np.linalg.inv(M)
     nk = Ak.shape[0]
 
     def closed(g):
-        # x = [y, y', xk]; F = -g Ck xk; xk' = Ak xk + Bk c^T y'
+        # x = [y, y', xk]; F = -g Ck xk; xk' = Ak xk + Bk c y'
         top = np.hstack([np.zeros((n, n)), np.eye(n), np.zeros((n, nk))])
-        mid = np.hstack([-Minv @ K, -Minv @ C, -g * (Minv @ b)[:, None] @ Ck])
-        bot = np.hstack([np.zeros((nk, n)), Bk @ c[None, :], Ak])
+        mid = np.hstack([-Minv @ K, -Minv @ C, -g * (Minv @ b) @ Ck])
+        bot = np.hstack([np.zeros((nk, n)), Bk @ c, Ak])
         return np.vstack([top, mid, bot])
 
     return closed, om
@@ -174,7 +176,8 @@ def test_lqg_defaults_come_from_defaults_py():
                                                      "'lqg'"),
     ('[controller]\nlaw = "lqg"\nlqg_state_weight = -1.0\n', "controller.lqg_state_weight "
                                                              "must be a finite number > 0"),
-    ('[loop]\nactuators = [1, 3]\n[controller]\nlaw = "lqg"\n', "is a SISO law here"),
+    ('[[channel]]\nactuator = 1\nsensor = 5\ngain = 2.0\n[controller]\nlaw = "lqg"\n',
+     "channel gains do not apply to controller.law = 'lqg'"),
 ])
 def test_refused_lqg_studies_say_why(text, words):
     with pytest.raises(ValueError, match=words):
@@ -195,3 +198,31 @@ def test_lqg_on_a_force_sensor_and_a_failed_design_say_why(capsys):
     assert main(["margin", "--law", "lqg", "--lqg-state-weight", "1e300"]) == 2
     err = capsys.readouterr().err.splitlines()[-1]
     assert "--law 'lqg': the design on modes 1..2 failed" in err
+
+
+MIMO_LQG_STUDY = LQG_STUDY.replace("actuator = 1\nsensor = 5", "actuators = [1, 3]\n"
+                                                             "sensors = [5, 3]")
+
+
+def test_a_mimo_lqg_study_is_one_design_on_all_channels(tmp_path, capsys):
+    # the oracle's 2 x 2 design (Riccati equations of the lowest modes, closed around the
+    # physical model): the study loop's poles, and the critical multiplier of margin from
+    # a study file and from the command line's channel options
+    f = tmp_path / "mimo_lqg.toml"
+    f.write_text(MIMO_LQG_STUDY)
+    loop = Study.from_toml(f).build_loop()
+    assert loop.is_mimo and loop.gain == 1.0
+    closed, om = _oracle(LumpedBeam(), actuator=[1, 3], sensor=[5, 3])
+    ref = np.linalg.eigvals(closed(1.0))
+    tol = 1e3 * np.finfo(float).eps * (om[-1] / om[0]) ** 2 * np.max(np.abs(ref))
+    _same_poles(loop.poles(), ref, tol)
+    assert main(["margin", "--config", str(f), "--json"]) == 0
+    g = json.loads(capsys.readouterr().out)["critical_gain"]
+    assert _alpha(closed(g * (1 - 1e-6))) < 0 < _alpha(closed(g * (1 + 1e-6)))
+    assert main(["margin", "--actuator", "1,3", "--sensor", "5,3", "--quantity",
+                 "velocity", "--law", "lqg", "--lqg-modes", "2", "--lqg-state-weight", "1e4",
+                 "--lqg-measurement-noise", "1e-8", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["critical_gain"] == pytest.approx(g, rel=1e-9)
+    assert main(["margin", "--actuator", "1,3", "--sensor", "5,3", "--lqg-modes", "2"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--lqg-modes applies to --law lqg" in err

@@ -267,16 +267,25 @@ def channel_defaults(values, actions) -> dict:
     return out
 
 
+#: the law keys of a MIMO loop's LQG design (the other law keys are SISO filters)
+LQG_KEYS = tuple(k for k in LAW_KEYS if k.startswith("controller.lqg_"))
+
+
 def check_mimo_law(args) -> None:
-    """A MIMO loop on the command line takes velocity feedback (IFF on force sensors):
-    a damping law with its filter keys is refused in one line."""
+    """A MIMO loop on the command line takes velocity feedback (IFF on force sensors) or
+    one LQG design on all its channels (``--law lqg``, ``--lqg-*``): a damping law with
+    its filter keys is refused in one line."""
     ns = vars(args)
     law = ns.get("law", "velocity")
-    if law not in ("velocity", "iff") or any(ns.get(d) is not None
-                                             for d in list(LAW_KEYS.values())[1:]):
+    filters = [d for k, d in LAW_KEYS.items() if k != "controller.law" and k not in LQG_KEYS]
+    lqg_given = [LAW_KEYS[k] for k in LQG_KEYS if ns.get(LAW_KEYS[k]) is not None]
+    if law not in ("velocity", "iff", "lqg") or any(ns.get(d) is not None for d in filters):
         raise ValueError(f"--law {law} (and --frequency-hz, --filter-damping, --feedthrough, "
                          "--target-mode) applies to a SISO loop; a MIMO loop (several "
-                         "channels) takes velocity feedback gains, or IFF on force sensors")
+                         "channels) takes velocity feedback gains, IFF on force sensors or "
+                         "--law lqg")
+    if lqg_given and law != "lqg":
+        raise ValueError(f"--{lqg_given[0].replace('_', '-')} applies to --law lqg")
 
 
 def mimo_study(args, model, actuators, sensors, gains):
@@ -306,10 +315,15 @@ def mimo_study(args, model, actuators, sensors, gains):
             names[id(t)] = name
         return names[id(t)]
 
+    lqg = ns.get("law") == "lqg"
     channels = [{**dict.fromkeys(CHANNEL_KEYS), "actuator": ref(a), "sensor": ref(s),
-                 "gain": abs(float(g))} for a, s, g in zip(actuators, sensors, gains)]
+                 "gain": None if lqg else abs(float(g))}
+                for a, s, g in zip(actuators, sensors, gains)]
     values = {**_model_values(model), "channel": tuple(channels),
               "loop.quantity": ns.get("quantity")}
+    if ns.get("law") == "lqg":                  # one LQG design on all the channels
+        values["controller.law"] = "lqg"
+        values.update({k: ns[LAW_KEYS[k]] for k in LQG_KEYS if ns.get(LAW_KEYS[k]) is not None})
     if transducers:
         values["transducer"] = tuple(transducers)
     if ns.get("sample_time") is not None:
@@ -320,5 +334,7 @@ def mimo_study(args, model, actuators, sensors, gains):
         study = study_from_values(validate_values(_nested(values)), model=model)
     except ValueError as exc:
         raise _in_option_words(exc) from None
+    if lqg:
+        return study
     signed = tuple({**c, "gain": float(g)} for c, g in zip(study.channels, gains))
     return replace(study, channels=signed)       # a negative gain: positive feedback

@@ -351,6 +351,42 @@ class Study:
                              "equation") from None
         return LTIController(lqg.realization(), gain)
 
+    def _mimo_lqg_loop(self, model, actuators, sensors, gain):
+        """``law = 'lqg'`` on a MIMO loop: one LQG design on the loop's m x p modal plant
+        (its quantity; node or transducer channels), the loop's multiplier ``gain``
+        (``controller.gain``; 1: the design)."""
+        from ..control import FeedbackLoop
+        from ..control.modal_plant import ModalPlant
+        from ..control.optimal import design_lqg
+        from ..lti.plant import plant
+
+        lp, sp = self.loop, self.sampling
+        import numpy as np
+
+        P = plant(model, list(actuators), list(sensors), "displacement")
+        if np.any(P.D):
+            raise ValueError("controller.law = 'lqg' designs on the modal plant of "
+                             "motion-type signals; a strut's force or a charge-driven "
+                             "patch's voltage carries a feed-through that model does not "
+                             "hold: use decentralised IFF (controller.gains) there")
+        modal = ModalPlant.from_state_space(P, quantity=lp.quantity)
+        design = self.controller.lqg_design()
+        if len(design["modes"]) > modal.n_modes:
+            raise ValueError(f"controller.lqg_modes must be at most the model's "
+                             f"{modal.n_modes} modes, got {len(design['modes'])}")
+        from numpy.linalg import LinAlgError
+
+        try:
+            lqg = design_lqg(modal, **design)
+        except (ValueError, LinAlgError) as exc:    # scipy's Riccati solvers
+            raise ValueError(f"controller.law = 'lqg': the MIMO design on modes 1.."
+                             f"{len(design['modes'])} failed ({exc}); fewer controller."
+                             "lqg_modes or other weights may give a solvable Riccati "
+                             "equation") from None
+        g = self.controller.gain if gain is None else gain
+        return FeedbackLoop(model, lqg.realization(), actuators, sensors, lp.quantity,
+                            sp.sample_time, sp.delay_samples, gain=g)
+
     def _modal_plant(self, quantity: str):
         """The SISO loop's plant in modal form (``quantity`` applied to its
         displacement-level output), which the ``tune_*`` functions take: node
@@ -402,6 +438,8 @@ class Study:
             ends = [channel_ends(ch) for ch in self.channels]
             acts = tuple(pick(a) for a, _ in ends)
             sens = tuple(pick(s) for _, s in ends)
+            if self.controller.law == "lqg":
+                return self._mimo_lqg_loop(model, acts, sens, gain)
             if self.channels[0]["gain"] is not None:
                 ctrl = [ch["gain"] * (1.0 if gain is None else gain) for ch in self.channels]
             else:
@@ -412,6 +450,8 @@ class Study:
             c = self.controller
             acts = lp.actuators if lp.actuators is not None else [lp.actuator]
             sens = lp.sensors if lp.sensors is not None else acts
+            if c.law == "lqg":
+                return self._mimo_lqg_loop(self.build_model(), tuple(acts), tuple(sens), gain)
             if c.gains is not None:
                 ctrl = [g * (1.0 if gain is None else gain) for g in c.gains]
             else:

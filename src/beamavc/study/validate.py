@@ -378,9 +378,13 @@ def _check_channels(values: dict[str, object], n: int) -> None:
         return
     by_name = {t.name: t for t in values.get("transducer", ())}
     law = values.get("controller.law", "velocity")
-    if law not in ("velocity", "iff"):
+    if law not in ("velocity", "iff", "lqg"):
         raise ValueError(f"controller.law = {law!r} is a SISO law; a [[channel]] loop takes "
-                         "velocity feedback or 'iff' (gains per channel)")
+                         "velocity feedback or 'iff' (gains per channel), or 'lqg' (one "
+                         "design on all the channels)")
+    if law == "lqg" and any(ch.get("gain") is not None for ch in channels):
+        raise ValueError("channel gains do not apply to controller.law = 'lqg' (one design "
+                         "on all the channels; controller.gain multiplies it)")
     for i, ch in enumerate(channels):
         for role in ("actuator", "sensor"):
             v = ch[role]
@@ -514,7 +518,7 @@ def _check_lqg(values: dict[str, object], law: str) -> bool:
 def _check_law(values: dict[str, object], mimo: bool) -> None:
     """controller.law and its parameters, its sensor quantity and the loop's kind."""
     law = values.get("controller.law", "velocity")
-    if _check_lqg(values, law) and not mimo:      # any sensor quantity: designed on it
+    if _check_lqg(values, law):      # any sensor quantity, SISO or MIMO: designed on it
         return
     if law == "velocity":
         for path in _LAW_PARAMETERS:
