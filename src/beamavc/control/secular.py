@@ -289,9 +289,9 @@ class SecularProblem:
                 K1 += _mm(Ti[:, vr], self.cres[vr])
                 Kd1 = -_mm(Ti2[:, vr], self.cres[vr])
                 Q1[crow] = np.where(vr[ccol, None], self.cres[ccol], 0.0)
-            # every row product at once: (Kr, Krd, Q, K1, Kd1, Q1) x (P, O, Pd, Od)
-            M = np.einsum("knj,lnj->kln", np.stack([Kr, Krd, Q, K1, Kd1, Q1]),
-                          np.stack([P, O, Pd, Od]))
+            # every row product at once: (Kr, Krd, Q[, K1, Kd1, Q1]) x (P, O, Pd, Od)
+            rows_k = [Kr, Krd, Q, K1, Kd1, Q1] if slopes else [Kr, Krd, Q]
+            M = np.einsum("knj,lnj->kln", np.stack(rows_k), np.stack([P, O, Pd, Od]))
             (KrP, KrO, KrPd, KrOd), (KrdP, KrdO, _, _), (QP, _, QPd, _) = M[0], M[1], M[2]
             G = 1.0 + KrP
             f = delta * G + KrO + QP
