@@ -287,7 +287,7 @@ def test_document_updates_and_shows_errors():
     assert app.updates == before                     # last good plots kept
     app.w_beta.value = 4.11e-5
     assert "error-msg" not in app.error.text and app.updates == before + 1
-    app._download("toml")
+    app.download("toml")
     assert app.holder.tags[1] == "beamavc-study.toml"
     assert tomllib.loads(app.holder.tags[3])["model"]["n_elements"] == 8
 
@@ -332,7 +332,7 @@ def test_gain_step_sends_only_the_library_numbers_in_one_packet():
 
 @pytest.mark.needs("bokeh")
 def test_locus_lines_hold_every_upper_pole_of_each_branch():
-    from beamavc.app._page import _locus_columns, _pole_columns
+    from beamavc.app._figures import _locus_columns, _pole_columns
 
     r = compute(study_from_page({}))
     P, g = r.locus_poles, r.locus_gains
