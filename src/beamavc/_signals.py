@@ -17,7 +17,7 @@ def _given(value):
 
 def default_signals(system) -> dict:
     """The five name/unit tuples of ``system`` with defaults filled in."""
-    n, m, p = system.A.shape[0], system.B.shape[1], system.C.shape[0]
+    n, m, p = system.n_states, system.B.shape[1], system.C.shape[0]
     q = system.quantity or ""
     nodes_in = tuple(system.input_nodes)
     nodes_out = tuple(system.output_nodes)
@@ -51,7 +51,9 @@ def state_ordering(system) -> str:
         return (f"modal: x = [q_1..q_{len(modes)}, q_1'..q_{len(modes)}'], the "
                 "mass-normalised modal coordinates y = V q (eq. 18) and their rates; "
                 "omega and damping ratios in 'omega_rad_s' and 'damping_ratios', "
-                "mode shapes in 'mode_shapes' (dof x mode)")
+                "mode shapes in 'mode_shapes' (dof x mode"
+                + (")" if getattr(modes, "dofs", None) is None else
+                   "; the rows of the 0-based dofs in 'mode_shape_dofs' only)"))
     if names and names[0].startswith("dof"):
         half = len(names) // 2
         return (f"physical: x = [y_1..y_{half}, y_1'..y_{half}'], the model's degrees of "

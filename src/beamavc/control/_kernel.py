@@ -121,10 +121,10 @@ def signal_rows(P_disp: StateSpace, signals) -> tuple[np.ndarray, np.ndarray]:
     the stiffness k_a of an active strut read by its force sensor); its
     rates are refused while D != 0 (s D is not proper).
     """
-    A, B, Cy = P_disp.A, P_disp.B, P_disp.C
+    B, Cy = P_disp.B, P_disp.C
     Dy = np.asarray(P_disp.D, dtype=float).reshape(Cy.shape[0], B.shape[1])
-    Cv, Dv = Cy @ A, Cy @ B
-    Ca, Da = Cv @ A, Cv @ B
+    Cv, Dv = P_disp.times_state(Cy), Cy @ B         # C A without forming a modal A
+    Ca, Da = P_disp.times_state(Cv), Cv @ B
     level = (Cy, Dy)
     rows = {"displacement": level, "velocity": (Cv, Dv), "acceleration": (Ca, Da),
             "force": level, "strain": level, "charge": level, "voltage": level}
@@ -161,7 +161,8 @@ class Kernel:
         self.signals = tuple(signals)
         C, D = signal_rows(P_disp, self.signals)
         Cs, Ds = signal_rows(P_disp, (sensor_signal,))
-        self.A, self.B, self.C, self.D = P_disp.A, P_disp.B, C, D
+        self.B, self.C, self.D = P_disp.B, C, D
+        self.n_states = P_disp.n_states
         self.Cs, self.Ds = Cs, Ds
         self.Ts = sample_time
         self.delay = int(delay)
@@ -193,6 +194,12 @@ class Kernel:
             self.Ad, self.Bd = zoh(self.A, self.B, sample_time)
 
     # ------------------------------------------------------------ properties
+    @property
+    def A(self) -> np.ndarray:
+        """The plant's state matrix (formed on first read for a modal plant: the dense
+        paths only; the modal ones use omega, zeta and the rows of B and C)."""
+        return self.P_disp.A
+
     @property
     def is_discrete(self) -> bool:
         return self.Ts is not None
@@ -238,7 +245,7 @@ class Kernel:
     def _secular_poles(self, g: float):
         """The certified roots of the secular equation (:mod:`.secular`) for a continuous
         modal loop of at least :data:`SECULAR_POLES_ABOVE` states, else None."""
-        if self.is_discrete or not self.modal or self.A.shape[0] < SECULAR_POLES_ABOVE:
+        if self.is_discrete or not self.modal or self.n_states < SECULAR_POLES_ABOVE:
             return None
         from .secular import secular_problem
 
@@ -247,7 +254,7 @@ class Kernel:
         if out is None:
             return None
         lam = sec.roots(*out)
-        return lam if self.A.shape[0] == 2 * sec.m else None
+        return lam if self.n_states == 2 * sec.m else None
 
     @property
     def integrators(self) -> int:
@@ -310,7 +317,7 @@ class Kernel:
 
     def growth_tolerance(self, g: float = 0.0) -> float:
         """Absolute tolerance below which ``growth`` counts as zero (marginal)."""
-        return stability.growth_tolerance(self.poles(g) if self.A.size else (), self.Ts)
+        return stability.growth_tolerance(self.poles(g) if self.n_states else (), self.Ts)
 
     def is_stable(self, poles, margin: float = stability.LOOP_MARGIN) -> bool:
         """Every pole strictly inside the stability region (relative ``margin``)."""

@@ -163,12 +163,14 @@ class ModalPlant:
         n = check_model("model", model).n_nodes
         q = check_nodes("actuator", actuator, n)
         r = check_nodes("sensor", n if sensor is None else sensor, n)
-        modes = model.modes()
+        from ..models.modal import modes_with_rows
+
+        dq, dr = [model.dof(a) for a in q], [model.dof(s) for s in r]
+        modes = modes_with_rows(model, None, np.unique(dq + dr))   # only these rows needed
         if n_modes is not None:
             modes = modes[: check_int("n_modes", n_modes, 1, modes.count)]
-        V = np.asarray(modes.shapes)
-        B = np.stack([V[model.dof(a)] for a in q], axis=1)           # (m, n_in)
-        C = np.stack([V[model.dof(s)] for s in r], axis=0)           # (n_out, m)
+        B = modes.rows(dq).T                                          # (m, n_in)
+        C = modes.rows(dr)                                            # (n_out, m)
         zeta = np.asarray(model.damping_ratios(modes), dtype=float)
         return cls(modes.omega, zeta, B, C, None, quantity)
 

@@ -93,8 +93,11 @@ def damping_is_proportional(model, modes=None, rtol: float = 1e-9) -> bool:
     if not isinstance(damping, MatrixDamping):
         return True
 
+    from ..models.modal import require_complete
+
     modes = model.modes() if modes is None else modes
-    V = np.asarray(modes.shapes, dtype=float)
+    V = np.asarray(require_complete(modes, "testing a damping matrix C for proportionality "
+                                           "(V^T C V diagonal)"), dtype=float)
     Cm = V.T @ (as_dense(damping.matrix) @ V)
     off = Cm - np.diag(np.diag(Cm))
     scale = float(np.max(np.abs(Cm))) if Cm.size else 0.0

@@ -45,6 +45,8 @@ def _fields(system, parameters) -> dict:
         d["damping_ratios"] = np.asarray(system.damping_ratios) \
             if system.damping_ratios is not None else None
         d["mode_shapes"] = np.asarray(system.modes.shapes)
+        if system.modes.dofs is not None:          # the rows of these DOFs only (0-based)
+            d["mode_shape_dofs"] = np.asarray(system.modes.dofs)
     return d
 
 

@@ -105,6 +105,7 @@ class ImportedPlant:
 PLANT_KEYS = frozenset({"A", "B", "C", "D", "Ts", "M", "K", "Bu", "Cy", "Cd", "damping",
                         "alpha", "beta", "zeta", "quantity", "input_nodes", "output_nodes",
                         "parameters", "omega_rad_s", "damping_ratios", "mode_shapes",
+                        "mode_shape_dofs",
                         *NAME_KEYS})
 
 
@@ -661,7 +662,16 @@ def _modal_structure(raw: dict, A: np.ndarray):
     from ..models.modal import Modes
 
     tip = shapes.shape[0] - 1 if shapes.shape[0] else 0
-    return Modes(readonly(w), readonly(shapes), tip), readonly(z)
+    dofs = raw.get("mode_shape_dofs")           # held rows only (a large model's plant)
+    if dofs is not None:
+        dofs = np.asarray(dofs, dtype=float).ravel()
+        if dofs.size != shapes.shape[0] or not np.all(np.isfinite(dofs)) \
+                or np.any(dofs != np.round(dofs)) or np.any(dofs < 0) \
+                or np.any(np.diff(dofs) <= 0):
+            return None, None
+        dofs = dofs.astype(np.intp)
+        tip = int(dofs[-1]) if dofs.size else 0
+    return Modes(readonly(w), readonly(shapes), tip, dofs), readonly(z)
 
 
 def _check_name_lengths(src, names, n, m, p) -> None:

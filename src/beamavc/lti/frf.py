@@ -70,6 +70,7 @@ from .._arrays import readonly
 from .._blas import small_problem
 from .._display import ResultTable, displayed
 from .._validation import check_choice, check_finite, check_int, check_nodes, check_positive
+from ..models.modal import modes_with_rows, takes_rows
 from ..models.protocol import check_model
 from .statespace import QUANTITIES, quantity_order
 
@@ -753,15 +754,17 @@ def _fallback_error(pm, w, rest, G, in_rows) -> np.ndarray:
 def _modal_receptance(model, w, Bf, S, n_modes, residual) -> np.ndarray:
     N = model.n_dof
     m = N if n_modes is None else check_int("n_modes", n_modes, 1, N)
-    if m == N and N > DENSE_MODES_LIMIT:
+    if m == N and N > DENSE_MODES_LIMIT and not takes_rows(model):
         from .._memory import check_dense_memory
 
         check_dense_memory(N, "the full modal sum (all modes)", arrays=3, itemsize=8,
                            hint="pass n_modes (with residual=True) or method='direct'")
-    modes = model.modes(m)
+    from .plant import transducer_dofs
+
+    modes = modes_with_rows(model, m, transducer_dofs(Bf, S))
     wn = modes.omega
     zn = np.asarray(model.damping_ratios(modes), dtype=float)
-    Vq, Vr = (modes.shapes.T @ Bf).T, S @ modes.shapes          # (m_in, modes), (p, modes)
+    Vq, Vr = modes.project(Bf).T, modes.project(S.T).T          # (m_in, modes), (p, modes)
     consts = Vr[:, None, :] * Vq[None, :, :]                      # (p, m_in, modes)
     kc = consts.reshape(-1, wn.size).T                            # (modes, p m_in)
     # 1 / (x + j y) = (x - j y) / (x^2 + y^2), in real arithmetic (about 3x faster)

@@ -14,12 +14,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from .._validation import check_choice, check_int, check_nodes
+from ..models.modal import modes_with_rows
 from ..models.protocol import ExactStiffness, check_model, rayleigh_coefficients
 from .second_order import SecondOrderSystem
 from .statespace import FORMS, QUANTITIES, StateSpace, quantity_order
 
 __all__ = ["PlantMatrices", "plant", "plant_matrices", "second_order", "second_order_system",
-           "transducer_matrices"]
+           "transducer_dofs", "transducer_matrices"]
 
 @dataclass(frozen=True, eq=False)
 class PlantMatrices:
@@ -169,14 +170,12 @@ def plant(model, actuator=1, sensor=None, quantity: str | int | None = None,
     n_in, n_out = Bf.shape[1], S.shape[0]
     if form == "modal":
         m = model.n_dof if n_modes is None else check_int("n_modes", n_modes, 1, model.n_dof)
-        modes = model.modes(m)
+        modes = modes_with_rows(model, m, transducer_dofs(Bf, S))
         m = modes.count                    # a modal model may hold fewer modes than DOFs
         w = modes.omega
-        z = model.damping_ratios(modes)
-        Vq = (modes.shapes.T @ Bf).T                   # (n_in, m): V^T B_f
-        Vr = S @ modes.shapes                          # (n_out, m): S V
-        I, Z0 = np.eye(m), np.zeros((m, m))
-        A = np.block([[Z0, I], [-np.diag(w ** 2), -np.diag(2 * z * w)]])
+        z = np.asarray(model.damping_ratios(modes), dtype=float)
+        Vq = modes.project(Bf).T                       # (n_in, m): V^T B_f
+        Vr = modes.project(S.T).T                      # (n_out, m): S V
         B = np.vstack([np.zeros((m, n_in)), Vq.T])
         if k == 0:
             C, D = np.hstack([Vr, np.zeros_like(Vr)]), np.array(pm.feedthrough, dtype=float)
@@ -184,7 +183,8 @@ def plant(model, actuator=1, sensor=None, quantity: str | int | None = None,
             C, D = np.hstack([np.zeros_like(Vr), Vr]), np.zeros((n_out, n_in))
         else:
             C, D = np.hstack([-Vr * w ** 2, -Vr * (2 * z * w)]), Vr @ Vq.T
-        return StateSpace(A, B, C, D, modes=modes, damping_ratios=z, **meta)
+        # A = [[0, I], [-Omega^2, -2 Z Omega]] stays implicit (formed only when read)
+        return StateSpace(None, B, C, D, modes=modes, damping_ratios=z, **meta)
     if n_modes is not None:
         raise ValueError("n_modes applies to form 'modal' only")
     from dataclasses import replace
@@ -213,6 +213,18 @@ def transducer_matrices(model, actuators, sensors, actuator_kind: str = "transla
     Bf = np.column_stack([model.input_vector(q, actuator_kind) for q in actuators])
     S = np.vstack([model.output_vector(r, sensor_kind) for r in sensors])
     return Bf, S
+
+
+def transducer_dofs(input_matrix, output_matrix) -> np.ndarray:
+    """The degrees of freedom the transducers reach: ascending indices of the nonzero
+    rows of the force distribution B_f (n_dof, m) and of the nonzero columns of the
+    sensor selection S (p, n_dof), dense or sparse (the mode-shape rows a plant needs)."""
+    def nonzero(X, axis):
+        if hasattr(X, "tocsr"):                              # scipy.sparse
+            return np.asarray(X.tocsr().nonzero()[1 - axis], dtype=np.intp)
+        return np.flatnonzero(np.any(np.asarray(X) != 0, axis=axis))
+
+    return np.union1d(nonzero(input_matrix, 1), nonzero(output_matrix, 0)).astype(np.intp)
 
 
 def second_order(model, actuator=1, sensor=None,

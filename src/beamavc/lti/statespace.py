@@ -69,7 +69,12 @@ class StateSpace:
     ----------
     A, B, C, D : ndarray
         Read-only system matrices (SI units: inputs in N, outputs in m,
-        m/s or m/s^2 as the sensor quantity says).
+        m/s or m/s^2 as the sensor quantity says). ``A=None`` with ``modes``
+        and ``damping_ratios``: the modal state matrix ``[[0, I], [-Omega^2,
+        -2 Z Omega]]``, kept implicit (:attr:`modal_form`) and formed only when
+        ``A`` is read; the modal paths (:meth:`evaluate`, :meth:`times_state`,
+        the loop kernels) never form it, so a plant of 10^4 modes holds
+        O(modes) numbers besides B and C, not 4 10^8.
     dt : float or None
         Sampling period [s] for a discrete system, None if continuous.
     input_nodes, output_nodes : tuple of int
@@ -116,12 +121,25 @@ class StateSpace:
     parameters: dict | None = field(default=None, repr=False)
 
     def __post_init__(self) -> None:
-        for name in "ABCD":
+        implicit = self.__dict__.get("_A") is None
+        if implicit:
+            if self.modes is None or self.damping_ratios is None or self.dt is not None:
+                raise ValueError("A must be a square matrix (A=None only for a continuous "
+                                 "modal realisation: give modes and damping_ratios)")
+            w = np.asarray(self.modes.omega, dtype=float)
+            z = np.asarray(self.damping_ratios, dtype=float)
+            if z.shape != w.shape:
+                raise ValueError(f"damping_ratios must have one entry per mode ({w.size}), "
+                                 f"got {z.size}")
+            object.__setattr__(self, "damping_ratios", readonly(z))
+        for name in "BCD" if implicit else "ABCD":
             object.__setattr__(self, name, readonly(np.atleast_2d(getattr(self, name))))
-        n, m, p = self.A.shape[0], self.B.shape[1], self.C.shape[0]
-        if self.A.shape != (n, n) or self.B.shape != (n, m) or self.C.shape != (p, n) \
+        n = 2 * self.modes.count if implicit else self.A.shape[0]
+        m, p = self.B.shape[1], self.C.shape[0]
+        a_shape = (n, n) if implicit else self.A.shape
+        if a_shape != (n, n) or self.B.shape != (n, m) or self.C.shape != (p, n) \
                 or self.D.shape != (p, m):
-            raise ValueError(f"inconsistent state-space shapes A{self.A.shape} B{self.B.shape} "
+            raise ValueError(f"inconsistent state-space shapes A{a_shape} B{self.B.shape} "
                              f"C{self.C.shape} D{self.D.shape}")
         from .._signals import default_signals
 
@@ -131,6 +149,15 @@ class StateSpace:
                 raise ValueError(f"{name} must have one entry per "
                                  f"{name.split('_')[0]}, got {len(value)}")
             object.__setattr__(self, name, value)
+
+    def replace(self, **changes) -> StateSpace:
+        """A copy with some fields changed (``dataclasses.replace``); an implicit modal
+        state matrix (:attr:`modal_form`) stays implicit unless ``A`` is changed."""
+        from dataclasses import replace
+
+        if self.modal_form and "A" not in changes:
+            changes["A"] = None
+        return replace(self, **changes)
 
     def to_mat(self, path, **kwargs):
         """Write the plant to a MATLAB .mat file (see :func:`beamavc.io.plant_export.write_mat`)."""
@@ -145,8 +172,27 @@ class StateSpace:
         return write_npz(self, path, **kwargs)
 
     @property
+    def modal_form(self) -> bool:
+        """True when A is the implicit modal state matrix of ``modes`` and
+        ``damping_ratios`` (built with ``A=None``; formed only when read)."""
+        return "_implicit_A" in self.__dict__ or self.__dict__.get("_A") is None
+
+    @property
     def n_states(self) -> int:
+        if self.modal_form:
+            return 2 * self.modes.count
         return self.A.shape[0]
+
+    def times_state(self, X) -> np.ndarray:
+        """X A for rows X (r, n_states), without forming A in modal form [1/s]."""
+        X = np.asarray(X)
+        if not self.modal_form:
+            return X @ self.A
+        w = np.asarray(self.modes.omega, dtype=float)
+        c = 2.0 * self.damping_ratios * w
+        m = w.size
+        X1, X2 = X[:, :m], X[:, m:]
+        return np.hstack([-X2 * w ** 2, X1 - X2 * c])
 
     @property
     def n_inputs(self) -> int:
@@ -159,6 +205,44 @@ class StateSpace:
     @property
     def is_discrete(self) -> bool:
         return self.dt is not None
+
+    def _modal_structure(self) -> bool:
+        """A is the modal state matrix of ``modes`` and ``damping_ratios`` (implicit, or
+        given and equal to it exactly, e.g. a modal plant read back from its file)."""
+        if self.modal_form:
+            return True
+        if "_modal_A" not in self.__dict__:
+            ok = False
+            if self.dt is None and self.modes is not None and self.damping_ratios is not None \
+                    and self.n_states == 2 * self.modes.count \
+                    and np.size(self.damping_ratios) == self.modes.count:
+                ok = bool(np.array_equal(self.A, StateSpace(
+                    None, self.B, self.C, self.D, modes=self.modes,
+                    damping_ratios=self.damping_ratios).A))
+            self.__dict__["_modal_A"] = ok
+        return self.__dict__["_modal_A"]
+
+    def _modal_evaluate(self, s: np.ndarray) -> np.ndarray:
+        """C (s I - A)^-1 B for the implicit modal A: per mode the 2 x 2 resolvent
+        ``[[s + c, 1], [-w^2, s]] / (s^2 + c s + w^2)`` (c = 2 zeta w), O(modes) per
+        point and channel pair, shape (len(s), p, m)."""
+        w = np.asarray(self.modes.omega, dtype=float)
+        c = 2.0 * self.damping_ratios * w
+        k = w.size
+        C1, C2 = self.C[:, :k], self.C[:, k:]
+        B1, B2 = self.B[:k], self.B[k:]
+        out = np.empty((s.size, self.C.shape[0], self.B.shape[1]), dtype=complex)
+        for lo in range(0, s.size, 64):
+            si = s[lo:lo + 64, None]
+            inv = 1.0 / (si * si + c * si + w * w)                        # (F, k)
+            # C1 x1 + C2 x2, x1 = ((s + c) B1 + B2) / d, x2 = (s B2 - w^2 B1) / d
+            t11 = (si + c) * inv
+            t22 = si * inv
+            out[lo:lo + 64] = (np.einsum("pk,fk,km->fpm", C1, t11, B1)
+                               + np.einsum("pk,fk,km->fpm", C1, inv, B2)
+                               + np.einsum("pk,fk,km->fpm", C2, t22, B2)
+                               - np.einsum("pk,fk,km->fpm", C2, inv * w * w, B1))
+        return out
 
     def poles(self) -> np.ndarray:
         """Eigenvalues of A (rad/s for continuous, z for discrete systems)."""
@@ -194,6 +278,8 @@ class StateSpace:
         n = self.n_states
         if n == 0:
             return G
+        if self._modal_structure():
+            return G + self._modal_evaluate(s)
         lam, X = np.linalg.eig(self.A)
         if np.linalg.cond(X) < 1e8:
             Bt = np.linalg.solve(X, self.B)
@@ -222,6 +308,33 @@ class StateSpace:
                           inputs=_control_names(self.input_names),
                           outputs=_control_names(self.output_names),
                           states=_control_names(self.state_names))
+
+
+class _StateMatrix:
+    """``StateSpace.A``: the matrix given, or the modal state matrix of ``modes`` and
+    ``damping_ratios`` (given ``A=None``), formed and kept on first read."""
+
+    def __get__(self, obj, owner=None):
+        if obj is None:
+            return self
+        A = obj.__dict__.get("_A")
+        if A is None:
+            w = np.asarray(obj.modes.omega, dtype=float)
+            z = np.asarray(obj.damping_ratios, dtype=float)
+            m = w.size
+            A = np.block([[np.zeros((m, m)), np.eye(m)],
+                          [-np.diag(w ** 2), -np.diag(2 * z * w)]])
+            obj.__dict__["_A"] = readonly(A)
+            obj.__dict__["_implicit_A"] = True
+        return obj.__dict__["_A"]
+
+    def __set__(self, obj, value):
+        obj.__dict__["_A"] = value
+
+
+#: set after the dataclass is made, so that the generated __init__ and
+#: dataclasses.replace go through it (A=None: implicit modal state matrix)
+StateSpace.A = _StateMatrix()
 
 
 def _control_names(names) -> list[str]:

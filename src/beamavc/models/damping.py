@@ -180,7 +180,9 @@ class ModalDamping:
         """
         if modes is None:
             raise ValueError("modes must be given to build a modal damping matrix")
-        V = modes.shapes
+        from .modal import require_complete
+
+        V = require_complete(modes, "the modal damping matrix M V diag(2 zeta omega) V^T M")
         c = 2.0 * self.ratios(modes.omega) * modes.omega
         MV = mass @ V
         return (MV * c) @ MV.T

@@ -436,7 +436,10 @@ class MatrixModel(ModelBase):
         w = modes.omega
         rigid = w == 0
         if isinstance(self.damping, MatrixDamping):
-            V = modes.shapes
+            from .modal import require_complete
+
+            V = require_complete(modes, "the damping ratios of a damping matrix C "
+                                        "(diag V^T C V)")
             c = np.einsum("ij,ij->j", V, self.damping.matrix @ V)
         elif isinstance(self.damping, RayleighDamping):
             c = self.damping.alpha + self.damping.beta * w ** 2

@@ -16,7 +16,8 @@ import numpy as np
 from .._arrays import readonly
 from .._display import displayed
 
-__all__ = ["Modes", "finalise_modes", "participation_factors", "solve_modes", "EIGEN_METHODS"]
+__all__ = ["Modes", "finalise_modes", "modes_with_rows", "participation_factors",
+           "require_complete", "solve_modes", "takes_rows", "EIGEN_METHODS"]
 
 EIGEN_METHODS = ("auto", "dense", "sparse")
 #: above this many degrees of freedom ``modes(count=k)`` uses the sparse solver
@@ -72,7 +73,7 @@ class Modes:
             if d.size != self.shapes.shape[0] or np.any(np.diff(d) <= 0):
                 raise ValueError(f"dofs must be {self.shapes.shape[0]} ascending degree-of-"
                                  f"freedom indices (one per row of shapes), got {d.size}")
-            object.__setattr__(self, "dofs", readonly(d))
+            object.__setattr__(self, "dofs", readonly(d, dtype=np.intp))
 
     @property
     def complete(self) -> bool:
@@ -154,6 +155,41 @@ class Modes:
         more = f"<tr><td colspan=2>... {self.count - 50} more</td></tr>" if self.count > 50 else ""
         return ("<table><thead><tr><th>mode</th><th>frequency [Hz]</th></tr></thead>"
                 f"<tbody>{rows}{more}</tbody></table>")
+
+
+def modes_with_rows(model, count: int | None, dofs) -> Modes:
+    """``model.modes(count, dofs=dofs)``: the lowest ``count`` modes, of whose shapes
+    only the rows of the global degrees of freedom ``dofs`` are needed.
+
+    A model whose ``modes`` takes the ``dofs`` request may return a
+    :class:`Modes` holding those rows only (a large model's all-mode solve);
+    a model without it returns its complete modes, which serve as well. Use
+    the result through :meth:`Modes.rows` and :meth:`Modes.project`.
+    """
+    if not takes_rows(model):
+        return model.modes(count)
+    return model.modes(count, dofs=np.asarray(dofs, dtype=np.intp))
+
+
+def takes_rows(model) -> bool:
+    """Whether ``model.modes`` takes the ``dofs`` request (may hold only those rows)."""
+    import inspect
+
+    try:
+        return "dofs" in inspect.signature(model.modes).parameters
+    except (TypeError, ValueError):       # a builtin or an odd callable: no rows request
+        return False
+
+
+def require_complete(modes: Modes, what: str) -> np.ndarray:
+    """The complete mode shapes (n_dof, k) of ``modes``, or a one-line ValueError saying
+    that ``what`` needs every row and these modes hold only some."""
+    if modes.dofs is not None:
+        raise ValueError(f"{what} needs the complete mode shapes, but these modes hold the "
+                         f"rows of {modes.dofs.size} degrees of freedom only (a large model's "
+                         "all-mode solve keeps its transducers' rows): ask model.modes() "
+                         "without dofs")
+    return modes.shapes
 
 
 def finalise_modes(eigenvalues: np.ndarray, vectors: np.ndarray, mass, tip_dof: int) -> Modes:
@@ -300,6 +336,7 @@ def participation_factors(modes: Modes, mass, displacement: np.ndarray) -> np.nd
     from .._validation import check_array, check_instance
 
     check_instance("modes", modes, Modes, "a Modes (model.modes())")
+    require_complete(modes, "the modal participation alpha = V^T M y (eq. 27)")
     n = modes.shapes.shape[0]
     want = f"{n} finite displacements [m], one per dof"
     y = check_array("displacement", displacement, want, ndim=(1,))

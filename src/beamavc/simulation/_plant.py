@@ -47,9 +47,12 @@ class PlantSystem:
     """
 
     def __init__(self, model, loop, dists, t, ic, tau, gravity):
+        from ..models.modal import require_complete
+
         modes = model.modes()
         self.model, self.modes, self.ic = model, modes, ic
-        V, w = modes.shapes, modes.omega
+        V, w = require_complete(modes, "a simulation (loads and initial states on every "
+                                       "degree of freedom)"), modes.omega
         zeta = model.damping_ratios(modes)
         m = w.size
         self.m, self.V, self.w, self.zeta = m, V, w, zeta

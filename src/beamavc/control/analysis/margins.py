@@ -542,10 +542,9 @@ def truncation_bound(loop, omega: float) -> float | None:
     model = pm.model                         # equipped with its transducers
     b = np.asarray(pm.input_matrix, dtype=float)[:, 0]
     c = np.asarray(pm.output_matrix, dtype=float)[0]
-    V = modes.shapes
     w2 = modes.omega ** 2
     R = []
-    for v, Vv in ((b, V.T @ b), (c, V.T @ c)):
+    for v, Vv in ((b, modes.project(b)), (c, modes.project(c))):   # the held rows serve
         flex = float(v @ model.static_deflection(v))
         R.append(max(flex - float(np.sum(Vv ** 2 / w2)), 0.0))
     eps_h = np.sqrt(R[0] * R[1]) / (1.0 - (w / wm) ** 2)
