@@ -76,3 +76,43 @@ def eigen_critical_multiplier(loop, g_max=1e6, rel_tol=1e-10, per_decade=40):
             return float(0.5 * (lo + hi))
         prev = k
     return None
+
+
+def row_modes_method(orig, log=None):
+    """A ``modes`` method answering a rows request (``dofs=``) with those rows only,
+    sliced from the complete solve ``orig`` (emulates a large model's all-mode solve
+    that keeps its transducers' rows; the numbers are the complete ones)."""
+    from beamavc.models.modal import Modes
+
+    def modes(self, count=None, method="auto", *, dofs=None):
+        full = orig(self, count, method)
+        if dofs is None:
+            return full
+        d = np.asarray(dofs, dtype=np.intp)
+        if log is not None:
+            log.append(d.size)
+        return Modes(full.omega, full.shapes[d], full.tip_dof, d)
+    return modes
+
+
+def row_modes_models(monkeypatch, log=None) -> None:
+    """Lumped, FE and transducer-equipped models answer rows requests with rows only."""
+    from beamavc import FEBeam
+    from beamavc.transducers.equipped import EquippedModel
+
+    for cls in (LumpedBeam, FEBeam, EquippedModel):
+        monkeypatch.setattr(cls, "modes", row_modes_method(cls.modes, log))
+
+
+def trap_implicit_state_matrix(monkeypatch) -> None:
+    """Forming a modal plant's implicit state matrix raises AssertionError."""
+    import beamavc.lti.statespace as ss
+
+    get = ss._StateMatrix.__get__
+
+    def trap(self, obj, owner=None):
+        if obj is not None and obj.__dict__.get("_A") is None:
+            raise AssertionError("the implicit modal state matrix was formed")
+        return get(self, obj, owner)
+
+    monkeypatch.setattr(ss._StateMatrix, "__get__", trap)

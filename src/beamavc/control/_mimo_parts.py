@@ -14,8 +14,6 @@ settings here (``u = w - K y``: m actuator inputs u, p sensor signals y):
 
 from __future__ import annotations
 
-from dataclasses import replace
-
 import numpy as np
 
 from .._validation import check_choice, check_node
@@ -226,7 +224,7 @@ def _mixed_plant(loop, own) -> StateSpace:
     P0 = plant(loop.model, loop.actuators, loop.sensors, "displacement",
                n_modes=loop.n_modes, level=True)
     k = quantity_order(loop.quantity)
-    A, B = np.asarray(P0.A), np.asarray(P0.B)
+    B = np.asarray(P0.B)
     C, D = np.array(P0.C, dtype=float), np.array(P0.D, dtype=float)
     outs = list(P0.outputs)
     for i, s in enumerate(loop.sensors):
@@ -239,16 +237,17 @@ def _mixed_plant(loop, own) -> StateSpace:
                              f"{loop.quantity} is not a proper signal: use quantity = "
                              "'displacement'")
         ci = C[i].copy()
-        C[i] = ci @ A if k == 1 else ci @ A @ A
-        D[i] = 0.0 if k == 1 else ci @ A @ B
+        ciA = P0.times_state(ci[None, :])[0]            # c A, no modal A formed
+        C[i] = ciA if k == 1 else P0.times_state(ciA[None, :])[0]
+        D[i] = 0.0 if k == 1 else ciA @ B
         if isinstance(s, (int, np.integer)):
             outs[i] = Channel(f"{loop.quantity} at node {s}", loop.quantity,
                               ("m", "m/s", "m/s^2")[k])
         else:
             outs[i] = s.output_channel(k)
-    return replace(P0, C=C, D=D, outputs=tuple(outs), quantity=loop.quantity,
-                   output_names=tuple(c.signal for c in outs),
-                   output_units=tuple(c.unit for c in outs))
+    return P0.replace(C=C, D=D, outputs=tuple(outs), quantity=loop.quantity,
+                      output_names=tuple(c.signal for c in outs),
+                      output_units=tuple(c.unit for c in outs))
 
 
 def gain_units(loop) -> np.ndarray:

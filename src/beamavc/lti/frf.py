@@ -853,8 +853,12 @@ def frequency_response(model, omega=None, actuator=1, sensor=None,
         quantity = None                                  # the sensor's own quantity
     pm = _matrices(model, actuator, sensor, quantity)
     structure = pm.model
+    from .plant import transducer_dofs
+
+    rows = transducer_dofs(pm.input_matrix, pm.output_matrix)    # all the sums need
     if n_modes is not None:
-        modes = structure.modes(check_int("n_modes", n_modes, 1, structure.n_dof))
+        modes = modes_with_rows(structure, check_int("n_modes", n_modes, 1, structure.n_dof),
+                                rows)
     elif method == "direct" and structure.n_dof > DIRECT_METADATA_MODES:
         # the direct solve needs no modes: keep a few for the resonance metadata
         # (and the default grid), not all N (an N x N eigenproblem); a uniform
@@ -864,13 +868,13 @@ def frequency_response(model, omega=None, actuator=1, sensor=None,
         if modes is None:
             modes = structure.modes(DIRECT_METADATA_MODES)
     else:
-        if structure.n_dof > DENSE_MODES_LIMIT:
+        if structure.n_dof > DENSE_MODES_LIMIT and not takes_rows(structure):
             from .._memory import check_dense_memory
 
             check_dense_memory(structure.n_dof, "the full modal sum (all modes)", arrays=3,
                                itemsize=8, hint="pass n_modes (with residual=True) or "
                                "method='direct'")
-        modes = structure.modes()
+        modes = modes_with_rows(structure, None, rows)
     if omega is None:       # the CLI's default range (beamavc.models.bands), 2000 points
         from ..models.bands import default_frequency_range_hz, valid_mode_count
 
