@@ -150,6 +150,8 @@ def small_response(sys: StateSpace | None, s: np.ndarray) -> np.ndarray | None:
 #: roots of its secular equation (:mod:`beamavc.control.secular`) instead of dense
 #: eigenvalues
 SECULAR_POLES_ABOVE = 600
+#: entries (frequencies x modes) of one block of the modal loop response's resolvent
+RESOLVENT_BLOCK = 1 << 20
 
 
 class Kernel:
@@ -397,6 +399,14 @@ class Kernel:
                 P = StateSpace(self.A, self.B, self.C, self.D).frequency_response(x)[:, :, 0]
             return (P, np.sum(np.abs(P), axis=1)) if with_scale else P
         m = self.omega.size
+        step = max(1, RESOLVENT_BLOCK // max(m, 1))
+        if x.size > step:                  # blocks of frequencies: O(modes) memory each
+            parts = [self.plant_response(x[i:i + step], with_scale)
+                     for i in range(0, x.size, step)]
+            if not with_scale:
+                return np.concatenate(parts)
+            return (np.concatenate([p[0] for p in parts]),
+                    np.concatenate([p[1] for p in parts]))
         Cq, Cv = self.C[:, :m], self.C[:, m:]
         if not self.is_discrete:
             s = 1j * x[:, None]
@@ -479,7 +489,17 @@ class Kernel:
     def _static_modal_response(x, t, with_floor):
         """L0 (and its floor) of :meth:`loop_response` from :meth:`_static_modal_terms`:
         the same modal sum, O(modes) per frequency: one (F, m) resolvent and one product
-        with the coefficient columns."""
+        with the coefficient columns, in blocks of frequencies of at most
+        :data:`RESOLVENT_BLOCK` entries (O(modes) memory per frequency, not F x m)."""
+        m = max(t["w2"].size, 1)
+        step = max(1, RESOLVENT_BLOCK // m)
+        if x.size > step:
+            parts = [Kernel._static_modal_response(x[i:i + step], t, with_floor)
+                     for i in range(0, x.size, step)]
+            if not with_floor:
+                return np.concatenate(parts)
+            return (np.concatenate([p[0] for p in parts]),
+                    np.concatenate([p[1] for p in parts]))
         xx = x[:, None]
         inv = 1.0 / ((t["w2"] - xx * xx) + 1j * (t["c1"] * xx))           # (F, m)
         R = inv @ t["Q"]                                                  # (F, 2 or 4)

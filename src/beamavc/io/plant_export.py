@@ -26,13 +26,45 @@ def plant_dict(system, parameters: dict | None = None) -> dict:
             for k, v in _fields(system, parameters).items()}
 
 
-def _fields(system, parameters) -> dict:
-    """The entries of :func:`plant_dict`, matrices as arrays (not yet lists)."""
+class _ModalA:
+    """The implicit state matrix of a modal plant (``system.modal_form``), written to a
+    .npz member row block by row block (O(states) memory, never the dense n x n)."""
+
+    def __init__(self, system):
+        self.w = np.asarray(system.modes.omega, dtype=float)
+        self.c = 2.0 * np.asarray(system.damping_ratios, dtype=float) * self.w
+        self.shape = (2 * self.w.size, 2 * self.w.size)
+
+    def write_npy(self, fh) -> None:
+        n, m = self.shape[0], self.w.size
+        np.lib.format.write_array_header_2_0(
+            fh, {"descr": np.dtype(float).str, "fortran_order": False, "shape": self.shape}) \
+            if n * n * 8 >= 2 ** 32 else np.lib.format.write_array_header_1_0(
+                fh, {"descr": np.dtype(float).str, "fortran_order": False,
+                     "shape": self.shape})
+        step = max(1, (1 << 21) // max(n, 1))
+        for lo in range(0, n, step):
+            hi = min(n, lo + step)
+            block = np.zeros((hi - lo, n))
+            r = np.arange(lo, hi)
+            top = r < m                                    # rows of q: q' (the identity)
+            block[np.flatnonzero(top), r[top] + m] = 1.0
+            k = r[~top] - m                                # rows of q': -w^2 q - c q'
+            block[np.flatnonzero(~top), k] = -self.w[k] ** 2
+            block[np.flatnonzero(~top), k + m] = -self.c[k]
+            fh.write(block.tobytes())
+
+
+def _fields(system, parameters, implicit: bool = False) -> dict:
+    """The entries of :func:`plant_dict`, matrices as arrays (not yet lists); with
+    ``implicit``, an implicit modal A (:class:`_ModalA`) is kept so."""
     from .. import __version__
     from .._signals import state_ordering
 
+    A = _ModalA(system) if implicit and getattr(system, "modal_form", False) \
+        and system.__dict__.get("_A") is None else np.asarray(system.A)
     d = {"format": FORMAT, "beamavc_version": __version__,
-         "A": np.asarray(system.A), "B": np.asarray(system.B), "C": np.asarray(system.C),
+         "A": A, "B": np.asarray(system.B), "C": np.asarray(system.C),
          "D": np.asarray(system.D), "Ts": 0.0 if system.dt is None else float(system.dt),
          "InputName": list(system.input_names), "OutputName": list(system.output_names),
          "StateName": list(system.state_names), "InputUnit": list(system.input_units),
@@ -50,8 +82,8 @@ def _fields(system, parameters) -> dict:
     return d
 
 
-def _arrays(system, parameters) -> dict:
-    d = _fields(system, parameters)
+def _arrays(system, parameters, implicit: bool = False) -> dict:
+    d = _fields(system, parameters, implicit)
     out = {}
     for k, v in d.items():
         if k in NAME_KEYS:
@@ -62,9 +94,11 @@ def _arrays(system, parameters) -> dict:
             out[k] = v
         elif v is None:
             continue
+        elif isinstance(v, _ModalA):
+            out[k] = v
         else:
             out[k] = np.asarray(v, dtype=float)
-    for k in ("A", "B", "C", "D"):
+    for k in ("B", "C", "D") if isinstance(d["A"], _ModalA) else ("A", "B", "C", "D"):
         out[k] = np.asarray(getattr(system, k), dtype=float).reshape(getattr(system, k).shape)
     out["input_nodes"] = np.asarray(system.input_nodes, dtype=float)
     out["output_nodes"] = np.asarray(system.output_nodes, dtype=float)
@@ -117,12 +151,24 @@ def _fix_mat_date(fh) -> None:
 def write_npz(system, path, parameters: dict | None = None) -> Path:
     """Write ``system`` to a NumPy .npz file (same keys as :func:`write_mat`).
 
-    Strings are stored as unicode arrays (read without pickling).
+    Strings are stored as unicode arrays (read without pickling). The members
+    are written as :func:`numpy.savez_compressed` writes them; the implicit
+    state matrix of a modal plant (:attr:`~beamavc.lti.statespace.StateSpace.modal_form`)
+    row block by row block, so a plant of 10^4 modes never holds its dense A.
     """
+    import zipfile
+
     from .files import atomic_path
 
     data = {k: (np.array(v, dtype=str) if isinstance(v, np.ndarray) and v.dtype == object
-                else v) for k, v in _arrays(system, parameters).items()}
-    with atomic_path(path, suffix=".npz") as tmp, open(tmp, "wb") as fh:
-        np.savez_compressed(fh, **data)
+                else v) for k, v in _arrays(system, parameters, implicit=True).items()}
+    with atomic_path(path, suffix=".npz") as tmp, open(tmp, "wb") as fh, \
+            zipfile.ZipFile(fh, mode="w", compression=zipfile.ZIP_DEFLATED,
+                            allowZip64=True) as zf:
+        for key, val in data.items():
+            with zf.open(key + ".npy", "w", force_zip64=True) as member:
+                if isinstance(val, _ModalA):
+                    val.write_npy(member)
+                else:
+                    np.lib.format.write_array(member, np.asanyarray(val), allow_pickle=False)
     return Path(path)
