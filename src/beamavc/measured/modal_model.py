@@ -233,8 +233,11 @@ class ModalModel:
         V *= np.where(V[self.tip_dof] < 0, -1.0, 1.0)
         return Modes(_ro(self.omega), _ro(V), self.tip_dof)
 
-    def modes(self, count: int | None = None, method: str = "auto") -> Modes:
+    def modes(self, count: int | None = None, method: str = "auto", *, dofs=None) -> Modes:
         """The identified modes (``count`` lowest; more than held gives all) as :class:`Modes`.
+
+        ``method`` and ``dofs`` are accepted for the protocol and ignored: the
+        identified modes are complete (they hold every row).
 
         Raises
         ------

@@ -284,7 +284,7 @@ class FEBeam(BeamParameters, ModelBase):
         return f
 
     # ------------------------------------------------------------------ modes
-    def modes(self, count: int | None = None, method: str = "auto") -> Modes:
+    def modes(self, count: int | None = None, method: str = "auto", *, dofs=None) -> Modes:
         """Natural frequencies and mass-normalised mode shapes (2N modes in all).
 
         Parameters
@@ -299,6 +299,9 @@ class FEBeam(BeamParameters, ModelBase):
             the lowest modes to ~ eps (about 1e-15 at N = 1000).
             'auto' picks 'sparse' when fewer than half the modes of a model
             with more than 400 dofs are asked for, else 'dense'.
+        dofs : sequence of int, optional
+            The mode-shape rows needed (accepted for the protocol: the FE
+            beam has no banded solver yet, its modes are complete).
 
         Returns
         -------
@@ -306,7 +309,7 @@ class FEBeam(BeamParameters, ModelBase):
             Sorted ascending; ``shapes`` (2N, k) hold w and theta rows, the
             tip deflection is positive in every mode.
         """
-        return ModelBase.modes(self, count, method)
+        return ModelBase.modes(self, count, method, dofs=dofs)
 
     def dense_modes(self) -> Modes:
         """All 2N modes (solver hook of :func:`beamavc.models.modal.solve_modes`)."""

@@ -55,7 +55,7 @@ from functools import cached_property
 
 import numpy as np
 
-from .._arrays import readonly_sparse
+from .._arrays import readonly, readonly_sparse
 from .._validation import check_choice, check_int, check_positive
 from .beam import Beam
 from .damping import PAPER_DAMPING, ModalDamping, RayleighDamping
@@ -98,6 +98,131 @@ def _dense_curvature(N: int) -> np.ndarray:
         i = np.arange(v.size)
         D[i - k, i] = v
     return D
+
+
+def _lattice_rows(N: int, scale: float, dm: float, j: float, lam0: np.ndarray,
+                  dofs: np.ndarray, passes: int = 2) -> tuple[np.ndarray, np.ndarray]:
+    """Eigenvalues (Rayleigh quotients) and mass-normalised rows of the lumped beam's modes.
+
+    Inside the beam the equation of mode lambda is the uniform recurrence
+    ``s (v_{n-2} - 4 v_{n-1} + 6 v_n - 4 v_{n+1} + v_{n+2}) = lambda (A v_{n-1} +
+    B v_n + A v_{n+1})`` (s = K_delta / dL^2, A and B of eq. 9), solved by
+    ``rho^n`` with ``u = rho + 1/rho - 2`` a root of ``s u^2 = lambda (A u + dm)``:
+    one root u1 in (-4, 0) (a wave cos(n theta), sin(n theta), u1 = -4
+    sin^2(theta/2)), one u2 > 0 (decaying from either end, e^{-kappa (n + 2)},
+    e^{kappa (n - N)}, u2 = 4 sinh^2(kappa/2)). The clamp (v_{-1} = v_{-2} = 0)
+    and the free end (zero curvature beyond the tip, the last row of M) give
+    four conditions on the four amplitudes: their 4 x 4 matrix is singular at
+    an eigenvalue, its null vector (SVD) gives the shape at any node in O(1).
+    The roots are formed without cancellation (the products of the roots
+    -lambda dm / s and 16 - 4 lambda j / s, with 2A + B = dm and B - 2A = 4 j),
+    and so is the curvature ``(D v)_n = sum_c u_c a_c phi_c(n - 1)``.
+
+    The sums over the nodes of v^T M v = dm/4 |T v|^2 + j |S v|^2 and
+    |D v|^2 are taken in blocks of R ~ sqrt(N) nodes: on a block the four
+    components are the same four functions of the offset (rotated and scaled
+    by the block's anchor), so each block adds a 4 x 4 quadratic form with
+    Gram matrices computed once per mode: O(N^(1/2)) per mode in all. Each
+    pass replaces lambda by the Rayleigh quotient ``s |D v|^2 / v^T M v`` of
+    the shape it gives (an error delta in lambda leaves ~ delta^2 / gap).
+
+    Parameters
+    ----------
+    N : int
+    scale : float
+        s = K_delta / dL^2 [N/m].
+    dm, j : float
+        Element mass [kg] and dJ / dL^2 [kg].
+    lam0 : ndarray, shape (k,)
+        Eigenvalues (omega^2) to within a fraction of their gaps [rad^2/s^2].
+    dofs : ndarray of int
+        Rows to keep, ascending (0-based, in 0..N-1).
+    passes : int
+        Rayleigh-quotient passes (each O(sqrt(N)) per mode).
+
+    Returns
+    -------
+    lam : ndarray, shape (k,)
+    rows : ndarray, shape (len(dofs), k)
+        Mass-normalised, the tip (node N) displacement positive.
+    """
+    lam = np.asarray(lam0, dtype=float)
+    A = 0.25 * dm - j
+    R = max(8, int(np.sqrt(N)))
+    starts = np.arange(0, N, R)
+    for done in range(passes):
+        q = lam / scale
+        root = np.sqrt((q * A) ** 2 + 4.0 * q * dm)
+        if A >= 0.0:
+            u2 = 0.5 * (q * A + root)
+            u1 = -q * dm / u2
+        else:
+            u1 = 0.5 * (q * A - root)
+            u2 = -q * dm / u1
+        w1 = (16.0 - 4.0 * q * j) / (u2 + 4.0)             # u1 + 4 = 4 cos^2(theta/2)
+        if np.any(w1 <= 0.0) or np.any(u1 >= 0.0):
+            raise RuntimeError("banded all-mode solve: a mode outside the lattice's wave "
+                               "band (a localised end mode); use method 'dense'")
+        s2, c2 = -0.25 * u1, 0.25 * w1
+        s2, c2 = s2 / (s2 + c2), c2 / (s2 + c2)
+        theta = 2.0 * np.arctan2(np.sqrt(s2), np.sqrt(c2))
+        kappa = 2.0 * np.arcsinh(0.5 * np.sqrt(u2))
+        ucol = np.stack([u1, u1, u2, u2])                   # (4, k): u per component
+
+        def basis(n):                                       # (len(n), 4, k)
+            n = np.asarray(n, dtype=float)[:, None]
+            ea = np.exp(np.maximum(-kappa * (n + 2.0), -60.0))   # e^-60: below round-off
+            eb = np.exp(np.maximum(kappa * (n - N), -60.0))
+            return np.stack([np.cos(n * theta), np.sin(n * theta), ea, eb], axis=1)
+
+        ends = basis([-2, -1, N - 2, N - 1])
+        last = (scale * ucol * ends[2]
+                - lam * (0.25 * dm * (ends[2] + ends[3]) + j * (ends[3] - ends[2])))
+        system = np.stack([ends[0], ends[1], ucol * ends[3], last])   # (conditions, 4, k)
+        system = np.moveaxis(system, 2, 0)                  # (k, conditions, amplitudes)
+        system /= np.max(np.abs(system), axis=2, keepdims=True)
+        a = np.linalg.svd(system)[2][:, -1, :].T            # (4, k): the null vectors
+        # block sums: v_{n0+r} = sum_c beta_c(n0) f_c(r), f = (cos r theta, sin r theta,
+        # e^{-kappa r}, e^{-kappa (R - 1 - r)}), beta the amplitudes rotated/scaled to n0
+        mass = np.zeros(lam.size)
+        stiff = np.zeros(lam.size)
+        full = starts[starts + R <= N]
+        for n0, size in ((full, R), (starts[starts + R > N], N - starts[-1])):
+            if n0.size == 0:
+                continue
+            r = np.arange(-1, size, dtype=float)[:, None]
+            f = np.stack([np.cos(r * theta), np.sin(r * theta),
+                          np.exp(np.maximum(-kappa * r, -60.0)),
+                          np.exp(np.maximum(-kappa * (size - 1 - r), -60.0))], axis=1)
+            plus, minus = f[1:] + f[:-1], f[1:] - f[:-1]
+            g = n0[:, None].astype(float)                   # (blocks, 1)
+            cn, sn = np.cos(g * theta), np.sin(g * theta)
+            beta = np.stack([a[0] * cn + a[1] * sn, a[1] * cn - a[0] * sn,
+                             a[2] * np.exp(np.maximum(-kappa * (g + 2.0), -60.0)),
+                             a[3] * np.exp(np.maximum(kappa * (g + size - 1.0 - N), -60.0))],
+                            axis=2)                         # (blocks, k, 4)
+            outer = np.einsum("bkc,bkd->kcd", beta, beta)   # sum over the blocks
+            for x, w in ((plus, 0.25 * dm), (minus, j)):
+                if w:
+                    mass += w * np.einsum("kcd,kcd->k", outer, np.einsum("rck,rdk->kcd", x, x))
+            gb = np.einsum("rck,rdk->kcd", f[:-1], f[:-1])
+            stiff += np.einsum("kcd,kcd->k", outer * (ucol.T[:, :, None] * ucol.T[:, None, :]),
+                               gb)
+        # the lattice extends past the clamp, the beam does not: rows 0 and 1 of D v and
+        # element 1 of T v, S v see v_{-1} = v_{-2} = 0, not the lattice's values there (which
+        # vanish only at an exact eigenvalue; this keeps the quotient's error quadratic)
+        ext = np.einsum("rck,ck->rk", basis([-2, -1, 0, 1]), a)     # v_{-2}, v_{-1}, v_0, v_1
+        lat = np.einsum("rck,ck->rk", basis([-1, 0]), a * ucol)     # lattice b_0, b_1
+        v0, v1, vm = ext[2], ext[3], ext[1]
+        stiff += v0 ** 2 - lat[0] ** 2 + (v1 - 2.0 * v0) ** 2 - lat[1] ** 2
+        mass += (0.25 * dm * (v0 ** 2 - (v0 + vm) ** 2) + j * (v0 ** 2 - (v0 - vm) ** 2))
+        new = scale * stiff / mass
+        if done + 1 < passes:
+            lam = new
+    rows = np.einsum("rck,ck->rk", basis(dofs), a)
+    tip = np.einsum("ck,ck->k", basis([N - 1])[0], a)
+    rows *= np.where(tip < 0.0, -1.0, 1.0) / np.sqrt(mass)
+    return new, rows
 
 
 class _Product:
@@ -352,7 +477,7 @@ class LumpedBeam(BeamParameters, ModelBase):
         return f
 
     # ------------------------------------------------------------------ modes
-    def modes(self, count: int | None = None, method: str = "auto") -> Modes:
+    def modes(self, count: int | None = None, method: str = "auto", *, dofs=None) -> Modes:
         """Natural frequencies and mass-normalised mode shapes (section 2.2, eq. 18).
 
         Parameters
@@ -366,15 +491,21 @@ class LumpedBeam(BeamParameters, ModelBase):
             'sparse' computes
             the lowest ``count`` by Lanczos (ARPACK) in shift-invert mode about
             0 with the exact flexibility operator: O(N) per iteration and the
-            lowest modes to ~ eps. 'auto' picks 'sparse' when a few modes of a
-            large model (N > 400) are asked for, 'dense' otherwise.
+            lowest modes to ~ eps. 'banded' computes the lowest ``count`` with
+            the rows ``dofs`` only in O(N^2) time and O(N) memory per mode
+            (:meth:`banded_modes`). 'auto' picks 'sparse' when a few modes of
+            a large model (N > 400) are asked for, 'banded' when more are and
+            ``dofs`` is given, 'dense' otherwise.
+        dofs : sequence of int, optional
+            0-based degrees of freedom (node n is dof n - 1) whose mode-shape
+            rows are needed; the result may hold more (``Modes.rows(dofs)``).
 
         Returns
         -------
         Modes
             Sorted ascending; the tip displacement is positive in every mode.
         """
-        return ModelBase.modes(self, count, method)
+        return ModelBase.modes(self, count, method, dofs=dofs)
 
     def dense_modes(self) -> Modes:
         """All N modes (solver hook of :func:`beamavc.models.modal.solve_modes`)."""
@@ -410,6 +541,62 @@ class LumpedBeam(BeamParameters, ModelBase):
         """The lowest ``count`` modes (solver hook of :func:`beamavc.models.modal.solve_modes`)."""
         start = self.flexibility(np.ones(self.n_dof))          # smooth start: static shape
         return shift_invert_modes(self, count, start)
+
+    def banded_modes(self, count: int, dofs: np.ndarray) -> Modes:
+        """The lowest ``count`` modes, rows ``dofs`` (and the tip) only: O(N^2), O(N) memory.
+
+        Solver hook of :func:`beamavc.models.modal.solve_modes` (method
+        'banded', see :mod:`beamavc.models.banded_eigen`): the eigenvalues of
+        the pentadiagonal/tridiagonal pencil (pattern D^T D, M / dm) from
+        LAPACK dsbgv; the lowest ones, below sqrt(lambda_1 lambda_max) plus a
+        margin, with their shapes from the shift-invert Lanczos of
+        :meth:`sparse_modes` (exact flexibility, ~ eps); the rest from the
+        closed-form solution of the uniform lattice (:func:`_lattice_rows`),
+        whose eigenvalues are refined by the Rayleigh quotient
+        ``K_delta/dL^2 |D v|^2 / v^T M v`` with D v and v^T M v formed without
+        cancellation.
+
+        Accuracy (mode i above the seam, lambda_max the largest eigenvalue,
+        gap_i the distance to the nearest other eigenvalue): the shape has a
+        normwise error ~ eps lambda_max / gap_i (the banded eigenvalue's
+        error over the gap), the eigenvalue a relative error
+        ~ eps sqrt(lambda_max / lambda_i) (as the dense path's).
+        """
+        from .banded_eigen import check_refined, pencil_eigenvalues, seam_count, splice
+
+        N = self.n_elements
+        dofs = np.union1d(np.asarray(dofs, dtype=np.intp), [self.tip_dof])
+        dm = self.element_mass
+        j = self.element_rotary_inertia / self.element_length ** 2
+        # K / scale = D^T D (integers), M / dm: upper band storage, O(1) entries
+        P = self.stiffness_factors()[1]
+        pattern = np.zeros((3, N))
+        for k in range(min(3, N)):
+            pattern[2 - k, k:] = P.diagonal(k)
+        off, diag = self._mass_bands()
+        mass = np.zeros((2, N))
+        mass[1] = diag / dm
+        mass[0, 1:] = off / dm
+        lam0 = (self._stiffness_scale / dm) * pencil_eigenvalues(pattern, mass)
+        u = self.flexibility(self.mass_product(np.ones(N)))     # static shape: RQ >= lambda_1
+        Mu = self.mass_product(u)
+        lowest = float(u @ self.mass_product(np.ones(N))) / float(u @ Mu)
+        below, run = seam_count(lam0, lowest)
+        if run >= N - 1:                                       # a small model: all dense
+            return self.dense_modes()
+        low = self.sparse_modes(run)
+        splice(lam0, low.omega ** 2, below)
+        lam = np.empty(count)
+        rows = np.empty((dofs.size, count))
+        k = min(below, count)
+        lam[:k] = low.omega[:k] ** 2
+        rows[:, :k] = low.shapes[dofs, :k]
+        if count > below:
+            lam[below:], rows[:, below:] = _lattice_rows(
+                N, self._stiffness_scale, dm, j, lam0[below:count], dofs)
+            check_refined(lam0, lam[below:], below)
+        return Modes(readonly(np.sqrt(np.maximum(lam, 0.0))), readonly(rows), self.tip_dof,
+                     dofs)
 
     # ------------------------------------------------------------------ misc
     MODEL_KIND = "lumped"

@@ -524,7 +524,7 @@ class MatrixModel(ModelBase):
                        v0=np.ones(n), ncv=min(n, max(2 * count + 1, count + 20)))
         return finalise_modes(self._snap_rigid(lam), V, self.mass, self.tip_dof)
 
-    def modes(self, count: int | None = None, method: str = "auto") -> Modes:
+    def modes(self, count: int | None = None, method: str = "auto", *, dofs=None) -> Modes:
         """Natural frequencies and mass-normalised mode shapes (eq. 18).
 
         Parameters
@@ -536,13 +536,16 @@ class MatrixModel(ModelBase):
             shift-invert mode (see the module notes); 'auto': 'sparse' for
             fewer than half the modes of a model with more than 400 degrees of
             freedom.
+        dofs : sequence of int, optional
+            The mode-shape rows needed (accepted for the protocol; the modes
+            are complete).
 
         Returns
         -------
         Modes
             Ascending; rigid-body modes at omega = 0; ``shapes[tip_dof]`` >= 0.
         """
-        return ModelBase.modes(self, count, method)
+        return ModelBase.modes(self, count, method, dofs=dofs)
 
     # ------------------------------------------------------------------ loads
     def gravity_load(self, gravity: float = STANDARD_GRAVITY) -> np.ndarray:

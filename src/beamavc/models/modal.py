@@ -18,9 +18,13 @@ from .._display import displayed
 
 __all__ = ["Modes", "finalise_modes", "participation_factors", "solve_modes", "EIGEN_METHODS"]
 
-EIGEN_METHODS = ("auto", "dense", "sparse")
+EIGEN_METHODS = ("auto", "dense", "sparse", "banded")
 #: above this many degrees of freedom ``modes(count=k)`` uses the sparse solver
 DENSE_LIMIT = 400
+#: above this many degrees of freedom ``modes(dofs=...)`` of all (more than half the)
+#: modes uses a model's banded solver, when it has one (faster than the dense solve
+#: from here on, benchmarks/cases_modes.py ``modes_all_rows_*``)
+BANDED_LIMIT = 400
 
 
 def _modes_summary(r) -> list:
@@ -185,28 +189,64 @@ def finalise_modes(eigenvalues: np.ndarray, vectors: np.ndarray, mass, tip_dof: 
     return Modes(readonly(np.sqrt(lam)), readonly(V), int(tip_dof))
 
 
-def solve_modes(model, count: int | None, method: str, cache: dict | None = None) -> Modes:
-    """Validate ``count``/``method``, pick the solver and cache its result.
+def solve_modes(model, count: int | None, method: str, cache: dict | None = None,
+                dofs=None) -> Modes:
+    """Validate ``count``/``method``/``dofs``, pick the solver and cache its result.
 
     ``model`` provides ``n_dof`` and the solver hooks of the structural-model
-    protocol: ``dense_modes()`` (all modes) and ``sparse_modes(count)`` (the
-    lowest ``count``). 'auto' chooses 'sparse' when fewer than half the modes
-    of a model with more than :data:`DENSE_LIMIT` degrees of freedom are asked
-    for. Results are kept in ``cache`` (a dict owned by the model, e.g.
+    protocol: ``dense_modes()`` (all modes), ``sparse_modes(count)`` (the
+    lowest ``count``) and optionally ``banded_modes(count, dofs)`` (the lowest
+    ``count`` with the mode-shape rows of ``dofs`` only, O(n_dof^2) time and
+    O(n_dof) memory per mode; :mod:`beamavc.models.banded_eigen`).
+
+    ``dofs`` (0-based degree-of-freedom indices) is a request: only these
+    rows are needed; the result may hold more (a complete :class:`Modes`
+    serves every request). 'auto' chooses 'sparse' when fewer than half the
+    modes of a model with more than :data:`DENSE_LIMIT` degrees of freedom
+    are asked for; else 'banded' when ``dofs`` is given, the model has the
+    hook and more than :data:`BANDED_LIMIT` degrees of freedom; else 'dense'.
+    Results are kept in ``cache`` (a dict owned by the model, e.g.
     :class:`beamavc.models.protocol.ModelBase`'s private cache field) when one is given;
-    a dense solve serves every count, a sparse one every smaller count.
+    a dense solve serves every count and every ``dofs``, a sparse one every
+    smaller count, a banded one every smaller count whose rows it holds.
     """
     from .._validation import check_choice, check_int
 
     n = model.n_dof
     count = n if count is None else check_int("count", count, 1, n)
     method = check_choice("method", method, EIGEN_METHODS)
+    if dofs is not None:
+        from .banded_eigen import check_dofs
+
+        dofs = check_dofs(dofs, n)
+    hook = getattr(model, "banded_modes", None)
     if method == "auto":
-        method = "sparse" if (n > DENSE_LIMIT and count < n // 2) else "dense"
+        if n > DENSE_LIMIT and count < n // 2:
+            method = "sparse"
+        elif dofs is not None and hook is not None and n > BANDED_LIMIT:
+            method = "banded"
+        else:
+            method = "dense"
     if method == "sparse" and count >= n - 1:
         raise ValueError(f"count must be < {n - 1} for method 'sparse' ({n} degrees of "
                          f"freedom), got {count}; use method 'dense'")
     cache = {} if cache is None else cache
+    if method == "banded":
+        if hook is None:
+            raise ValueError(f"method must be 'auto', 'dense' or 'sparse' for a "
+                             f"{type(model).__name__} (it has no banded solver), got 'banded'")
+        if dofs is None:
+            raise ValueError("dofs must be given for method 'banded' (it keeps only the "
+                             "mode-shape rows of dofs); use method 'dense' for every row")
+        full = cache.get(("dense", n))
+        if full is not None:                                # a complete solve serves all
+            return full if count == n else full[:count]
+        for (m, key), held in cache.items():
+            if m == "banded" and key[0] >= count and held.holds(dofs):
+                return held if key[0] == count else held[:count]
+        solved = hook(count, dofs)
+        cache[("banded", (count, dofs.tobytes()))] = solved
+        return solved
     key = (method, count)
     if key not in cache:
         if method == "dense":

@@ -434,7 +434,9 @@ class StructuralModel(Protocol, metaclass=_StaticProtocolMeta):
 
     Methods
     -------
-    modes(count=None, method='auto') -> Modes
+    modes(count=None, method='auto', *, dofs=None) -> Modes
+        ``dofs``: only these mode-shape rows are needed (the result may hold
+        more; ``Modes.rows``/``Modes.project`` read them either way).
     damping_ratios(modes=None) -> ndarray
     static_deflection(load) -> ndarray
         K^-1 F; a clear error when K is singular.
@@ -460,7 +462,8 @@ class StructuralModel(Protocol, metaclass=_StaticProtocolMeta):
     damping_matrix: object
     damping: object
 
-    def modes(self, count: int | None = None, method: str = "auto") -> Modes: ...
+    def modes(self, count: int | None = None, method: str = "auto", *,
+              dofs=None) -> Modes: ...
 
     def damping_ratios(self, modes: Modes | None = None) -> np.ndarray: ...
 
@@ -676,12 +679,15 @@ class ModelBase:
         return f
 
     # ---------------------------------------------------------------- modes
-    def modes(self, count: int | None = None, method: str = "auto") -> Modes:
+    def modes(self, count: int | None = None, method: str = "auto", *, dofs=None) -> Modes:
         """Natural frequencies and mass-normalised mode shapes (eq. 18).
 
-        See :func:`beamavc.models.modal.solve_modes`; results are cached per model.
+        ``dofs`` (0-based degree-of-freedom indices): only these mode-shape
+        rows are needed, so a large model may return :class:`Modes` holding
+        just them (and more). See :func:`beamavc.models.modal.solve_modes`;
+        results are cached per model.
         """
-        return solve_modes(self, count, method, cache=self._modes_cache)
+        return solve_modes(self, count, method, cache=self._modes_cache, dofs=dofs)
 
     # ---------------------------------------------------------------- misc
     def stiffness_factors(self):

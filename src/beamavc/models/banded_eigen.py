@@ -1,0 +1,199 @@
+"""All modes of a banded symmetric-definite pencil (K, M) in O(n^2), rows kept only.
+
+The 'banded' method of :func:`beamavc.models.modal.solve_modes`: a model with
+banded K and M and an exact flexibility computes all n modes without an
+n x n array (the dense SVD/eig path is O(n^3) time, O(n^2) memory):
+
+1. every eigenvalue from LAPACK ``dsbgv`` (jobz = 'N': split Cholesky of M,
+   reduction to a banded standard problem, ``dsbtrd`` to tridiagonal,
+   ``dsterf``; O(n^2 kd) time, O(n kd) memory), :func:`pencil_eigenvalues`.
+   scipy does not wrap it in ``scipy.linalg.lapack``; its ``cython_lapack``
+   exports the routine as a PyCapsule (C calling convention, all arguments
+   by pointer, no hidden string lengths), called here through ctypes, so it
+   works with whatever LAPACK scipy was built against. Their absolute error
+   is ~ eps lambda_max (backward stable), so the lowest modes (relative error
+   up to eps lambda_max / lambda_1 ~ eps n^4) are useless there;
+2. the lowest modes (below ``sqrt(lambda_1 lambda_max)``, as the dense path's
+   Rayleigh-quotient range, plus a margin) from the model's shift-invert
+   Lanczos with its exact flexibility (~ eps), spliced by :func:`splice`,
+   which proves that no mode is lost or doubled at the seam;
+3. the eigenvector rows of the rest from a model-specific O(1)- or
+   O(n)-per-mode solver (e.g. :meth:`beamavc.models.lumped.LumpedBeam.banded_modes`).
+"""
+
+from __future__ import annotations
+
+import ctypes
+
+import numpy as np
+
+__all__ = ["banded_error", "check_dofs", "pencil_eigenvalues", "seam_count", "splice"]
+
+_EPS = float(np.finfo(float).eps)
+
+
+def _lapack(name: str, nargs: int):
+    """The C function ``name`` of ``scipy.linalg.cython_lapack`` as a ctypes callable."""
+    from scipy.linalg import cython_lapack
+
+    capsule = cython_lapack.__pyx_capi__[name]
+    get_name = ctypes.pythonapi.PyCapsule_GetName
+    get_name.restype, get_name.argtypes = ctypes.c_char_p, [ctypes.py_object]
+    get_pointer = ctypes.pythonapi.PyCapsule_GetPointer
+    get_pointer.restype = ctypes.c_void_p
+    get_pointer.argtypes = [ctypes.py_object, ctypes.c_char_p]
+    address = get_pointer(capsule, get_name(capsule))
+    return ctypes.CFUNCTYPE(None, *([ctypes.c_void_p] * nargs))(address)
+
+
+def pencil_eigenvalues(k_bands: np.ndarray, m_bands: np.ndarray) -> np.ndarray:
+    """All eigenvalues of K x = lambda M x, K and M symmetric banded, M positive definite.
+
+    Parameters
+    ----------
+    k_bands : ndarray, shape (ka + 1, n)
+        K in LAPACK upper band storage: ``k_bands[ka + i - j, j] = K[i, j]``
+        for ``max(0, j - ka) <= i <= j``.
+    m_bands : ndarray, shape (kb + 1, n), kb <= ka
+        M in the same storage.
+
+    Returns
+    -------
+    ndarray, shape (n,)
+        Ascending; absolute error ~ eps (||K|| + |lambda| ||M||) ||M^-1||.
+    """
+    ab = np.array(k_bands, dtype=float, order="F")
+    bb = np.array(m_bands, dtype=float, order="F")
+    ka, n = ab.shape[0] - 1, ab.shape[1]
+    kb = bb.shape[0] - 1
+    if bb.shape[1] != n or kb > ka:
+        raise ValueError(f"m_bands must have {n} columns and at most {ka + 1} rows, got "
+                         f"shape {bb.shape}")
+    w = np.empty(n)
+    z = np.empty(1)
+    work = np.empty(3 * n)
+    info = ctypes.c_int(0)
+    ints = [ctypes.c_int(v) for v in (n, ka, kb, ka + 1, kb + 1, 1)]
+    jobz, uplo = ctypes.c_char(b"N"), ctypes.c_char(b"U")
+    ref = ctypes.byref
+    _lapack("dsbgv", 14)(ref(jobz), ref(uplo), ref(ints[0]), ref(ints[1]), ref(ints[2]),
+                         ab.ctypes.data, ref(ints[3]), bb.ctypes.data, ref(ints[4]),
+                         w.ctypes.data, z.ctypes.data, ref(ints[5]), work.ctypes.data,
+                         ref(info))
+    if info.value != 0:
+        raise np.linalg.LinAlgError(f"LAPACK dsbgv failed (info = {info.value}: "
+                                    + ("M is not positive definite)" if info.value > n
+                                       else "no convergence)"))
+    return w
+
+
+def banded_error(banded: np.ndarray) -> float:
+    """Absolute error bound of :func:`pencil_eigenvalues`: ~ eps n lambda_max (measured ~ 0.1x)."""
+    return _EPS * banded.size * float(np.max(np.abs(banded)))
+
+
+def seam_count(banded: np.ndarray, lowest: float, margin: int = 8,
+               separation: float = 1e3) -> tuple[int, int]:
+    """(below, run): the modes Lanczos supplies, and how many it computes (a margin more).
+
+    ``below`` is the larger of the number under sqrt(lambda_1 lambda_max)
+    (the dense path's Rayleigh-quotient range) and the number under which a
+    gap of the lower half of the spectrum is narrower than ``separation``
+    times :func:`banded_error` (where a banded eigenvalue could not tell its
+    mode from the neighbour's). ``lowest``: an estimate of lambda_1 (a
+    Rayleigh quotient >= lambda_1).
+    """
+    n = banded.size
+    seam = np.sqrt(max(lowest, 0.0) * banded[-1])
+    below = max(1, int(np.count_nonzero(banded < seam)))
+    half = max(2, n // 2)
+    narrow = np.flatnonzero(np.diff(banded[:half]) < separation * banded_error(banded))
+    if narrow.size:
+        below = max(below, int(narrow[-1]) + 2)
+    return below, min(n, below + max(margin, below // 4))
+
+
+def splice(banded: np.ndarray, lanczos: np.ndarray, below: int) -> None:
+    """Check that the lowest ``below`` Lanczos eigenvalues are the pencil's lowest.
+
+    ``lanczos`` holds the lowest ``run > below`` eigenvalues from the
+    shift-invert Lanczos (accurate to ~ eps), ``banded`` all of them from
+    :func:`pencil_eigenvalues` (backward stable, so its count below a shift
+    far from every eigenvalue is exact, Sylvester's inertia). The seam sigma
+    lies midway between banded ``below - 1`` and ``below``; the check is that
+    (a) Lanczos finds exactly ``below`` eigenvalues under sigma and (b) each
+    Lanczos eigenvalue above sigma is nearer to the banded one of the same
+    index than to its neighbours. Together: no mode lost or doubled.
+
+    Raises
+    ------
+    RuntimeError
+        When the two sets do not match (a missed Lanczos mode).
+    """
+    run = lanczos.size
+    if not 0 < below < run <= banded.size:
+        raise ValueError(f"below must lie in 1..{run - 1}, got {below}")
+    error = banded_error(banded)
+    gap = banded[below] - banded[below - 1]
+    sigma = 0.5 * (banded[below] + banded[below - 1])
+    bad = []
+    if gap < 4.0 * error:
+        bad.append(f"the seam gap {gap:.3g} is within the banded error {error:.3g}")
+    if int(np.count_nonzero(lanczos < sigma)) != below:
+        bad.append(f"{int(np.count_nonzero(lanczos < sigma))} Lanczos eigenvalues below "
+                   f"the seam {sigma:.6g}, the banded inertia says {below}")
+    i = np.arange(below, run)
+    lo = banded[i] - banded[i - 1]
+    hi = np.where(i + 1 < banded.size, banded[np.minimum(i + 1, banded.size - 1)] - banded[i],
+                  np.inf)
+    off = np.abs(lanczos[i] - banded[i])
+    if np.any(off >= 0.5 * np.minimum(lo, hi)):
+        k = int(i[np.argmax(off >= 0.5 * np.minimum(lo, hi))])
+        bad.append(f"Lanczos eigenvalue {k + 1} ({lanczos[k]:.9g}) is not the banded one "
+                   f"({banded[k]:.9g})")
+    if bad:
+        raise RuntimeError("banded all-mode solve: the Lanczos and banded spectra do not "
+                           "splice (" + "; ".join(bad) + "); use method 'dense'")
+
+
+def check_dofs(dofs, n_dof: int) -> np.ndarray:
+    """``dofs`` as ascending unique 0-based degree-of-freedom indices, else ValueError."""
+    try:
+        d = np.asarray(dofs)
+    except (TypeError, ValueError):
+        d = np.asarray([np.nan])
+    if d.dtype == bool or not (np.issubdtype(d.dtype, np.integer) or d.size == 0):
+        raise ValueError(f"dofs must be degree-of-freedom indices in 0..{n_dof - 1} "
+                         f"(integers), got {dofs!r}"[:200])
+    d = np.unique(d.astype(np.intp).reshape(-1))
+    if d.size == 0:
+        raise ValueError(f"dofs must name at least one degree of freedom in 0..{n_dof - 1}, "
+                         "got none")
+    if d[0] < 0 or d[-1] >= n_dof:
+        v = int(d[0] if d[0] < 0 else d[-1])
+        raise ValueError(f"dofs must lie in 0..{n_dof - 1} (0-based degree-of-freedom "
+                         f"indices of the {n_dof} of the model), got {v}")
+    return d
+
+
+def check_refined(banded: np.ndarray, refined: np.ndarray, start: int) -> None:
+    """Check that refined eigenvalues start..start+k-1 stayed with their banded ones.
+
+    A refinement (Rayleigh quotient) that moved an eigenvalue by half a gap
+    could have converged to the neighbouring mode (a mode doubled, one lost).
+
+    Raises
+    ------
+    RuntimeError
+        Naming the first mode that moved too far.
+    """
+    i = start + np.arange(refined.size)
+    lo = np.where(i > 0, banded[i] - banded[np.maximum(i - 1, 0)], np.inf)
+    hi = np.where(i + 1 < banded.size, banded[np.minimum(i + 1, banded.size - 1)] - banded[i],
+                  np.inf)
+    bad = np.abs(refined - banded[i]) >= 0.5 * np.minimum(lo, hi)
+    if np.any(bad):
+        k = int(i[np.argmax(bad)])
+        raise RuntimeError(f"banded all-mode solve: mode {k + 1} refined from {banded[k]:.9g} "
+                           f"to {refined[k - start]:.9g}, more than half its gap; use method "
+                           "'dense'")
