@@ -46,24 +46,13 @@ def _model(n=N, solve=True):
 
 
 def _rows_only(model):
-    """The same model whose rows requests get the rows of its complete (dense) modes
-    only: the row-only path of a large model on the numbers of the dense one."""
+    """A fresh copy of ``model`` (no complete modes cached): its analyses ask for the
+    transducers' rows, which the model's all-mode solver for large models ('banded',
+    above ``BANDED_LIMIT`` DOFs) computes alone; ``rows_error`` compares its results
+    with the dense path's (the model given, solved densely beforehand)."""
     from dataclasses import replace
 
-    from beamavc.models.modal import Modes
-
-    full = model.modes()
-    twin = replace(model)
-
-    def modes(count=None, method="auto", *, dofs=None):
-        md = full if count in (None, full.count) else full[:count]
-        if dofs is None:
-            return md
-        d = np.asarray(dofs, dtype=np.intp)
-        return Modes(md.omega, md.shapes[d], md.tip_dof, d)
-
-    object.__setattr__(twin, "modes", modes)
-    return twin
+    return replace(model)
 
 
 def _rel(a, b) -> float:
