@@ -196,6 +196,8 @@ def plant_export_2ch_n1000(quick: bool = False) -> Result:
     peer: python-control ``ss`` of the same matrices written by
     ``numpy.savez_compressed`` (A, B, C, D only). ours_error: the largest difference
     of the matrices read back by ``read_plant`` (0: the file holds the exact floats).
+    ``rows_error``: the file of the large-model row-only solve against this one, each
+    matrix relative to its largest entry (the shapes on the rows it holds).
     """
     import tempfile
     from pathlib import Path
@@ -231,9 +233,12 @@ def plant_export_2ch_n1000(quick: bool = False) -> Result:
     twin = plant(_rows_only(model), [1, N // 2], [N, N // 2], "velocity")
     write_npz(twin, tmp / "rows.npz")
     with np.load(tmp / "rows.npz") as a, np.load(tmp / "ours.npz") as b:
-        rows_err = max(float(np.max(np.abs(a[k] - b[k]))) for k in "ABCD")
-        rows_err = max(rows_err, float(np.max(np.abs(a["mode_shapes"] - b["mode_shapes"][
-            a["mode_shape_dofs"].astype(int)]))))
+        def rel(x, y):                 # relative to the matrix's largest entry
+            return float(np.max(np.abs(x - y)) / max(np.max(np.abs(y)), 1e-300))
+
+        rows_err = max(rel(a[k], b[k]) for k in "ABCD")
+        rows_err = max(rows_err, rel(a["mode_shapes"], b["mode_shapes"][
+            a["mode_shape_dofs"].astype(int)]))
     return Result(ours_s, err, peer, peer_s, None,
                   {"modes_s": modes_s, "states": int(p.A.shape[0]),
                    "file_bytes": (tmp / "ours.npz").stat().st_size, "rows_error": rows_err})
