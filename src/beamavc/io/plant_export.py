@@ -43,16 +43,34 @@ class _ModalA:
                 fh, {"descr": np.dtype(float).str, "fortran_order": False,
                      "shape": self.shape})
         step = max(1, (1 << 21) // max(n, 1))
+        buf = np.zeros((step, n))                  # one block, its few nonzeros reset
         for lo in range(0, n, step):
             hi = min(n, lo + step)
-            block = np.zeros((hi - lo, n))
+            block = buf[:hi - lo]
             r = np.arange(lo, hi)
             top = r < m                                    # rows of q: q' (the identity)
-            block[np.flatnonzero(top), r[top] + m] = 1.0
             k = r[~top] - m                                # rows of q': -w^2 q - c q'
-            block[np.flatnonzero(~top), k] = -self.w[k] ** 2
-            block[np.flatnonzero(~top), k + m] = -self.c[k]
-            fh.write(block.tobytes())
+            it, ib = np.flatnonzero(top), np.flatnonzero(~top)
+            block[it, r[top] + m] = 1.0
+            block[ib, k] = -self.w[k] ** 2
+            block[ib, k + m] = -self.c[k]
+            fh.write(block.data)
+            block[it, r[top] + m] = 0.0
+            block[ib, k] = 0.0
+            block[ib, k + m] = 0.0
+
+
+def _run_length_deflate(member) -> None:
+    """Deflate a zip member with zlib's run-length strategy (Z_RLE: matches at distance
+    one only): a standard deflate stream, as small for the long zero runs of a modal
+    A and about 3x faster to make than the default strategy. Uses the private
+    compressor slot of :mod:`zipfile`'s member writer; the default stays without it."""
+    import zlib
+
+    comp = getattr(member, "_compressor", None)
+    if comp is not None and getattr(member, "_file_size", 1) == 0:
+        member._compressor = zlib.compressobj(zlib.Z_DEFAULT_COMPRESSION, zlib.DEFLATED,
+                                              -15, 8, zlib.Z_RLE)
 
 
 def _fields(system, parameters, implicit: bool = False) -> dict:
@@ -168,6 +186,7 @@ def write_npz(system, path, parameters: dict | None = None) -> Path:
         for key, val in data.items():
             with zf.open(key + ".npy", "w", force_zip64=True) as member:
                 if isinstance(val, _ModalA):
+                    _run_length_deflate(member)
                     val.write_npy(member)
                 else:
                     np.lib.format.write_array(member, np.asanyarray(val), allow_pickle=False)
