@@ -767,17 +767,22 @@ def _modal_receptance(model, w, Bf, S, n_modes, residual) -> np.ndarray:
     Vq, Vr = modes.project(Bf).T, modes.project(S.T).T          # (m_in, modes), (p, modes)
     consts = Vr[:, None, :] * Vq[None, :, :]                      # (p, m_in, modes)
     kc = consts.reshape(-1, wn.size).T                            # (modes, p m_in)
-    # 1 / (x + j y) = (x - j y) / (x^2 + y^2), in real arithmetic (about 3x faster)
-    x = (wn ** 2)[None, :] - (w ** 2)[:, None]                    # (F, modes)
-    y = (2.0 * zn * wn)[None, :] * w[:, None]
-    den = x * x + y * y
-    hit = den == 0                                                # exactly at an undamped pole
-    if hit.any():
-        i, j = np.argwhere(hit)[0]
-        raise ValueError(f"omega = {float(w[i])!r} rad/s is exactly the natural frequency of the "
-                         f"undamped mode {j + 1} (infinite response); evaluate next to it")
-    d = 1.0 / den
-    H = (x * d) @ kc - 1j * ((y * d) @ kc)
+    H = np.empty((w.size, kc.shape[1]), dtype=complex)
+    step = max(1, (1 << 20) // max(wn.size, 1))       # frequencies per block: O(modes) each
+    for lo in range(0, w.size, step):
+        wb = w[lo:lo + step]
+        # 1 / (x + j y) = (x - j y) / (x^2 + y^2), in real arithmetic (about 3x faster)
+        x = (wn ** 2)[None, :] - (wb ** 2)[:, None]               # (F, modes)
+        y = (2.0 * zn * wn)[None, :] * wb[:, None]
+        den = x * x + y * y
+        hit = den == 0                                            # exactly at an undamped pole
+        if hit.any():
+            i, j = np.argwhere(hit)[0]
+            raise ValueError(f"omega = {float(wb[i])!r} rad/s is exactly the natural frequency "
+                             f"of the undamped mode {j + 1} (infinite response); evaluate next "
+                             "to it")
+        d = 1.0 / den
+        H[lo:lo + step] = (x * d) @ kc - 1j * ((y * d) @ kc)
     H = H.reshape(w.size, S.shape[0], Bf.shape[1])
     if residual and m < N:
         flex = S @ model.static_deflection(Bf)                    # exact K^-1 (p, m_in)
