@@ -191,3 +191,25 @@ def test_modal_plant_from_model_reads_held_rows(row_modes):
     assert full.dofs is None
     assert np.array_equal(np.asarray(P.input_matrix), full.shapes[[0, 29]].T)
     assert np.array_equal(np.asarray(P.output_matrix), full.shapes[[59]])
+
+
+def test_forming_the_implicit_a_past_the_memory_limit_says_so(monkeypatch, tmp_path):
+    """The .npz file streams A (no limit reached); reading A, or the plant as plain
+    data (JSON), past the memory limit is a one-line ResourceError naming the way out."""
+    from beamavc._memory import ResourceError
+    from beamavc.io.plant_export import plant_dict, write_npz
+    from beamavc.lti.plant import plant
+
+    P = plant(LumpedBeam(n_elements=600), 1, 600, "velocity")     # 1200 states: 11.5 MB A
+    monkeypatch.setenv("BEAMAVC_MEMORY_LIMIT", "10MB")
+    write_npz(P, tmp_path / "p.npz")
+    assert P.__dict__["_A"] is None
+    with pytest.raises(ResourceError, match="dense state matrix A of a modal plant of "
+                                            "1200 states .* use the modal paths") as e:
+        _ = P.A
+    assert "\n" not in str(e.value)
+    with pytest.raises(ResourceError, match="plain-data .* write a .npz"):
+        plant_dict(P)
+    monkeypatch.delenv("BEAMAVC_MEMORY_LIMIT")
+    with np.load(tmp_path / "p.npz") as f:
+        assert np.array_equal(f["A"], P.A)

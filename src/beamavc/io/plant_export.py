@@ -22,6 +22,11 @@ NAME_KEYS = ("InputName", "OutputName", "StateName", "InputUnit", "OutputUnit")
 
 def plant_dict(system, parameters: dict | None = None) -> dict:
     """Everything a plant file holds, as plain Python data (the JSON of ``beamavc plant``)."""
+    from .._memory import check_memory
+
+    n = int(system.n_states)
+    check_memory(f"the plain-data (JSON) state matrix of a plant of {n} states",
+                 40.0 * n * n, "write a .npz or .mat file (--npz, --mat) or use fewer modes")
     return {k: v.tolist() if isinstance(v, np.ndarray) else v
             for k, v in _fields(system, parameters).items()}
 

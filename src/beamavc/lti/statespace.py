@@ -319,9 +319,15 @@ class _StateMatrix:
             return self
         A = obj.__dict__.get("_A")
         if A is None:
+            from .._memory import check_memory, estimate_dense
+
             w = np.asarray(obj.modes.omega, dtype=float)
             z = np.asarray(obj.damping_ratios, dtype=float)
             m = w.size
+            check_memory(f"the dense state matrix A of a modal plant of {2 * m} states",
+                         estimate_dense(2 * m, copies=2),
+                         "use the modal paths (frequency responses, loop analyses, .npz "
+                         "plant files), which never form it, or fewer modes (n_modes)")
             A = np.block([[np.zeros((m, m)), np.eye(m)],
                           [-np.diag(w ** 2), -np.diag(2 * z * w)]])
             obj.__dict__["_A"] = readonly(A)
