@@ -101,7 +101,24 @@ def _dense_curvature(N: int) -> np.ndarray:
 
 
 def _lattice_rows(N: int, scale: float, dm: float, j: float, lam0: np.ndarray,
-                  dofs: np.ndarray, passes: int = 2) -> tuple[np.ndarray, np.ndarray]:
+                  dofs: np.ndarray, passes: int = 2,
+                  chunk: int = 1024) -> tuple[np.ndarray, np.ndarray]:
+    """Eigenvalues (Rayleigh quotients) and mass-normalised rows of the lumped beam's modes.
+
+    :func:`_lattice_chunk` on ``chunk`` modes at a time (its work arrays hold
+    ~ 8 sqrt(N) numbers per mode).
+    """
+    lam0 = np.asarray(lam0, dtype=float)
+    lam = np.empty(lam0.size)
+    rows = np.empty((np.size(dofs), lam0.size))
+    for i in range(0, lam0.size, chunk):
+        lam[i:i + chunk], rows[:, i:i + chunk] = _lattice_chunk(
+            N, scale, dm, j, lam0[i:i + chunk], dofs, passes)
+    return lam, rows
+
+
+def _lattice_chunk(N: int, scale: float, dm: float, j: float, lam0: np.ndarray,
+                   dofs: np.ndarray, passes: int = 2) -> tuple[np.ndarray, np.ndarray]:
     """Eigenvalues (Rayleigh quotients) and mass-normalised rows of the lumped beam's modes.
 
     Inside the beam the equation of mode lambda is the uniform recurrence
@@ -169,11 +186,8 @@ def _lattice_rows(N: int, scale: float, dm: float, j: float, lam0: np.ndarray,
         kappa = 2.0 * np.arcsinh(0.5 * np.sqrt(u2))
         ucol = np.stack([u1, u1, u2, u2])                   # (4, k): u per component
 
-        def basis(n):                                       # (len(n), 4, k)
-            n = np.asarray(n, dtype=float)[:, None]
-            ea = np.exp(np.maximum(-kappa * (n + 2.0), -60.0))   # e^-60: below round-off
-            eb = np.exp(np.maximum(kappa * (n - N), -60.0))
-            return np.stack([np.cos(n * theta), np.sin(n * theta), ea, eb], axis=1)
+        def basis(n, theta=theta, kappa=kappa):             # (len(n), 4, k)
+            return _lattice_basis(n, theta, kappa, N)
 
         ends = basis([-2, -1, N - 2, N - 1])
         last = (scale * ucol * ends[2]
@@ -223,6 +237,14 @@ def _lattice_rows(N: int, scale: float, dm: float, j: float, lam0: np.ndarray,
     tip = np.einsum("ck,ck->k", basis([N - 1])[0], a)
     rows *= np.where(tip < 0.0, -1.0, 1.0) / np.sqrt(mass)
     return new, rows
+
+
+def _lattice_basis(n, theta: np.ndarray, kappa: np.ndarray, N: int) -> np.ndarray:
+    """cos(n theta), sin(n theta), e^{-kappa (n + 2)}, e^{kappa (n - N)}: (len(n), 4, k)."""
+    n = np.asarray(n, dtype=float)[:, None]
+    ea = np.exp(np.maximum(-kappa * (n + 2.0), -60.0))     # e^-60: below round-off
+    eb = np.exp(np.maximum(kappa * (n - N), -60.0))
+    return np.stack([np.cos(n * theta), np.sin(n * theta), ea, eb], axis=1)
 
 
 class _Product:

@@ -1,0 +1,174 @@
+"""All modes of a large lumped beam with only some mode-shape rows (method 'banded', issue 28).
+
+References: the dense path (SVD of D L^-T, an independent algorithm), the
+exact flexibility (cumulative sums) for the modal sum, and numbers that
+follow from the problem (eigenvalue and eigenvector perturbation bounds):
+
+* eigenvalues: the dense path's singular values carry an absolute error
+  ~ eps s_max, so lambda = scale s^2 a relative error ~ 2 eps sqrt(lambda_max
+  / lambda), times the condition number kappa_L = sqrt(cond M) of the
+  Cholesky factor its triangular solves go through (large for the
+  'concentrated' mass, whose M is nearly singular); its Rayleigh-quotient
+  range and the banded path are ~ eps (checked against mpmath while
+  developing): tolerance ``EIG_C eps kappa_L (1 + sqrt(lambda_max / lambda_i))``;
+* shape rows: a backward error eps ||K|| moves an eigenvector by
+  ~ eps lambda_max / gap_i (gap_i: distance to the nearest other eigenvalue),
+  the bound of either path, again times kappa_L for the dense one:
+  ``VEC_C eps kappa_L lambda_max / gap_i`` relative to the shape's 2-norm.
+"""
+
+from __future__ import annotations
+
+import tracemalloc
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from beamavc.models.banded_eigen import pencil_eigenvalues
+from beamavc.models.lumped import LumpedBeam
+
+EPS = np.finfo(float).eps
+EIG_C = 32.0
+VEC_C = 8.0
+
+
+def _rows(N):
+    return np.array(sorted({0, N // 3, N // 2, N - 2, N - 1}))
+
+
+def _kappa_l(model):
+    ev = np.linalg.eigvalsh(model.mass_matrix.toarray())
+    return float(np.sqrt(ev[-1] / ev[0]))
+
+
+def _gaps(lam):
+    d = np.diff(lam)
+    return np.minimum(np.r_[np.inf, d], np.r_[d, np.inf])
+
+
+@pytest.mark.parametrize("N", [50, 200, 1000])
+@pytest.mark.parametrize("mass_model,eta", [("uniform", None), ("concentrated", None),
+                                            ("uniform", 1.7)])
+def test_banded_equals_dense(N, mass_model, eta):
+    model = LumpedBeam(n_elements=N, mass_model=mass_model, stiffness_factor=eta)
+    dense = model.dense_modes()
+    dofs = _rows(N)
+    banded = model.banded_modes(N, dofs)
+    assert banded.count == N and banded.holds(dofs) and not banded.complete
+    lam_d, lam_b = dense.omega ** 2, banded.omega ** 2
+    top, kl = lam_d[-1], _kappa_l(model)
+    tol = EIG_C * EPS * kl * (1.0 + np.sqrt(top / lam_d))
+    assert np.all(np.abs(lam_b - lam_d) <= tol * lam_d), float(np.max(
+        np.abs(lam_b - lam_d) / (tol * lam_d)))
+    norm = np.linalg.norm(dense.shapes, axis=0)
+    vtol = VEC_C * EPS * kl * top / _gaps(lam_d) + EIG_C * EPS
+    err = np.max(np.abs(banded.rows(dofs) - dense.shapes[dofs]), axis=0) / norm
+    assert np.all(err <= vtol), (int(np.argmax(err / vtol)), float(np.max(err / vtol)))
+
+
+def test_pencil_eigenvalues_match_eigh():
+    import scipy.linalg as sla
+
+    N = 300
+    model = LumpedBeam(n_elements=N)
+    K, M = model.stiffness_matrix.toarray(), model.mass_matrix.toarray()
+    kb = np.zeros((3, N))
+    for k in range(3):
+        kb[2 - k, k:] = np.diag(K, k)
+    mb = np.zeros((2, N))
+    mb[1], mb[0, 1:] = np.diag(M), np.diag(M, 1)
+    ref = sla.eigh(K, M, eigvals_only=True)
+    # both backward stable: absolute error ~ eps N lambda_max
+    assert np.max(np.abs(pencil_eigenvalues(kb, mb) - ref)) <= 8 * N * EPS * ref[-1]
+
+
+def _modal_sum(model, r, q, modes):
+    """(sum_i v_i(r) v_i(q) / omega_i^2 - F[r, q], the bound of that error, the terms)."""
+    N = model.n_dof
+    lam = modes.omega ** 2
+    vr, vq = modes.rows([r])[0], modes.rows([q])[0]
+    terms = vr * vq / lam
+    e = np.zeros(N)
+    e[q] = 1.0
+    F = model.flexibility(e)[r]                        # exact: cumulative sums
+    # the banded path's own bounds (no dense factor kappa_L here): rows eps lambda_max /
+    # gap_i of the shape's norm, eigenvalues ~ eps (Lanczos, Rayleigh quotients)
+    dense = model.modes(method="dense")                # its gaps and norms, for the bound
+    ld, norm = dense.omega ** 2, np.linalg.norm(dense.shapes, axis=0)
+    row = VEC_C * EPS * ld[-1] / _gaps(ld) * norm
+    rel = EIG_C * EPS
+    bound = np.sum((row * (np.abs(vr) + np.abs(vq)) + rel * np.abs(vr * vq)) / lam)
+    return terms.sum() - F, bound + 8 * N * EPS * abs(F), terms
+
+
+@settings(max_examples=8, deadline=None)
+@given(N=st.integers(30, 160), concentrated=st.booleans(),
+       eta=st.one_of(st.none(), st.floats(0.5, 3.0)),
+       pick=st.lists(st.floats(0, 1), min_size=2, max_size=2))
+def test_modal_sum_is_the_flexibility(N, concentrated, eta, pick):
+    # sum_i v_i(r) v_i(q) / omega_i^2 = F[r, q]: every mode present once, mass-normalised
+    model = LumpedBeam(n_elements=N, mass_model="concentrated" if concentrated else "uniform",
+                       stiffness_factor=eta)
+    r, q = (min(N - 1, int(p * N)) for p in pick)
+    error, bound, _ = _modal_sum(model, r, q, model.modes(method="banded", dofs=[r, q]))
+    assert abs(error) <= bound
+
+
+@pytest.mark.parametrize("mass_model", ["uniform", "concentrated"])
+def test_the_modal_sum_sees_a_lost_mode(mass_model):
+    # at the tip every term v_i(N)^2 / omega_i^2 is positive: dropping (or doubling) any
+    # mode of the lowest quarter, where the Lanczos/lattice seam lies, moves the sum by more
+    # than the bound (the bound is a worst case: the error found is ~ eps F)
+    model = LumpedBeam(n_elements=40, mass_model=mass_model)
+    modes = model.modes(method="banded", dofs=[39])
+    error, bound, terms = _modal_sum(model, 39, 39, modes)
+    assert abs(error) <= bound < np.min(terms[:10])
+
+
+def test_api_dofs_and_cache():
+    model = LumpedBeam(n_elements=600)
+    a = model.modes(dofs=[599, 10])
+    assert not a.complete and a.count == 600 and a.holds([10, 599])
+    assert model.modes(dofs=[10]) is a                 # cached: it holds the rows asked for
+    b = model.modes(300, dofs=[10])                    # a smaller count: the cached solve
+    np.testing.assert_array_equal(b.omega, a.omega[:300])
+    dense = model.modes(method="dense")
+    assert dense.complete
+    c = model.modes(dofs=[5])                          # rows not held: the dense solve serves
+    assert c.complete or c.holds([5])
+    small = LumpedBeam(n_elements=100)                 # below BANDED_LIMIT: dense as before
+    np.testing.assert_array_equal(small.modes(dofs=[3]).omega, small.modes().omega)
+
+
+@pytest.mark.parametrize("dofs,match", [([0, 5000], r"dofs must lie in 0\.\.599.*got 5000"),
+                                        ([-1], r"dofs must lie in 0\.\.599.*got -1"),
+                                        ([1.5], r"dofs must be degree-of-freedom indices"),
+                                        ([], r"dofs must name at least one")])
+def test_bad_dofs(dofs, match):
+    with pytest.raises(ValueError, match=match):
+        LumpedBeam(n_elements=600).modes(dofs=dofs)
+
+
+def test_banded_needs_dofs_and_a_hook():
+    from beamavc.models.fe_beam import FEBeam
+
+    with pytest.raises(ValueError, match="dofs must be given for method 'banded'"):
+        LumpedBeam(n_elements=600).modes(method="banded")
+    with pytest.raises(ValueError, match="no banded solver"):
+        FEBeam(n_elements=4).modes(method="banded", dofs=[0])
+    assert FEBeam(n_elements=4).modes(dofs=[0]).complete
+
+
+def test_no_n_by_n_array():
+    N = 5000
+    model = LumpedBeam(n_elements=N)
+    tracemalloc.start()
+    try:
+        modes = model.banded_modes(N, np.array([N // 2, N - 1]))
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert modes.count == N
+    assert peak < N * N * 8 / 10, peak                 # one N x N array: 200 MB
