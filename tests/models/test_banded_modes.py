@@ -57,6 +57,7 @@ def test_banded_equals_dense(N, mass_model, eta):
     dofs = _rows(N)
     banded = model.banded_modes(N, dofs)
     assert banded.count == N and banded.holds(dofs) and not banded.complete
+    assert banded.dofs.dtype.kind == "i" and set(dofs) <= set(banded.dofs.tolist())
     lam_d, lam_b = dense.omega ** 2, banded.omega ** 2
     top, kl = lam_d[-1], _kappa_l(model)
     tol = EIG_C * EPS * kl * (1.0 + np.sqrt(top / lam_d))
@@ -172,3 +173,24 @@ def test_no_n_by_n_array():
         tracemalloc.stop()
     assert modes.count == N
     assert peak < N * N * 8 / 10, peak                 # one N x N array: 200 MB
+
+
+def test_the_seam_checks_catch_a_lost_or_doubled_mode():
+    from beamavc.models.banded_eigen import check_refined, splice
+
+    banded = np.array([1.0, 4.0, 9.0, 16.0, 25.0, 36.0])
+    splice(banded, banded[:4] * (1 + 1e-12), 2)          # matching sets pass
+    with pytest.raises(RuntimeError, match="do not splice"):
+        splice(banded, np.array([1.0, 9.0, 16.0, 25.0]), 2)   # Lanczos missed mode 2
+    with pytest.raises(RuntimeError, match="do not splice"):
+        splice(banded, np.array([1.0, 1.0, 4.0, 9.0]), 2)     # a mode doubled
+    check_refined(banded, banded[2:] * (1 + 1e-9), 2)
+    with pytest.raises(RuntimeError, match="mode 4 refined"):
+        check_refined(banded, np.array([9.0, 9.0, 25.0, 36.0]), 2)  # two converged to one
+
+
+def test_pencil_eigenvalues_errors():
+    with pytest.raises(ValueError, match="m_bands must have 4 columns"):
+        pencil_eigenvalues(np.ones((3, 4)), np.ones((2, 5)))
+    with pytest.raises(np.linalg.LinAlgError, match="M is not positive definite"):
+        pencil_eigenvalues(np.ones((3, 4)), -np.ones((2, 4)))

@@ -27,7 +27,7 @@ import ctypes
 
 import numpy as np
 
-__all__ = ["banded_error", "check_dofs", "pencil_eigenvalues", "seam_count", "splice"]
+__all__ = ["check_dofs", "check_refined", "pencil_eigenvalues", "seam_count", "splice"]
 
 _EPS = float(np.finfo(float).eps)
 
@@ -87,29 +87,22 @@ def pencil_eigenvalues(k_bands: np.ndarray, m_bands: np.ndarray) -> np.ndarray:
     return w
 
 
-def banded_error(banded: np.ndarray) -> float:
-    """Absolute error bound of :func:`pencil_eigenvalues`: ~ eps n lambda_max (measured ~ 0.1x)."""
-    return _EPS * banded.size * float(np.max(np.abs(banded)))
-
-
-def seam_count(banded: np.ndarray, lowest: float, margin: int = 8,
-               separation: float = 1e3) -> tuple[int, int]:
+def seam_count(banded: np.ndarray, lowest: float, margin: int = 8) -> tuple[int, int]:
     """(below, run): the modes Lanczos supplies, and how many it computes (a margin more).
 
-    ``below`` is the larger of the number under sqrt(lambda_1 lambda_max)
-    (the dense path's Rayleigh-quotient range) and the number under which a
-    gap of the lower half of the spectrum is narrower than ``separation``
-    times :func:`banded_error` (where a banded eigenvalue could not tell its
-    mode from the neighbour's). ``lowest``: an estimate of lambda_1 (a
-    Rayleigh quotient >= lambda_1).
+    ``below``: the number under sqrt(lambda_1 lambda_max) (the dense path's
+    Rayleigh-quotient range, where a banded eigenvalue's relative error
+    eps lambda_max / lambda exceeds eps sqrt(lambda_max / lambda_1)), at most
+    2 sqrt(n) + 16 (the Lanczos cost grows with its square; a 'concentrated'
+    lumped mass, nearly singular, has a huge lambda_max). ``lowest``: an
+    estimate of lambda_1 (a Rayleigh quotient >= lambda_1). Whether the banded
+    eigenvalues above are good enough is checked after the fact
+    (:func:`splice`, :func:`check_refined`).
     """
     n = banded.size
     seam = np.sqrt(max(lowest, 0.0) * banded[-1])
     below = max(1, int(np.count_nonzero(banded < seam)))
-    half = max(2, n // 2)
-    narrow = np.flatnonzero(np.diff(banded[:half]) < separation * banded_error(banded))
-    if narrow.size:
-        below = max(below, int(narrow[-1]) + 2)
+    below = min(below, int(2 * np.sqrt(n)) + 16)
     return below, min(n, below + max(margin, below // 4))
 
 
@@ -119,7 +112,8 @@ def splice(banded: np.ndarray, lanczos: np.ndarray, below: int) -> None:
     ``lanczos`` holds the lowest ``run > below`` eigenvalues from the
     shift-invert Lanczos (accurate to ~ eps), ``banded`` all of them from
     :func:`pencil_eigenvalues` (backward stable, so its count below a shift
-    far from every eigenvalue is exact, Sylvester's inertia). The seam sigma
+    far from every eigenvalue is exact, Sylvester's inertia, when the seam's gap
+    is wider than the banded error, which (b) checks in effect). The seam sigma
     lies midway between banded ``below - 1`` and ``below``; the check is that
     (a) Lanczos finds exactly ``below`` eigenvalues under sigma and (b) each
     Lanczos eigenvalue above sigma is nearer to the banded one of the same
@@ -133,12 +127,8 @@ def splice(banded: np.ndarray, lanczos: np.ndarray, below: int) -> None:
     run = lanczos.size
     if not 0 < below < run <= banded.size:
         raise ValueError(f"below must lie in 1..{run - 1}, got {below}")
-    error = banded_error(banded)
-    gap = banded[below] - banded[below - 1]
     sigma = 0.5 * (banded[below] + banded[below - 1])
     bad = []
-    if gap < 4.0 * error:
-        bad.append(f"the seam gap {gap:.3g} is within the banded error {error:.3g}")
     if int(np.count_nonzero(lanczos < sigma)) != below:
         bad.append(f"{int(np.count_nonzero(lanczos < sigma))} Lanczos eigenvalues below "
                    f"the seam {sigma:.6g}, the banded inertia says {below}")

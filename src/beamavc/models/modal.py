@@ -76,7 +76,7 @@ class Modes:
             if d.size != self.shapes.shape[0] or np.any(np.diff(d) <= 0):
                 raise ValueError(f"dofs must be {self.shapes.shape[0]} ascending degree-of-"
                                  f"freedom indices (one per row of shapes), got {d.size}")
-            object.__setattr__(self, "dofs", readonly(d))
+            object.__setattr__(self, "dofs", readonly(d, dtype=np.intp))
 
     @property
     def complete(self) -> bool:
