@@ -506,7 +506,7 @@ class LumpedBeam(BeamParameters, ModelBase):
         ----------
         count : int, optional
             Number of lowest modes; default all N.
-        method : {'auto', 'dense', 'sparse'}
+        method : {'auto', 'dense', 'sparse', 'banded'}
             'dense' computes all modes from the SVD of D L^-T (M = L L^T)
             (relative accuracy ~ eps N^2), the lower half of the spectrum
             refined by Rayleigh quotients with the exact flexibility (~ eps).
