@@ -263,7 +263,11 @@ class FeedbackLoop:
 
     @property
     def sensor_type(self) -> str:
-        """What the sensors measure (the same as :attr:`quantity`)."""
+        """Deprecated alias of :attr:`quantity` (what the sensors measure)."""
+        import warnings
+
+        warnings.warn("FeedbackLoop.sensor_type is deprecated; read quantity (the same "
+                      "value)", DeprecationWarning, stacklevel=2)
         return self.quantity
 
     @property
@@ -331,7 +335,7 @@ class FeedbackLoop:
     @property
     def sensor_order(self) -> int:
         """k of the sensor transfer function s^k."""
-        return quantity_order(self.sensor_type)
+        return quantity_order(self.quantity)
 
     @property
     def is_sampled(self) -> bool:
@@ -385,13 +389,13 @@ class FeedbackLoop:
         MIMO: a sensor read by integral force feedback (an active strut's force, a
         charge-driven patch's own voltage: a feed-through D) is read as it is, the
         others at ``quantity`` (:func:`beamavc.control.mimo.mimo_plant`)."""
-        if self._on_plant:
-            return self.model
+        if self._on_plant:                   # the bare plant, cut to the loop's channels
+            return self.__dict__.get("_selected_plant", self.model)
         if self._is_mimo:
             from ._mimo_parts import mimo_plant
 
             return mimo_plant(self)
-        return plant(self.model, self.actuator, self.sensor, self.sensor_type,
+        return plant(self.model, self.actuator, self.sensor, self.quantity,
                      n_modes=self.n_modes)
 
     @cached_property
@@ -453,7 +457,7 @@ class FeedbackLoop:
             raise TypeError("a MIMO loop or a loop on a bare plant has no modal kernel: its "
                             "algebra is algebra() (LoopAlgebra / PairKernel)")
         parts = self.gain_split
-        return Kernel(self.displacement_plant, parts.signals, self.sensor_type, parts.fixed,
+        return Kernel(self.displacement_plant, parts.signals, self.quantity, parts.fixed,
                       parts.variable, self.sample_time, self.delay_samples,
                       self.discretisation)
 
@@ -524,7 +528,7 @@ class FeedbackLoop:
                 K = (tustin if self.discretisation == "tustin" else zoh_system)(
                     K, self.sample_time)
             ctrl = StateSpace(K.A, K.B, -np.asarray(K.C), -np.asarray(K.D), dt=K.dt)
-            return Realization(plant=self.model if self._on_plant else self.plant,
+            return Realization(plant=self.plant,
                                controller=ctrl,
                                delay_samples=self.delay_samples, sample_time=self.sample_time)
 
@@ -582,7 +586,7 @@ class FeedbackLoop:
         if self._on_plant:
             from .closed_loop import assemble_closed_loop
 
-            return assemble_closed_loop(self.model, self.scaled_controller()).system(
+            return assemble_closed_loop(self.plant, self.scaled_controller()).system(
                 ("w",), ("y",))
         if self._is_mimo:
             return self.assembled().system(("w",), ("y",), input_nodes=self.actuators,
@@ -593,7 +597,7 @@ class FeedbackLoop:
                              "use discrete_closed_loop()")
         A, B, C, D = self.kernel.system(self.gain)
         return StateSpace(A, B, C, D, input_nodes=(self.actuator_node,),
-                          output_nodes=(self.sensor_node,), quantity=self.sensor_type,
+                          output_nodes=(self.sensor_node,), quantity=self.quantity,
                           inputs=self.plant.inputs, outputs=self.plant.outputs)
 
     def discrete_closed_loop(self) -> StateSpace:
@@ -607,7 +611,7 @@ class FeedbackLoop:
             return self.closed_loop()
         A, B, C, D = self.kernel.system(self.gain)
         return StateSpace(A, B, C, D, dt=self.sample_time, input_nodes=(self.actuator_node,),
-                          output_nodes=(self.sensor_node,), quantity=self.sensor_type,
+                          output_nodes=(self.sensor_node,), quantity=self.quantity,
                           inputs=self.plant.inputs, outputs=self.plant.outputs)
 
     def poles(self, gain: float | None = None) -> np.ndarray:
@@ -650,9 +654,11 @@ class FeedbackLoop:
 
     def describe(self) -> dict:
         if self._on_plant:
-            P = self.model
+            P = self.plant
             return {"plant": {"states": P.n_states, "inputs": list(P.input_names or ()),
-                              "outputs": list(P.output_names or ())},
+                              "outputs": list(P.output_names or ()),
+                              "input_channels": list(np.atleast_1d(self.actuator).tolist()),
+                              "output_channels": list(np.atleast_1d(self.sensor).tolist())},
                     "controller": (self.controller.describe()
                                    if hasattr(self.controller, "describe") else
                                    {"states": self.controller_system.n_states}),
@@ -666,7 +672,7 @@ class FeedbackLoop:
             return t if isinstance(t, int) else t.as_dict()
 
         d = {"actuator": what(self.actuator), "sensor": what(self.sensor),
-             "sensor_type": self.sensor_type,
+             "sensor_type": self.quantity,
              "collocated": self.actuator == self.sensor,
              "controller": self._controller_summary(),
              "sample_time": self.sample_time, "delay_samples": self.delay_samples}
@@ -776,8 +782,15 @@ def mimo_loop_of(model, actuator=1, sensor=None, controller=None, *, kp: float =
     """
     if isinstance(model, FeedbackLoop):
         return model if model.is_mimo else None
-    if isinstance(model, tuple):
+    if isinstance(model, tuple):                 # (plant, controller): MIMO plants only
+        plant, ctrl = model if len(model) == 2 else (None, None)
+        if isinstance(plant, StateSpace) and (plant.n_inputs, plant.n_outputs) != (1, 1):
+            return FeedbackLoop(plant, ctrl)
         return None
+    if isinstance(model, StateSpace) and (model.n_inputs, model.n_outputs) != (1, 1):
+        # a bare MIMO plant: unit output feedback u = w - g y unless a controller is given
+        return FeedbackLoop(model, np.eye(model.n_inputs, model.n_outputs)
+                            if controller is None else controller)
     if not mimo_arguments(controller, actuator, sensor):
         return None
     if kp:
