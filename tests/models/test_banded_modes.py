@@ -69,6 +69,28 @@ def test_banded_equals_dense(N, mass_model, eta):
     assert np.all(err <= vtol), (int(np.argmax(err / vtol)), float(np.max(err / vtol)))
 
 
+@pytest.mark.parametrize("N", [50, 200])
+@pytest.mark.parametrize("mass_model", ["consistent", "lumped"])
+def test_fe_banded_equals_dense(N, mass_model):
+    # the same bounds (the FE dense path: plain SVD of G L^-T, no Rayleigh quotients)
+    from beamavc.models.fe_beam import FEBeam
+
+    model = FEBeam(n_elements=N, mass_model=mass_model)
+    n = model.n_dof
+    dense = model.dense_modes()
+    dofs = np.array(sorted({0, 1, n // 2, n - 2, n - 1}))   # w and theta rows
+    banded = model.banded_modes(n, dofs)
+    assert banded.count == n and not banded.complete and banded.holds(dofs)
+    lam_d, lam_b = dense.omega ** 2, banded.omega ** 2
+    top, kl = lam_d[-1], _kappa_l(model)
+    tol = EIG_C * EPS * kl * (1.0 + np.sqrt(top / lam_d))
+    assert np.all(np.abs(lam_b - lam_d) <= tol * lam_d)
+    norm = np.linalg.norm(dense.shapes, axis=0)
+    vtol = VEC_C * EPS * kl * top / _gaps(lam_d) + EIG_C * EPS
+    err = np.max(np.abs(banded.rows(dofs) - dense.shapes[dofs]), axis=0) / norm
+    assert np.all(err <= vtol), (int(np.argmax(err / vtol)), float(np.max(err / vtol)))
+
+
 def test_pencil_eigenvalues_match_eigh():
     import scipy.linalg as sla
 
@@ -157,9 +179,12 @@ def test_banded_needs_dofs_and_a_hook():
 
     with pytest.raises(ValueError, match="dofs must be given for method 'banded'"):
         LumpedBeam(n_elements=600).modes(method="banded")
+    from beamavc.models.matrix import MatrixModel
+
     with pytest.raises(ValueError, match="no banded solver"):
-        FEBeam(n_elements=4).modes(method="banded", dofs=[0])
-    assert FEBeam(n_elements=4).modes(dofs=[0]).complete
+        MatrixModel(np.eye(3), np.diag([1.0, 2.0, 3.0])).modes(method="banded", dofs=[0])
+    assert MatrixModel(np.eye(3), np.diag([1.0, 2.0, 3.0])).modes(dofs=[0]).complete
+    assert FEBeam(n_elements=4).modes(dofs=[0]).complete      # below BANDED_LIMIT: dense
 
 
 def test_no_n_by_n_array():
@@ -194,3 +219,15 @@ def test_pencil_eigenvalues_errors():
         pencil_eigenvalues(np.ones((3, 4)), np.ones((2, 5)))
     with pytest.raises(np.linalg.LinAlgError, match="M is not positive definite"):
         pencil_eigenvalues(np.ones((3, 4)), -np.ones((2, 4)))
+
+
+@pytest.mark.parametrize("mass_model", ["consistent", "lumped"])
+def test_fe_modal_sum_is_the_flexibility(mass_model):
+    from beamavc.models.fe_beam import FEBeam
+
+    model = FEBeam(n_elements=60, mass_model=mass_model)
+    n = model.n_dof
+    for r, q in [(n - 2, n - 2), (n - 1, 41), (20, n - 2)]:    # w-w, theta-w, w-w
+        modes = model.modes(method="banded", dofs=[r, q])
+        error, bound, _ = _modal_sum(model, r, q, modes)
+        assert abs(error) <= bound

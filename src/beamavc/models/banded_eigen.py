@@ -27,7 +27,8 @@ import ctypes
 
 import numpy as np
 
-__all__ = ["check_dofs", "check_refined", "pencil_eigenvalues", "seam_count", "splice"]
+__all__ = ["check_dofs", "check_refined", "inverse_iteration", "pencil_eigenvalues",
+           "seam_count", "splice", "upper_bands"]
 
 _EPS = float(np.finfo(float).eps)
 
@@ -187,3 +188,69 @@ def check_refined(banded: np.ndarray, refined: np.ndarray, start: int) -> None:
         raise RuntimeError(f"banded all-mode solve: mode {k + 1} refined from {banded[k]:.9g} "
                            f"to {refined[k - start]:.9g}, more than half its gap; use method "
                            "'dense'")
+
+
+def upper_bands(A, kd: int) -> np.ndarray:
+    """A symmetric sparse matrix in LAPACK upper band storage, shape (kd + 1, n)."""
+    n = A.shape[0]
+    out = np.zeros((kd + 1, n))
+    for k in range(min(kd, n - 1) + 1):
+        out[kd - k, k:] = A.diagonal(k)
+    return out
+
+
+def inverse_iteration(stiffness, mass, lam0: np.ndarray, kd: int, dofs: np.ndarray,
+                      tip_dof: int, iterations: int = 2, block_rows: int = 200_000):
+    """Eigenvalues (Rayleigh quotients) and mass-normalised rows by banded inverse iteration.
+
+    For each shift sigma = lam0[i] (an eigenvalue to within a fraction of its
+    gap) ``iterations`` steps ``(K - sigma M) x <- M x`` (LAPACK gbtrf/gbtrs
+    with partial pivoting: O(n kd^2) per shift), several shifts at once as one
+    block-diagonal banded system of about ``block_rows`` rows (O(n kd) memory
+    per mode). The shape's error is ~ eps ||K|| ||M^-1|| / gap_i (backward
+    stable solves), the eigenvalue's that squared over the gap.
+
+    Returns
+    -------
+    lam : ndarray, shape (k,)
+    rows : ndarray, shape (len(dofs), k)
+        Mass-normalised (v^T M v = 1), ``v[tip_dof]`` >= 0.
+    """
+    from scipy.linalg.lapack import dgbtrf, dgbtrs
+
+    n = stiffness.shape[0]
+    kb, mb = upper_bands(stiffness, kd), upper_bands(mass, kd)
+    # general band storage (2 kd + kd + 1 rows) of the symmetric band: row kd + kd + i - j
+    def general(ub):
+        g = np.zeros((3 * kd + 1, n))
+        g[kd:2 * kd + 1] = ub                                # upper part and diagonal
+        for k in range(1, kd + 1):
+            g[2 * kd + k, :n - k] = ub[kd - k, k:]          # lower part by symmetry
+        return g
+
+    gk, gm = general(kb), general(mb)
+    lam0 = np.asarray(lam0, dtype=float)
+    per = max(1, block_rows // n)
+    lam = np.empty(lam0.size)
+    rows = np.empty((dofs.size, lam0.size))
+    rng = np.random.default_rng(12345)
+    for s in range(0, lam0.size, per):
+        sig = lam0[s:s + per]
+        m = sig.size
+        ab = (gk[:, None, :] - sig[None, :, None] * gm[:, None, :]).reshape(3 * kd + 1, m * n)
+        lu, piv, info = dgbtrf(ab, kd, kd, overwrite_ab=1)
+        if info < 0:
+            raise np.linalg.LinAlgError(f"LAPACK dgbtrf failed (info = {info})")
+        X = rng.standard_normal((n, m))
+        for _ in range(iterations):
+            rhs = np.asarray(mass @ X).T.reshape(-1)          # block b: M x_b
+            y, info = dgbtrs(lu, kd, kd, rhs, piv)
+            X = y.reshape(m, n).T
+            X /= np.max(np.abs(X), axis=0)
+        KX, MX = np.asarray(stiffness @ X), np.asarray(mass @ X)
+        norm = np.einsum("ij,ij->j", X, MX)
+        lam[s:s + m] = np.einsum("ij,ij->j", X, KX) / norm
+        X /= np.sqrt(norm)
+        X *= np.where(X[tip_dof] < 0.0, -1.0, 1.0)
+        rows[:, s:s + m] = X[dofs]
+    return lam, rows

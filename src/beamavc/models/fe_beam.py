@@ -291,7 +291,7 @@ class FEBeam(BeamParameters, ModelBase):
         ----------
         count : int, optional
             Number of lowest modes; default all 2N.
-        method : {'auto', 'dense', 'sparse'}
+        method : {'auto', 'dense', 'sparse', 'banded'}
             'dense': all modes from the SVD of ``G L^-T`` (K = G^T G,
             M = L L^T); omega_n to relative accuracy ~ eps omega_max/omega_n.
             'sparse': the lowest ``count`` by Lanczos (ARPACK) in
@@ -300,8 +300,10 @@ class FEBeam(BeamParameters, ModelBase):
             'auto' picks 'sparse' when fewer than half the modes of a model
             with more than 400 dofs are asked for, else 'dense'.
         dofs : sequence of int, optional
-            The mode-shape rows needed (accepted for the protocol: the FE
-            beam has no banded solver yet, its modes are complete).
+            0-based degrees of freedom (w of node n: 2n - 2, theta: 2n - 1)
+            whose mode-shape rows are needed; the result may hold more. With
+            ``method`` 'banded' (or 'auto' for all modes of more than 500
+            dofs) only these are kept (:meth:`banded_modes`).
 
         Returns
         -------
@@ -327,6 +329,59 @@ class FEBeam(BeamParameters, ModelBase):
         """The lowest ``count`` modes (solver hook of :func:`beamavc.models.modal.solve_modes`)."""
         start = self.flexibility(self.gravity_load())          # smooth start: static shape
         return shift_invert_modes(self, count, start)
+
+    def banded_modes(self, count: int, dofs: np.ndarray) -> Modes:
+        """The lowest ``count`` modes, rows ``dofs`` (and the tip) only: O(N^2), O(N) memory.
+
+        Solver hook of :func:`beamavc.models.modal.solve_modes` (method
+        'banded', :mod:`beamavc.models.banded_eigen`): the slopes scaled by h
+        (so that K and M have entries of one size), every eigenvalue from
+        LAPACK dsbgv on the bandwidth-3 pencil; the lowest (below
+        sqrt(lambda_1 lambda_max), plus a margin) with their shapes from
+        the shift-invert Lanczos of :meth:`sparse_modes` (exact flexibility),
+        the rest by banded inverse iteration (two steps, the eigenvalue its
+        Rayleigh quotient). Shape error ~ eps lambda_max / gap_i.
+        """
+        import scipy.sparse as sp
+
+        from .banded_eigen import (
+            check_refined,
+            inverse_iteration,
+            pencil_eigenvalues,
+            seam_count,
+            splice,
+            upper_bands,
+        )
+
+        n = self.n_dof
+        dofs = np.union1d(np.asarray(dofs, dtype=np.intp), [self.tip_dof])
+        scale = np.ones(n)
+        scale[1::2] = self.element_length                   # theta h: a length, as w
+        S = sp.diags(scale)
+        K = (S @ self.stiffness_matrix @ S).tocsr()
+        M = (S @ self.mass_matrix @ S).tocsr()
+        ks, ms = float(K.diagonal().max()), float(M.diagonal().max())
+        lam0 = (ks / ms) * pencil_eigenvalues(upper_bands(K, 3) / ks, upper_bands(M, 3) / ms)
+        g = self.gravity_load()
+        u = self.flexibility(g)
+        lowest = float(u @ g) / float(u @ (self.mass_matrix @ u))
+        below, run = seam_count(lam0, lowest)
+        if run >= n - 1:                                       # a small model: all dense
+            return self.dense_modes()
+        low = self.sparse_modes(run)
+        splice(lam0, low.omega ** 2, below)
+        lam = np.empty(count)
+        rows = np.empty((dofs.size, count))
+        k = min(below, count)
+        lam[:k] = low.omega[:k] ** 2
+        rows[:, :k] = low.shapes[dofs, :k]
+        if count > below:
+            lam[below:], rows[:, below:] = inverse_iteration(K, M, lam0[below:count], 3, dofs,
+                                                             self.tip_dof)
+            rows[:, below:] *= scale[dofs, None]
+            check_refined(lam0, lam[below:], below)
+        return Modes(readonly(np.sqrt(np.maximum(lam, 0.0))), readonly(rows), self.tip_dof,
+                     dofs)
 
     # ------------------------------------------------------------------ misc
     MODEL_KIND = "fe"

@@ -22,9 +22,10 @@ EIGEN_METHODS = ("auto", "dense", "sparse", "banded")
 #: above this many degrees of freedom ``modes(count=k)`` uses the sparse solver
 DENSE_LIMIT = 400
 #: above this many degrees of freedom ``modes(dofs=...)`` of all (more than half the)
-#: modes uses a model's banded solver, when it has one (faster than the dense solve
-#: from here on, benchmarks/cases_modes.py ``modes_all_rows_*``)
-BANDED_LIMIT = 400
+#: modes uses a model's banded solver, when it has one: measured, it is faster than the
+#: dense solve from ~250 (LumpedBeam) and ~550 (FEBeam) degrees of freedom on
+#: (benchmarks/cases_modes.py ``modes_all_rows_*``)
+BANDED_LIMIT = 500
 
 
 def _modes_summary(r) -> list:
