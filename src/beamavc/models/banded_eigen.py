@@ -27,7 +27,8 @@ import ctypes
 
 import numpy as np
 
-__all__ = ["banded_error", "check_dofs", "pencil_eigenvalues", "seam_count", "splice"]
+__all__ = ["check_dofs", "check_refined", "inverse_iteration", "pencil_eigenvalues",
+           "seam_count", "splice", "upper_bands"]
 
 _EPS = float(np.finfo(float).eps)
 
@@ -87,29 +88,22 @@ def pencil_eigenvalues(k_bands: np.ndarray, m_bands: np.ndarray) -> np.ndarray:
     return w
 
 
-def banded_error(banded: np.ndarray) -> float:
-    """Absolute error bound of :func:`pencil_eigenvalues`: ~ eps n lambda_max (measured ~ 0.1x)."""
-    return _EPS * banded.size * float(np.max(np.abs(banded)))
-
-
-def seam_count(banded: np.ndarray, lowest: float, margin: int = 8,
-               separation: float = 1e3) -> tuple[int, int]:
+def seam_count(banded: np.ndarray, lowest: float, margin: int = 8) -> tuple[int, int]:
     """(below, run): the modes Lanczos supplies, and how many it computes (a margin more).
 
-    ``below`` is the larger of the number under sqrt(lambda_1 lambda_max)
-    (the dense path's Rayleigh-quotient range) and the number under which a
-    gap of the lower half of the spectrum is narrower than ``separation``
-    times :func:`banded_error` (where a banded eigenvalue could not tell its
-    mode from the neighbour's). ``lowest``: an estimate of lambda_1 (a
-    Rayleigh quotient >= lambda_1).
+    ``below``: the number under sqrt(lambda_1 lambda_max) (the dense path's
+    Rayleigh-quotient range, where a banded eigenvalue's relative error
+    eps lambda_max / lambda exceeds eps sqrt(lambda_max / lambda_1)), at most
+    2 sqrt(n) + 16 (the Lanczos cost grows with its square; a 'concentrated'
+    lumped mass, nearly singular, has a huge lambda_max). ``lowest``: an
+    estimate of lambda_1 (a Rayleigh quotient >= lambda_1). Whether the banded
+    eigenvalues above are good enough is checked after the fact
+    (:func:`splice`, :func:`check_refined`).
     """
     n = banded.size
     seam = np.sqrt(max(lowest, 0.0) * banded[-1])
     below = max(1, int(np.count_nonzero(banded < seam)))
-    half = max(2, n // 2)
-    narrow = np.flatnonzero(np.diff(banded[:half]) < separation * banded_error(banded))
-    if narrow.size:
-        below = max(below, int(narrow[-1]) + 2)
+    below = min(below, int(2 * np.sqrt(n)) + 16)
     return below, min(n, below + max(margin, below // 4))
 
 
@@ -119,7 +113,8 @@ def splice(banded: np.ndarray, lanczos: np.ndarray, below: int) -> None:
     ``lanczos`` holds the lowest ``run > below`` eigenvalues from the
     shift-invert Lanczos (accurate to ~ eps), ``banded`` all of them from
     :func:`pencil_eigenvalues` (backward stable, so its count below a shift
-    far from every eigenvalue is exact, Sylvester's inertia). The seam sigma
+    far from every eigenvalue is exact, Sylvester's inertia, when the seam's gap
+    is wider than the banded error, which (b) checks in effect). The seam sigma
     lies midway between banded ``below - 1`` and ``below``; the check is that
     (a) Lanczos finds exactly ``below`` eigenvalues under sigma and (b) each
     Lanczos eigenvalue above sigma is nearer to the banded one of the same
@@ -133,12 +128,8 @@ def splice(banded: np.ndarray, lanczos: np.ndarray, below: int) -> None:
     run = lanczos.size
     if not 0 < below < run <= banded.size:
         raise ValueError(f"below must lie in 1..{run - 1}, got {below}")
-    error = banded_error(banded)
-    gap = banded[below] - banded[below - 1]
     sigma = 0.5 * (banded[below] + banded[below - 1])
     bad = []
-    if gap < 4.0 * error:
-        bad.append(f"the seam gap {gap:.3g} is within the banded error {error:.3g}")
     if int(np.count_nonzero(lanczos < sigma)) != below:
         bad.append(f"{int(np.count_nonzero(lanczos < sigma))} Lanczos eigenvalues below "
                    f"the seam {sigma:.6g}, the banded inertia says {below}")
@@ -197,3 +188,69 @@ def check_refined(banded: np.ndarray, refined: np.ndarray, start: int) -> None:
         raise RuntimeError(f"banded all-mode solve: mode {k + 1} refined from {banded[k]:.9g} "
                            f"to {refined[k - start]:.9g}, more than half its gap; use method "
                            "'dense'")
+
+
+def upper_bands(A, kd: int) -> np.ndarray:
+    """A symmetric sparse matrix in LAPACK upper band storage, shape (kd + 1, n)."""
+    n = A.shape[0]
+    out = np.zeros((kd + 1, n))
+    for k in range(min(kd, n - 1) + 1):
+        out[kd - k, k:] = A.diagonal(k)
+    return out
+
+
+def inverse_iteration(stiffness, mass, lam0: np.ndarray, kd: int, dofs: np.ndarray,
+                      tip_dof: int, iterations: int = 2, block_rows: int = 200_000):
+    """Eigenvalues (Rayleigh quotients) and mass-normalised rows by banded inverse iteration.
+
+    For each shift sigma = lam0[i] (an eigenvalue to within a fraction of its
+    gap) ``iterations`` steps ``(K - sigma M) x <- M x`` (LAPACK gbtrf/gbtrs
+    with partial pivoting: O(n kd^2) per shift), several shifts at once as one
+    block-diagonal banded system of about ``block_rows`` rows (O(n kd) memory
+    per mode). The shape's error is ~ eps ||K|| ||M^-1|| / gap_i (backward
+    stable solves), the eigenvalue's that squared over the gap.
+
+    Returns
+    -------
+    lam : ndarray, shape (k,)
+    rows : ndarray, shape (len(dofs), k)
+        Mass-normalised (v^T M v = 1), ``v[tip_dof]`` >= 0.
+    """
+    from scipy.linalg.lapack import dgbtrf, dgbtrs
+
+    n = stiffness.shape[0]
+    kb, mb = upper_bands(stiffness, kd), upper_bands(mass, kd)
+    # general band storage (2 kd + kd + 1 rows) of the symmetric band: row kd + kd + i - j
+    def general(ub):
+        g = np.zeros((3 * kd + 1, n))
+        g[kd:2 * kd + 1] = ub                                # upper part and diagonal
+        for k in range(1, kd + 1):
+            g[2 * kd + k, :n - k] = ub[kd - k, k:]          # lower part by symmetry
+        return g
+
+    gk, gm = general(kb), general(mb)
+    lam0 = np.asarray(lam0, dtype=float)
+    per = max(1, block_rows // n)
+    lam = np.empty(lam0.size)
+    rows = np.empty((dofs.size, lam0.size))
+    rng = np.random.default_rng(12345)
+    for s in range(0, lam0.size, per):
+        sig = lam0[s:s + per]
+        m = sig.size
+        ab = (gk[:, None, :] - sig[None, :, None] * gm[:, None, :]).reshape(3 * kd + 1, m * n)
+        lu, piv, info = dgbtrf(ab, kd, kd, overwrite_ab=1)
+        if info < 0:
+            raise np.linalg.LinAlgError(f"LAPACK dgbtrf failed (info = {info})")
+        X = rng.standard_normal((n, m))
+        for _ in range(iterations):
+            rhs = np.asarray(mass @ X).T.reshape(-1)          # block b: M x_b
+            y, info = dgbtrs(lu, kd, kd, rhs, piv)
+            X = y.reshape(m, n).T
+            X /= np.max(np.abs(X), axis=0)
+        KX, MX = np.asarray(stiffness @ X), np.asarray(mass @ X)
+        norm = np.einsum("ij,ij->j", X, MX)
+        lam[s:s + m] = np.einsum("ij,ij->j", X, KX) / norm
+        X /= np.sqrt(norm)
+        X *= np.where(X[tip_dof] < 0.0, -1.0, 1.0)
+        rows[:, s:s + m] = X[dofs]
+    return lam, rows
