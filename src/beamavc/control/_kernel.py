@@ -121,10 +121,10 @@ def signal_rows(P_disp: StateSpace, signals) -> tuple[np.ndarray, np.ndarray]:
     the stiffness k_a of an active strut read by its force sensor); its
     rates are refused while D != 0 (s D is not proper).
     """
-    A, B, Cy = P_disp.A, P_disp.B, P_disp.C
+    B, Cy = P_disp.B, P_disp.C
     Dy = np.asarray(P_disp.D, dtype=float).reshape(Cy.shape[0], B.shape[1])
-    Cv, Dv = Cy @ A, Cy @ B
-    Ca, Da = Cv @ A, Cv @ B
+    Cv, Dv = P_disp.times_state(Cy), Cy @ B         # C A without forming a modal A
+    Ca, Da = P_disp.times_state(Cv), Cv @ B
     level = (Cy, Dy)
     rows = {"displacement": level, "velocity": (Cv, Dv), "acceleration": (Ca, Da),
             "force": level, "strain": level, "charge": level, "voltage": level}
@@ -150,6 +150,8 @@ def small_response(sys: StateSpace | None, s: np.ndarray) -> np.ndarray | None:
 #: roots of its secular equation (:mod:`beamavc.control.secular`) instead of dense
 #: eigenvalues
 SECULAR_POLES_ABOVE = 600
+#: entries (frequencies x modes) of one block of the modal loop response's resolvent
+RESOLVENT_BLOCK = 1 << 20
 
 
 class Kernel:
@@ -161,7 +163,8 @@ class Kernel:
         self.signals = tuple(signals)
         C, D = signal_rows(P_disp, self.signals)
         Cs, Ds = signal_rows(P_disp, (sensor_signal,))
-        self.A, self.B, self.C, self.D = P_disp.A, P_disp.B, C, D
+        self.B, self.C, self.D = P_disp.B, C, D
+        self.n_states = P_disp.n_states
         self.Cs, self.Ds = Cs, Ds
         self.Ts = sample_time
         self.delay = int(delay)
@@ -193,6 +196,12 @@ class Kernel:
             self.Ad, self.Bd = zoh(self.A, self.B, sample_time)
 
     # ------------------------------------------------------------ properties
+    @property
+    def A(self) -> np.ndarray:
+        """The plant's state matrix (formed on first read for a modal plant: the dense
+        paths only; the modal ones use omega, zeta and the rows of B and C)."""
+        return self.P_disp.A
+
     @property
     def is_discrete(self) -> bool:
         return self.Ts is not None
@@ -238,7 +247,7 @@ class Kernel:
     def _secular_poles(self, g: float):
         """The certified roots of the secular equation (:mod:`.secular`) for a continuous
         modal loop of at least :data:`SECULAR_POLES_ABOVE` states, else None."""
-        if self.is_discrete or not self.modal or self.A.shape[0] < SECULAR_POLES_ABOVE:
+        if self.is_discrete or not self.modal or self.n_states < SECULAR_POLES_ABOVE:
             return None
         from .secular import secular_problem
 
@@ -247,7 +256,7 @@ class Kernel:
         if out is None:
             return None
         lam = sec.roots(*out)
-        return lam if self.A.shape[0] == 2 * sec.m else None
+        return lam if self.n_states == 2 * sec.m else None
 
     @property
     def integrators(self) -> int:
@@ -310,7 +319,7 @@ class Kernel:
 
     def growth_tolerance(self, g: float = 0.0) -> float:
         """Absolute tolerance below which ``growth`` counts as zero (marginal)."""
-        return stability.growth_tolerance(self.poles(g) if self.A.size else (), self.Ts)
+        return stability.growth_tolerance(self.poles(g) if self.n_states else (), self.Ts)
 
     def is_stable(self, poles, margin: float = stability.LOOP_MARGIN) -> bool:
         """Every pole strictly inside the stability region (relative ``margin``)."""
@@ -390,6 +399,14 @@ class Kernel:
                 P = StateSpace(self.A, self.B, self.C, self.D).frequency_response(x)[:, :, 0]
             return (P, np.sum(np.abs(P), axis=1)) if with_scale else P
         m = self.omega.size
+        step = max(1, RESOLVENT_BLOCK // max(m, 1))
+        if x.size > step:                  # blocks of frequencies: O(modes) memory each
+            parts = [self.plant_response(x[i:i + step], with_scale)
+                     for i in range(0, x.size, step)]
+            if not with_scale:
+                return np.concatenate(parts)
+            return (np.concatenate([p[0] for p in parts]),
+                    np.concatenate([p[1] for p in parts]))
         Cq, Cv = self.C[:, :m], self.C[:, m:]
         if not self.is_discrete:
             s = 1j * x[:, None]
@@ -472,7 +489,17 @@ class Kernel:
     def _static_modal_response(x, t, with_floor):
         """L0 (and its floor) of :meth:`loop_response` from :meth:`_static_modal_terms`:
         the same modal sum, O(modes) per frequency: one (F, m) resolvent and one product
-        with the coefficient columns."""
+        with the coefficient columns, in blocks of frequencies of at most
+        :data:`RESOLVENT_BLOCK` entries (O(modes) memory per frequency, not F x m)."""
+        m = max(t["w2"].size, 1)
+        step = max(1, RESOLVENT_BLOCK // m)
+        if x.size > step:
+            parts = [Kernel._static_modal_response(x[i:i + step], t, with_floor)
+                     for i in range(0, x.size, step)]
+            if not with_floor:
+                return np.concatenate(parts)
+            return (np.concatenate([p[0] for p in parts]),
+                    np.concatenate([p[1] for p in parts]))
         xx = x[:, None]
         inv = 1.0 / ((t["w2"] - xx * xx) + 1j * (t["c1"] * xx))           # (F, m)
         R = inv @ t["Q"]                                                  # (F, 2 or 4)

@@ -70,6 +70,7 @@ from .._arrays import readonly
 from .._blas import small_problem
 from .._display import ResultTable, displayed
 from .._validation import check_choice, check_finite, check_int, check_nodes, check_positive
+from ..models.modal import modes_with_rows, takes_rows
 from ..models.protocol import check_model
 from .statespace import QUANTITIES, quantity_order
 
@@ -753,28 +754,35 @@ def _fallback_error(pm, w, rest, G, in_rows) -> np.ndarray:
 def _modal_receptance(model, w, Bf, S, n_modes, residual) -> np.ndarray:
     N = model.n_dof
     m = N if n_modes is None else check_int("n_modes", n_modes, 1, N)
-    if m == N and N > DENSE_MODES_LIMIT:
+    if m == N and N > DENSE_MODES_LIMIT and not takes_rows(model):
         from .._memory import check_dense_memory
 
         check_dense_memory(N, "the full modal sum (all modes)", arrays=3, itemsize=8,
                            hint="pass n_modes (with residual=True) or method='direct'")
-    modes = model.modes(m)
+    from .plant import transducer_dofs
+
+    modes = modes_with_rows(model, m, transducer_dofs(Bf, S))
     wn = modes.omega
     zn = np.asarray(model.damping_ratios(modes), dtype=float)
-    Vq, Vr = (modes.shapes.T @ Bf).T, S @ modes.shapes          # (m_in, modes), (p, modes)
+    Vq, Vr = modes.project(Bf).T, modes.project(S.T).T          # (m_in, modes), (p, modes)
     consts = Vr[:, None, :] * Vq[None, :, :]                      # (p, m_in, modes)
     kc = consts.reshape(-1, wn.size).T                            # (modes, p m_in)
-    # 1 / (x + j y) = (x - j y) / (x^2 + y^2), in real arithmetic (about 3x faster)
-    x = (wn ** 2)[None, :] - (w ** 2)[:, None]                    # (F, modes)
-    y = (2.0 * zn * wn)[None, :] * w[:, None]
-    den = x * x + y * y
-    hit = den == 0                                                # exactly at an undamped pole
-    if hit.any():
-        i, j = np.argwhere(hit)[0]
-        raise ValueError(f"omega = {float(w[i])!r} rad/s is exactly the natural frequency of the "
-                         f"undamped mode {j + 1} (infinite response); evaluate next to it")
-    d = 1.0 / den
-    H = (x * d) @ kc - 1j * ((y * d) @ kc)
+    H = np.empty((w.size, kc.shape[1]), dtype=complex)
+    step = max(1, (1 << 20) // max(wn.size, 1))       # frequencies per block: O(modes) each
+    for lo in range(0, w.size, step):
+        wb = w[lo:lo + step]
+        # 1 / (x + j y) = (x - j y) / (x^2 + y^2), in real arithmetic (about 3x faster)
+        x = (wn ** 2)[None, :] - (wb ** 2)[:, None]               # (F, modes)
+        y = (2.0 * zn * wn)[None, :] * wb[:, None]
+        den = x * x + y * y
+        hit = den == 0                                            # exactly at an undamped pole
+        if hit.any():
+            i, j = np.argwhere(hit)[0]
+            raise ValueError(f"omega = {float(wb[i])!r} rad/s is exactly the natural frequency "
+                             f"of the undamped mode {j + 1} (infinite response); evaluate next "
+                             "to it")
+        d = 1.0 / den
+        H[lo:lo + step] = (x * d) @ kc - 1j * ((y * d) @ kc)
     H = H.reshape(w.size, S.shape[0], Bf.shape[1])
     if residual and m < N:
         flex = S @ model.static_deflection(Bf)                    # exact K^-1 (p, m_in)
@@ -850,8 +858,12 @@ def frequency_response(model, omega=None, actuator=1, sensor=None,
         quantity = None                                  # the sensor's own quantity
     pm = _matrices(model, actuator, sensor, quantity)
     structure = pm.model
+    from .plant import transducer_dofs
+
+    rows = transducer_dofs(pm.input_matrix, pm.output_matrix)    # all the sums need
     if n_modes is not None:
-        modes = structure.modes(check_int("n_modes", n_modes, 1, structure.n_dof))
+        modes = modes_with_rows(structure, check_int("n_modes", n_modes, 1, structure.n_dof),
+                                rows)
     elif method == "direct" and structure.n_dof > DIRECT_METADATA_MODES:
         # the direct solve needs no modes: keep a few for the resonance metadata
         # (and the default grid), not all N (an N x N eigenproblem); a uniform
@@ -861,13 +873,13 @@ def frequency_response(model, omega=None, actuator=1, sensor=None,
         if modes is None:
             modes = structure.modes(DIRECT_METADATA_MODES)
     else:
-        if structure.n_dof > DENSE_MODES_LIMIT:
+        if structure.n_dof > DENSE_MODES_LIMIT and not takes_rows(structure):
             from .._memory import check_dense_memory
 
             check_dense_memory(structure.n_dof, "the full modal sum (all modes)", arrays=3,
                                itemsize=8, hint="pass n_modes (with residual=True) or "
                                "method='direct'")
-        modes = structure.modes()
+        modes = modes_with_rows(structure, None, rows)
     if omega is None:       # the CLI's default range (beamavc.models.bands), 2000 points
         from ..models.bands import default_frequency_range_hz, valid_mode_count
 

@@ -16,11 +16,17 @@ import numpy as np
 from .._arrays import readonly
 from .._display import displayed
 
-__all__ = ["Modes", "finalise_modes", "participation_factors", "solve_modes", "EIGEN_METHODS"]
+__all__ = ["Modes", "finalise_modes", "modes_with_rows", "participation_factors",
+           "require_complete", "solve_modes", "takes_rows", "EIGEN_METHODS"]
 
-EIGEN_METHODS = ("auto", "dense", "sparse")
+EIGEN_METHODS = ("auto", "dense", "sparse", "banded")
 #: above this many degrees of freedom ``modes(count=k)`` uses the sparse solver
 DENSE_LIMIT = 400
+#: above this many degrees of freedom ``modes(dofs=...)`` of all (more than half the)
+#: modes uses a model's banded solver, when it has one: measured, it is faster than the
+#: dense solve from ~250 (LumpedBeam) and ~550 (FEBeam) degrees of freedom on
+#: (benchmarks/cases_modes.py ``modes_all_rows_*``)
+BANDED_LIMIT = 500
 
 
 def _modes_summary(r) -> list:
@@ -72,7 +78,7 @@ class Modes:
             if d.size != self.shapes.shape[0] or np.any(np.diff(d) <= 0):
                 raise ValueError(f"dofs must be {self.shapes.shape[0]} ascending degree-of-"
                                  f"freedom indices (one per row of shapes), got {d.size}")
-            object.__setattr__(self, "dofs", readonly(d))
+            object.__setattr__(self, "dofs", readonly(d, dtype=np.intp))
 
     @property
     def complete(self) -> bool:
@@ -156,6 +162,41 @@ class Modes:
                 f"<tbody>{rows}{more}</tbody></table>")
 
 
+def modes_with_rows(model, count: int | None, dofs) -> Modes:
+    """``model.modes(count, dofs=dofs)``: the lowest ``count`` modes, of whose shapes
+    only the rows of the global degrees of freedom ``dofs`` are needed.
+
+    A model whose ``modes`` takes the ``dofs`` request may return a
+    :class:`Modes` holding those rows only (a large model's all-mode solve);
+    a model without it returns its complete modes, which serve as well. Use
+    the result through :meth:`Modes.rows` and :meth:`Modes.project`.
+    """
+    if not takes_rows(model):
+        return model.modes(count)
+    return model.modes(count, dofs=np.asarray(dofs, dtype=np.intp))
+
+
+def takes_rows(model) -> bool:
+    """Whether ``model.modes`` takes the ``dofs`` request (may hold only those rows)."""
+    import inspect
+
+    try:
+        return "dofs" in inspect.signature(model.modes).parameters
+    except (TypeError, ValueError):       # a builtin or an odd callable: no rows request
+        return False
+
+
+def require_complete(modes: Modes, what: str) -> np.ndarray:
+    """The complete mode shapes (n_dof, k) of ``modes``, or a one-line ValueError saying
+    that ``what`` needs every row and these modes hold only some."""
+    if modes.dofs is not None:
+        raise ValueError(f"{what} needs the complete mode shapes, but these modes hold the "
+                         f"rows of {modes.dofs.size} degrees of freedom only (a large model's "
+                         "all-mode solve keeps its transducers' rows): ask model.modes() "
+                         "without dofs")
+    return modes.shapes
+
+
 def finalise_modes(eigenvalues: np.ndarray, vectors: np.ndarray, mass, tip_dof: int) -> Modes:
     """Sort, mass-normalise and sign eigenpairs, returning :class:`Modes`.
 
@@ -185,28 +226,64 @@ def finalise_modes(eigenvalues: np.ndarray, vectors: np.ndarray, mass, tip_dof: 
     return Modes(readonly(np.sqrt(lam)), readonly(V), int(tip_dof))
 
 
-def solve_modes(model, count: int | None, method: str, cache: dict | None = None) -> Modes:
-    """Validate ``count``/``method``, pick the solver and cache its result.
+def solve_modes(model, count: int | None, method: str, cache: dict | None = None,
+                dofs=None) -> Modes:
+    """Validate ``count``/``method``/``dofs``, pick the solver and cache its result.
 
     ``model`` provides ``n_dof`` and the solver hooks of the structural-model
-    protocol: ``dense_modes()`` (all modes) and ``sparse_modes(count)`` (the
-    lowest ``count``). 'auto' chooses 'sparse' when fewer than half the modes
-    of a model with more than :data:`DENSE_LIMIT` degrees of freedom are asked
-    for. Results are kept in ``cache`` (a dict owned by the model, e.g.
+    protocol: ``dense_modes()`` (all modes), ``sparse_modes(count)`` (the
+    lowest ``count``) and optionally ``banded_modes(count, dofs)`` (the lowest
+    ``count`` with the mode-shape rows of ``dofs`` only, O(n_dof^2) time and
+    O(n_dof) memory per mode; :mod:`beamavc.models.banded_eigen`).
+
+    ``dofs`` (0-based degree-of-freedom indices) is a request: only these
+    rows are needed; the result may hold more (a complete :class:`Modes`
+    serves every request). 'auto' chooses 'sparse' when fewer than half the
+    modes of a model with more than :data:`DENSE_LIMIT` degrees of freedom
+    are asked for; else 'banded' when ``dofs`` is given, the model has the
+    hook and more than :data:`BANDED_LIMIT` degrees of freedom; else 'dense'.
+    Results are kept in ``cache`` (a dict owned by the model, e.g.
     :class:`beamavc.models.protocol.ModelBase`'s private cache field) when one is given;
-    a dense solve serves every count, a sparse one every smaller count.
+    a dense solve serves every count and every ``dofs``, a sparse one every
+    smaller count, a banded one every smaller count whose rows it holds.
     """
     from .._validation import check_choice, check_int
 
     n = model.n_dof
     count = n if count is None else check_int("count", count, 1, n)
     method = check_choice("method", method, EIGEN_METHODS)
+    if dofs is not None:
+        from .banded_eigen import check_dofs
+
+        dofs = check_dofs(dofs, n)
+    hook = getattr(model, "banded_modes", None)
     if method == "auto":
-        method = "sparse" if (n > DENSE_LIMIT and count < n // 2) else "dense"
+        if n > DENSE_LIMIT and count < n // 2:
+            method = "sparse"
+        elif dofs is not None and hook is not None and n > BANDED_LIMIT:
+            method = "banded"
+        else:
+            method = "dense"
     if method == "sparse" and count >= n - 1:
         raise ValueError(f"count must be < {n - 1} for method 'sparse' ({n} degrees of "
                          f"freedom), got {count}; use method 'dense'")
     cache = {} if cache is None else cache
+    if method == "banded":
+        if hook is None:
+            raise ValueError(f"method must be 'auto', 'dense' or 'sparse' for a "
+                             f"{type(model).__name__} (it has no banded solver), got 'banded'")
+        if dofs is None:
+            raise ValueError("dofs must be given for method 'banded' (it keeps only the "
+                             "mode-shape rows of dofs); use method 'dense' for every row")
+        full = cache.get(("dense", n))
+        if full is not None:                                # a complete solve serves all
+            return full if count == n else full[:count]
+        for (m, key), held in cache.items():
+            if m == "banded" and key[0] >= count and held.holds(dofs):
+                return held if key[0] == count else held[:count]
+        solved = hook(count, dofs)
+        cache[("banded", (count, dofs.tobytes()))] = solved
+        return solved
     key = (method, count)
     if key not in cache:
         if method == "dense":
@@ -300,6 +377,7 @@ def participation_factors(modes: Modes, mass, displacement: np.ndarray) -> np.nd
     from .._validation import check_array, check_instance
 
     check_instance("modes", modes, Modes, "a Modes (model.modes())")
+    require_complete(modes, "the modal participation alpha = V^T M y (eq. 27)")
     n = modes.shapes.shape[0]
     want = f"{n} finite displacements [m], one per dof"
     y = check_array("displacement", displacement, want, ndim=(1,))
