@@ -27,6 +27,10 @@ DENSE_LIMIT = 400
 #: dense solve from ~250 (LumpedBeam) and ~550 (FEBeam) degrees of freedom on
 #: (benchmarks/cases_modes.py ``modes_all_rows_*``)
 BANDED_LIMIT = 500
+#: ... and up to this many: the banded solve of all modes is O(n_dof^2) (N = 10^4: 2-5 s,
+#: 3 x 10^4: ~30 s); beyond, 'auto' leaves it to an explicit ``method='banded'`` (N = 10^5
+#: would take minutes), and the dense path's memory check answers with what to change
+BANDED_AUTO_MAX = 30_000
 
 
 def _modes_summary(r) -> list:
@@ -260,7 +264,7 @@ def solve_modes(model, count: int | None, method: str, cache: dict | None = None
     if method == "auto":
         if n > DENSE_LIMIT and count < n // 2:
             method = "sparse"
-        elif dofs is not None and hook is not None and n > BANDED_LIMIT:
+        elif dofs is not None and hook is not None and BANDED_LIMIT < n <= BANDED_AUTO_MAX:
             method = "banded"
         else:
             method = "dense"
@@ -294,7 +298,9 @@ def solve_modes(model, count: int | None, method: str, cache: dict | None = None
                 check_memory(f"a dense eigen-solve of {n} degrees of freedom",
                              estimate_dense_eigen(n),
                              "ask for fewer modes (count, --count) so that the sparse solver "
-                             "is used, or use fewer elements")
+                             "is used, or use fewer elements"
+                             + ("" if hook is None else "; all modes with a few mode-shape "
+                                "rows: method 'banded' with dofs (O(n^2) time)"))
                 from .._blas import small_problem_threads
 
                 with small_problem_threads(n):       # dense SVD/eig: 1 BLAS thread if small
