@@ -28,7 +28,7 @@ import ctypes
 import numpy as np
 
 __all__ = ["check_dofs", "check_refined", "inverse_iteration", "pencil_eigenvalues",
-           "seam_count", "splice", "upper_bands"]
+           "seam_count", "splice", "spliced_modes", "upper_bands"]
 
 _EPS = float(np.finfo(float).eps)
 
@@ -253,4 +253,48 @@ def inverse_iteration(stiffness, mass, lam0: np.ndarray, kd: int, dofs: np.ndarr
         X /= np.sqrt(norm)
         X *= np.where(X[tip_dof] < 0.0, -1.0, 1.0)
         rows[:, s:s + m] = X[dofs]
+    return lam, rows
+
+
+def spliced_modes(n_dof: int, count: int, dofs: np.ndarray, banded: np.ndarray,
+                  lowest: float, lanczos, rest):
+    """Eigenvalues and rows ``dofs`` of the lowest ``count`` modes: Lanczos below the
+    seam, ``rest`` above it.
+
+    Parameters
+    ----------
+    n_dof : int
+    count : int
+    dofs : ndarray of int
+        Rows to keep, ascending (the tip among them).
+    banded : ndarray
+        Every eigenvalue from :func:`pencil_eigenvalues` [rad^2/s^2].
+    lowest : float
+        An upper bound of the lowest eigenvalue (a Rayleigh quotient).
+    lanczos : callable
+        ``lanczos(k) -> Modes``: the lowest k modes (the model's shift-invert
+        Lanczos with its exact flexibility).
+    rest : callable
+        ``rest(lam0) -> (lam, rows)``: the modes above the seam from their banded
+        eigenvalues (the model's own row solver).
+
+    Returns
+    -------
+    (ndarray, ndarray) or None
+        omega^2 (count,) and the rows (len(dofs), count); None when the seam
+        leaves no modes above it (a small model: the caller solves densely).
+    """
+    below, run = seam_count(banded, lowest)
+    if run >= n_dof - 1:
+        return None
+    low = lanczos(run)
+    splice(banded, low.omega ** 2, below)
+    lam = np.empty(count)
+    rows = np.empty((dofs.size, count))
+    k = min(below, count)
+    lam[:k] = low.omega[:k] ** 2
+    rows[:, :k] = low.shapes[dofs, :k]
+    if count > below:
+        lam[below:], rows[:, below:] = rest(banded[below:count])
+        check_refined(banded, lam[below:], below)
     return lam, rows

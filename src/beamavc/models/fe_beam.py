@@ -345,11 +345,9 @@ class FEBeam(BeamParameters, ModelBase):
         import scipy.sparse as sp
 
         from .banded_eigen import (
-            check_refined,
             inverse_iteration,
             pencil_eigenvalues,
-            seam_count,
-            splice,
+            spliced_modes,
             upper_bands,
         )
 
@@ -365,21 +363,15 @@ class FEBeam(BeamParameters, ModelBase):
         g = self.gravity_load()
         u = self.flexibility(g)
         lowest = float(u @ g) / float(u @ (self.mass_matrix @ u))
-        below, run = seam_count(lam0, lowest)
-        if run >= n - 1:                                       # a small model: all dense
+
+        def rest(lam):
+            values, rows = inverse_iteration(K, M, lam, 3, dofs, self.tip_dof)
+            return values, rows * scale[dofs, None]
+
+        out = spliced_modes(n, count, dofs, lam0, lowest, self.sparse_modes, rest)
+        if out is None:                                      # a small model: all dense
             return self.dense_modes()
-        low = self.sparse_modes(run)
-        splice(lam0, low.omega ** 2, below)
-        lam = np.empty(count)
-        rows = np.empty((dofs.size, count))
-        k = min(below, count)
-        lam[:k] = low.omega[:k] ** 2
-        rows[:, :k] = low.shapes[dofs, :k]
-        if count > below:
-            lam[below:], rows[:, below:] = inverse_iteration(K, M, lam0[below:count], 3, dofs,
-                                                             self.tip_dof)
-            rows[:, below:] *= scale[dofs, None]
-            check_refined(lam0, lam[below:], below)
+        lam, rows = out
         return Modes(readonly(np.sqrt(np.maximum(lam, 0.0))), readonly(rows), self.tip_dof,
                      dofs)
 

@@ -584,7 +584,7 @@ class LumpedBeam(BeamParameters, ModelBase):
         error over the gap), the eigenvalue a relative error
         ~ eps sqrt(lambda_max / lambda_i) (as the dense path's).
         """
-        from .banded_eigen import check_refined, pencil_eigenvalues, seam_count, splice
+        from .banded_eigen import pencil_eigenvalues, spliced_modes
 
         N = self.n_elements
         dofs = np.union1d(np.asarray(dofs, dtype=np.intp), [self.tip_dof])
@@ -603,20 +603,12 @@ class LumpedBeam(BeamParameters, ModelBase):
         u = self.flexibility(self.mass_product(np.ones(N)))     # static shape: RQ >= lambda_1
         Mu = self.mass_product(u)
         lowest = float(u @ self.mass_product(np.ones(N))) / float(u @ Mu)
-        below, run = seam_count(lam0, lowest)
-        if run >= N - 1:                                       # a small model: all dense
+        out = spliced_modes(N, count, dofs, lam0, lowest, self.sparse_modes,
+                            lambda lam: _lattice_rows(N, self._stiffness_scale, dm, j, lam,
+                                                      dofs))
+        if out is None:                                      # a small model: all dense
             return self.dense_modes()
-        low = self.sparse_modes(run)
-        splice(lam0, low.omega ** 2, below)
-        lam = np.empty(count)
-        rows = np.empty((dofs.size, count))
-        k = min(below, count)
-        lam[:k] = low.omega[:k] ** 2
-        rows[:, :k] = low.shapes[dofs, :k]
-        if count > below:
-            lam[below:], rows[:, below:] = _lattice_rows(
-                N, self._stiffness_scale, dm, j, lam0[below:count], dofs)
-            check_refined(lam0, lam[below:], below)
+        lam, rows = out
         return Modes(readonly(np.sqrt(np.maximum(lam, 0.0))), readonly(rows), self.tip_dof,
                      dofs)
 

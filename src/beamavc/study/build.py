@@ -327,7 +327,6 @@ class Study:
         K(s) times ``gain`` (1: the design) as an :class:`~beamavc.control.LTIController`
         (the one loop type: margins, root locus and simulation scan that multiplier)."""
         from ..control import LTIController
-        from ..control.optimal import design_lqg
 
         if self._reads_force():
             raise ValueError("controller.law = 'lqg' designs on the modal plant of a "
@@ -335,33 +334,39 @@ class Study:
                              "charge); a strut's force or a charge-driven patch's voltage "
                              "carries a feed-through that model does not hold: use "
                              "controller.law = 'iff' there")
-        plant = self._modal_plant(self.loop.quantity)
+        lqg = self._lqg_design(self._modal_plant(self.loop.quantity), "the design")
+        return LTIController(lqg.realization(), gain)
+
+    def _lqg_design(self, plant, what: str):
+        """:func:`~beamavc.control.optimal.design_lqg` of ``plant`` with the study's
+        ``controller.lqg_*`` keys; a design that cannot be made says so in one line."""
+        from numpy.linalg import LinAlgError
+
+        from ..control.optimal import design_lqg
+
         design = self.controller.lqg_design()
         if len(design["modes"]) > plant.n_modes:
             raise ValueError(f"controller.lqg_modes must be at most the model's "
                              f"{plant.n_modes} modes, got {len(design['modes'])}")
-        from numpy.linalg import LinAlgError
-
         try:
-            lqg = design_lqg(plant, **design)
+            return design_lqg(plant, **design)
         except (ValueError, LinAlgError) as exc:    # scipy's Riccati solvers
-            raise ValueError(f"controller.law = 'lqg': the design on modes 1.."
+            raise ValueError(f"controller.law = 'lqg': {what} on modes 1.."
                              f"{len(design['modes'])} failed ({exc}); fewer controller."
                              "lqg_modes or other weights may give a solvable Riccati "
                              "equation") from None
-        return LTIController(lqg.realization(), gain)
 
     def _mimo_lqg_loop(self, model, actuators, sensors, gain):
         """``law = 'lqg'`` on a MIMO loop: one LQG design on the loop's m x p modal plant
         (its quantity; node or transducer channels), the loop's multiplier ``gain``
         (``controller.gain``; 1: the design)."""
+        import numpy as np
+
         from ..control import FeedbackLoop
         from ..control.modal_plant import ModalPlant
-        from ..control.optimal import design_lqg
         from ..lti.plant import plant
 
         lp, sp = self.loop, self.sampling
-        import numpy as np
 
         P = plant(model, list(actuators), list(sensors), "displacement")
         if np.any(P.D):
@@ -369,20 +374,8 @@ class Study:
                              "motion-type signals; a strut's force or a charge-driven "
                              "patch's voltage carries a feed-through that model does not "
                              "hold: use decentralised IFF (controller.gains) there")
-        modal = ModalPlant.from_state_space(P, quantity=lp.quantity)
-        design = self.controller.lqg_design()
-        if len(design["modes"]) > modal.n_modes:
-            raise ValueError(f"controller.lqg_modes must be at most the model's "
-                             f"{modal.n_modes} modes, got {len(design['modes'])}")
-        from numpy.linalg import LinAlgError
-
-        try:
-            lqg = design_lqg(modal, **design)
-        except (ValueError, LinAlgError) as exc:    # scipy's Riccati solvers
-            raise ValueError(f"controller.law = 'lqg': the MIMO design on modes 1.."
-                             f"{len(design['modes'])} failed ({exc}); fewer controller."
-                             "lqg_modes or other weights may give a solvable Riccati "
-                             "equation") from None
+        lqg = self._lqg_design(ModalPlant.from_state_space(P, quantity=lp.quantity),
+                               "the MIMO design")
         g = self.controller.gain if gain is None else gain
         return FeedbackLoop(model, lqg.realization(), actuators, sensors, lp.quantity,
                             sp.sample_time, sp.delay_samples, gain=g)
