@@ -68,7 +68,7 @@ def test_api_defaults():
     from beamavc.control import FeedbackLoop
 
     loop = FeedbackLoop(m, 1.0)
-    assert getattr(loop, "quantity", getattr(loop, "sensor_type", None)) == D.QUANTITY
+    assert loop.quantity == D.QUANTITY
     from beamavc.lti.frf import frequency_grid, frequency_response
 
     assert inspect.signature(frequency_grid).parameters["points"].default == \

@@ -16,6 +16,10 @@ import numpy as np
 import pytest
 
 SRC = Path(__file__).resolve().parents[1] / "src" / "beamavc"
+#: numpy's default print options (numpy.set_printoptions)
+NUMPY_PRINT_DEFAULTS = dict(edgeitems=3, threshold=1000, floatmode="maxprec", precision=8,
+                            suppress=False, linewidth=75, nanstr="nan", infstr="inf",
+                            sign="-", formatter=None, legacy=False)
 #: modules whose examples need an optional extra or a running server
 NOT_RUN = {"beamavc.app"}
 
@@ -41,7 +45,10 @@ def test_there_are_examples():
 @pytest.mark.parametrize("name", _modules())
 def test_docstring_examples(name):
     module = importlib.import_module(name)
-    result = doctest.testmod(module, optionflags=doctest.ELLIPSIS
-                             | doctest.NORMALIZE_WHITESPACE, verbose=False)
+    # numpy's own print options (a library imported by another test may have set its own,
+    # e.g. legacy='1.13', and the examples show what a fresh session prints)
+    with np.printoptions(**NUMPY_PRINT_DEFAULTS):
+        result = doctest.testmod(module, optionflags=doctest.ELLIPSIS
+                                 | doctest.NORMALIZE_WHITESPACE, verbose=False)
     assert result.attempted > 0, f"{name}: no example collected"
     assert result.failed == 0, f"{name}: {result.failed} of {result.attempted} examples failed"

@@ -300,7 +300,9 @@ def test_huge_value_is_truncated_in_the_message(tmp_path, capsys):
 # ------------------------------------------------------------------ memory limits
 @pytest.mark.parametrize("argv, word", [
     (["modes", "-N", "3000", "--count", "3000"], "dense eigen-solve of 3000"),
-    (["frf", "-N", "3000"], "dense eigen-solve of 3000"),
+    # the modal FRF of all modes takes the banded solve (O(N) memory per mode) up to
+    # 30,000 elements; beyond, the dense estimate answers
+    (["frf", "-N", "40000"], "dense eigen-solve of 40000"),
     (["simulate", "--duration", "1000", "--sample-rate", "10000"], "simulation record"),
     (["modes", "-N", "1000000000"], "n_elements = 1000000000"),
     (["placement", "--elements", "99999999999999999999"], "beyond any machine"),
