@@ -796,8 +796,8 @@ def print_json(data: object) -> None:
     """Print ``data`` as strict JSON; a dict gets the run's ``metadata`` (see docs)."""
     if _CURRENT.get("args") is not None:
         data = with_metadata(data)  # type: ignore[arg-type]
-    json.dump(_jsonable(data), sys.stdout, indent=2, allow_nan=False)
-    sys.stdout.write("\n")
+    # one write (json.dump writes every token: ~30k writes of a 1000-mode table)
+    sys.stdout.write(json.dumps(_jsonable(data), indent=2, allow_nan=False) + "\n")
 
 
 def _jsonable(x):

@@ -108,6 +108,32 @@ def analyse_poles(loop, poles: np.ndarray) -> LoopAnalysis:
     P = loop.displacement_plant
     w = np.asarray(P.modes.omega)
     z = np.asarray(P.damping_ratios)
+    # the same poles of the same modes again (``margin``: the best gain's analysis, then
+    # the operating gain's, the same gain): the last result (a copy of its array)
+    key = (w.tobytes(), z.tobytes(), bool(loop.is_sampled), loop.sample_time,
+           np.asarray(poles).dtype.str, np.asarray(poles).tobytes())
+    global _LAST
+    last = _LAST
+    if last is not None and last[0] == key:
+        return _copied(last[1])
+    out = _analyse(loop, poles, w, z)
+    _LAST = (key, out)
+    return _copied(out)
+
+
+#: (key, LoopAnalysis) of the last :func:`analyse_poles` call
+_LAST = None
+
+
+def _copied(an: LoopAnalysis) -> LoopAnalysis:
+    """``an`` with its own copy of ``extra_poles`` (the memo keeps the original)."""
+    from dataclasses import replace
+
+    return replace(an, extra_poles=an.extra_poles.copy())
+
+
+def _analyse(loop, poles, w, z) -> LoopAnalysis:
+    """:func:`analyse_poles` (not memoised)."""
     ol = stability.modal_poles(w, z)
     s = _to_s(loop, poles)
     upper = np.flatnonzero(s.imag >= -1e-12 * np.abs(s))
@@ -222,7 +248,13 @@ ASSIGN_ABOVE = 250_000
 
 def _greedy(tree, pa, j, nb, scale):
     """Nearest neighbours with conflicts resolved greedily: in rounds, each unmatched
-    point proposes its nearest free neighbour and the cheapest proposal wins."""
+    point proposes its nearest free neighbour and the cheapest proposal wins.
+
+    A chain of conflicts (the real poles of overdamped modes, a 1-D cluster) takes
+    about one round per contested point, so a round must not rebuild a tree: each
+    point's :data:`_GREEDY_K` nearest neighbours are queried once (ascending
+    distance) and its nearest free one is the first of them not taken; only a point
+    whose list is exhausted queries a tree of the free points (as every round did)."""
     from scipy.spatial import cKDTree
 
     u, c = np.unique(j, return_counts=True)
@@ -232,19 +264,32 @@ def _greedy(tree, pa, j, nb, scale):
     out = j.copy()
     pb = tree.data
     w = np.ones(j.size) if scale is None else np.asarray(scale, dtype=float)
+    k = min(nb, _GREEDY_K)
+    dk, qk = tree.query(pa[left], k=k)
+    dk, qk = dk.reshape(left.size, k), qk.reshape(left.size, k)
     while left.size:
-        free = np.flatnonzero(~taken)
-        d, q = cKDTree(pb[free]).query(pa[left], k=1)
-        col = free[q]
+        free = ~taken[qk]
+        first = np.argmax(free, axis=1)
+        r = np.arange(left.size)
+        col, d = qk[r, first], dk[r, first]
+        miss = np.flatnonzero(~free[r, first])         # every listed neighbour taken
+        if miss.size:
+            fr = np.flatnonzero(~taken)
+            dm, qm = cKDTree(pb[fr]).query(pa[left[miss]], k=1)
+            col[miss], d[miss] = fr[qm], dm
         cost = d / w[left]
         order = np.lexsort((cost, col))             # by column, cheapest first
-        first = np.ones(order.size, bool)
-        first[1:] = col[order][1:] != col[order][:-1]
-        win = order[first]
+        win = order[np.r_[True, col[order][1:] != col[order][:-1]]]
         out[left[win]] = col[win]
         taken[col[win]] = True
-        left = np.delete(left, win)
+        keep = np.ones(left.size, bool)
+        keep[win] = False
+        left, dk, qk = left[keep], dk[keep], qk[keep]
     return out
+
+
+#: neighbours per point :func:`_greedy` queries once
+_GREEDY_K = 16
 
 
 def track(prev: np.ndarray, cur: np.ndarray) -> np.ndarray:
