@@ -202,3 +202,112 @@ def test_kernel_poles_above_600_states_are_the_dense_eigenvalues():
     top = dense[i]
     assert K.growth(5000.0) == pytest.approx(top.real, abs=1e-9 * abs(top)
                                              + 10 * dense_err[i])
+
+
+def _dense_pole_best(loop, **kw):
+    """:func:`_full_pole_best` with every pole from the dense eigenvalues of the
+    closed-loop state matrix (the secular path switched off at every size)."""
+    from beamavc.control import _kernel
+
+    saved = M.SECULAR_POLES_ABOVE, _kernel.SECULAR_POLES_ABOVE
+    M.SECULAR_POLES_ABOVE = _kernel.SECULAR_POLES_ABOVE = 10 ** 9
+    try:
+        return _full_pole_best(loop, **kw)
+    finally:
+        M.SECULAR_POLES_ABOVE, _kernel.SECULAR_POLES_ABOVE = saved
+
+
+class _Counting:
+    """Counts the band objectives built and the pole analyses of a best-gain search."""
+
+    def __init__(self):
+        self.bands, self.analyses = [], 0
+
+    def __enter__(self):
+        self.saved = M._BandObjective, M.analyse_poles
+        band_cls, analyse = self.saved
+        counter = self
+
+        class Band(band_cls):
+            def __init__(self, sec, chosen, count):
+                counter.bands.append(chosen)
+                super().__init__(sec, chosen, count)
+
+        def counted(loop, poles):
+            counter.analyses += 1
+            return analyse(loop, poles)
+
+        M._BandObjective, M.analyse_poles = Band, counted
+        return self
+
+    def __exit__(self, *exc):
+        M._BandObjective, M.analyse_poles = self.saved
+
+
+def _auto_band_case(n, sensor, controller):
+    beam = LumpedBeam(Beam(), n_elements=n)
+    loop = FeedbackLoop(beam, controller, 1, sensor(n), "velocity")
+    crit = M.critical_gain(loop)
+    with _Counting() as c:
+        b = M.best_damping_gain(loop, critical=crit)
+    # the automatic band found it (every pole analysed once per band, not per gain)
+    assert c.bands and c.bands[0] is not None and len(c.bands[0]) < n
+    assert c.analyses == len(c.bands) <= 3
+    d = _dense_pole_best(loop)
+    # the bounded search stops within xatol in log g: gains within a few xatol, the
+    # damping within |dzeta / dlog g| (< 0.1 here) times that
+    assert abs(np.log(b.gain / d.gain)) <= 3 * M.XATOL
+    assert b.min_damping == pytest.approx(d.min_damping, abs=3 * M.XATOL * 0.1 + 1e-12)
+    assert (b.degenerate, b.at_stability_limit, b.mode, b.damping_modes) == \
+        (d.degenerate, d.at_stability_limit, d.mode, None)
+    assert len(b.analysis.modes) == n
+
+
+_AUTO_LOOPS = {"tip sensor": (lambda n: n, VelocityFeedback(1.0)),
+               "mid sensor": (lambda n: n // 2, VelocityFeedback(1.0)),
+               "pd": (lambda n: n, PDController(300.0, 1.0))}
+
+
+@pytest.mark.parametrize("n", [50, 100, 200])
+@pytest.mark.parametrize("name", sorted(_AUTO_LOOPS))
+def test_every_mode_best_gain_on_the_automatic_band_equals_the_dense_objective(n, name):
+    """The best gain of *every* mode, found on the automatic band of modes (lowest and
+    least damped, every pole checked once at the optimum, the band widened when another
+    mode is less damped there), equals the best gain of the objective on every pole of
+    the dense eigenvalues of the closed-loop state matrix."""
+    _auto_band_case(n, *_AUTO_LOOPS[name])
+
+
+@pytest.mark.slow
+def test_every_mode_best_gain_on_the_automatic_band_at_500_elements():
+    """The same at N = 500 (1000 states; the dense reference takes a minute)."""
+    _auto_band_case(500, *_AUTO_LOOPS["tip sensor"])
+
+
+def test_automatic_band_widens_when_a_mode_outside_it_is_less_damped():
+    """A band that misses the least damped mode at its best gain is widened: the result
+    is the dense objective's (the band made deliberately too narrow)."""
+    loop = FeedbackLoop(LumpedBeam(Beam(), n_elements=60), VelocityFeedback(1.0), 1, 60,
+                        "velocity")
+    d = _dense_pole_best(loop)
+    orig = M._auto_band
+    seen = []
+
+    def narrow(lp, count):
+        seen.append(count)
+        return tuple(k for k in range(1, count + 1) if k != d.mode)[:5]
+
+    M._auto_band = narrow
+    try:
+        crit = M.critical_gain(loop)
+        with _Counting() as c:
+            b = M.best_damping_gain(loop, critical=crit)
+    finally:
+        M._auto_band = orig
+    assert seen and d.mode not in narrow(loop, 60)
+    # widened (the first band's optimum failed the check), never the all-pole search
+    assert len(c.bands) >= 2 and c.analyses == len(c.bands)
+    assert c.bands[-1] is None or d.mode in c.bands[-1]
+    assert abs(np.log(b.gain / d.gain)) <= 3 * M.XATOL
+    assert b.min_damping == pytest.approx(d.min_damping, abs=3 * M.XATOL * 0.1 + 1e-12)
+    assert b.mode == d.mode

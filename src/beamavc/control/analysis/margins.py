@@ -880,13 +880,24 @@ def best_damping_gain(model, actuator: int = 1, sensor: int | None = None,
         return result(0.0, analyse_poles(loop, poles(0.0)), True)
     lo = min(1e-4 * scale, hi * 1e-4)
     if band_sec is not None:
-        band = _BandObjective(band_sec, chosen, count)
-        out = _search(band, lo, hi, crit)
-        if out is not None:
+        band_modes = chosen if chosen is not None else _auto_band(loop, count)
+        while True:
+            band = _BandObjective(band_sec, band_modes, count)
+            out = _search(band, lo, hi, crit)
+            if out is None:
+                break
             g, degenerate, limit, value = out
             an = analyse_poles(loop, poles(g))         # every pole, once, at the result
             if abs(-value - min(r.closed_damping for r in rows(an))) <= BAND_CHECK:
                 return result(g, an, degenerate, limit)
+            if band_modes is None or chosen is not None:
+                break
+            # the smallest damping of every mode is not the band's at its best gain: the
+            # band with the modes below it (and twice its lowest modes), else every mode
+            below = {r.mode for r in an.modes if r.closed_damping < -value - BAND_CHECK}
+            wider = set(band_modes) | below | set(range(1, min(2 * len(band_modes),
+                                                              count) + 1))
+            band_modes = None if len(wider) >= count else tuple(sorted(wider))
 
     def objective(logg):
         an = analyse_poles(loop, poles(float(np.exp(logg))))
@@ -894,6 +905,35 @@ def best_damping_gain(model, actuator: int = 1, sensor: int | None = None,
 
     g, degenerate, limit, _ = _search(objective, lo, hi, crit)
     return result(g, analyse_poles(loop, poles(g)), degenerate, limit)
+
+
+#: the automatic band of the every-mode objective: its lowest modes and its modes of the
+#: smallest open-loop damping ratio, this many of each (see :func:`_auto_band`)
+AUTO_BAND = 20
+
+
+def _auto_band(loop, count: int):
+    """The modes the best gain of *every* mode follows first (1-based), None for all.
+
+    The smallest closed-loop damping of a structural loop is set by few modes: the
+    lowest (where the feedback acts) and the least damped open-loop (Rayleigh
+    damping: the few near sqrt(alpha / beta); a lumped beam's highest modes), of
+    them the underdamped ones.
+    :func:`best_damping_gain` follows their branches only (O(band x modes) per gain,
+    not O(modes^2)) and checks every pole once at the optimum: when the smallest
+    damping of every mode is the band's there, the band's best gain is the best gain
+    of every mode (the objective on every mode is at most the band's at each gain and
+    equal to it there); otherwise the band is widened and the search repeated.
+    """
+    if count <= 2 * AUTO_BAND:
+        return None
+    zeta = np.asarray(loop.displacement_plant.damping_ratios, dtype=float)[:count]
+    least = np.argsort(zeta, kind="stable")[:AUTO_BAND]
+    band = (set(range(AUTO_BAND)) | {int(k) for k in least}) & set(
+        np.flatnonzero(zeta < 1.0).tolist())
+    # (an overdamped mode's real poles have damping 1; two that meet on the real axis
+    # leave it as a pair the branch continuation cannot follow: checked at the optimum)
+    return tuple(sorted(k + 1 for k in band)) or None
 
 
 #: largest difference [-] between the band objective's smallest damping at the best gain
