@@ -63,55 +63,6 @@ def test_match_large_conflicting_cluster_is_one_to_one_and_nearly_optimal():
     assert np.all(np.abs(b[c[300:]] + 1000.0) < 0.01)  # cluster poles stay in the cluster
 
 
-def _greedy_rebuilding(tree, pa, j, nb, scale):
-    """The reference of :func:`_greedy`: the same rounds, the nearest free neighbour of
-    each point by a tree of the free points rebuilt every round."""
-    from scipy.spatial import cKDTree
-
-    u, c = np.unique(j, return_counts=True)
-    left = np.flatnonzero(np.isin(j, u[c > 1]))
-    taken = np.zeros(nb, bool)
-    taken[np.delete(j, left)] = True
-    out = j.copy()
-    w = np.ones(j.size) if scale is None else np.asarray(scale, dtype=float)
-    while left.size:
-        free = np.flatnonzero(~taken)
-        d, q = cKDTree(tree.data[free]).query(pa[left], k=1)
-        col = free[q]
-        order = np.lexsort((d / w[left], col))
-        first = np.ones(order.size, bool)
-        first[1:] = col[order][1:] != col[order][:-1]
-        win = order[first]
-        out[left[win]] = col[win]
-        taken[col[win]] = True
-        left = np.delete(left, win)
-    return out
-
-
-@pytest.mark.parametrize("seed", range(4))
-def test_greedy_equals_the_rounds_with_a_tree_of_the_free_points(seed):
-    """The greedy conflict resolution with its neighbour lists queried once gives the
-    assignment of the rounds that rebuild a tree of the free points (the lists run out
-    inside the dense cluster: the fallback query is exercised too)."""
-    from scipy.spatial import cKDTree
-
-    from beamavc.control.analysis.modal_damping import _greedy
-
-    rng = np.random.default_rng(seed)
-    a = np.concatenate([-1000.0 - rng.random(300), -0.01 * np.arange(1, 101)
-                        + 1j * 10.0 * np.arange(1, 101)])
-    b = np.concatenate([-1000.0 - rng.random(330), a[300:] * (1 + 1e-4),
-                        -5.0 - rng.random(50)])
-    tree = cKDTree(np.column_stack([b.real, b.imag]))
-    pa = np.column_stack([a.real, a.imag])
-    _, j = tree.query(pa, k=1)
-    assert np.unique(j).size < j.size                   # conflicts to resolve
-    for scale in (None, np.abs(a)):
-        new = _greedy(tree, pa, j, b.size, scale)
-        assert np.array_equal(new, _greedy_rebuilding(tree, pa, j, b.size, scale))
-        assert np.unique(new).size == a.size
-
-
 def _loops():
     beam = LumpedBeam(Beam(), n_elements=40)
     return {

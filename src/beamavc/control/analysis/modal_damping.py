@@ -248,13 +248,7 @@ ASSIGN_ABOVE = 250_000
 
 def _greedy(tree, pa, j, nb, scale):
     """Nearest neighbours with conflicts resolved greedily: in rounds, each unmatched
-    point proposes its nearest free neighbour and the cheapest proposal wins.
-
-    A chain of conflicts (the real poles of overdamped modes, a 1-D cluster) takes
-    about one round per contested point, so a round must not rebuild a tree: each
-    point's :data:`_GREEDY_K` nearest neighbours are queried once (ascending
-    distance) and its nearest free one is the first of them not taken; only a point
-    whose list is exhausted queries a tree of the free points (as every round did)."""
+    point proposes its nearest free neighbour and the cheapest proposal wins."""
     from scipy.spatial import cKDTree
 
     u, c = np.unique(j, return_counts=True)
@@ -264,32 +258,19 @@ def _greedy(tree, pa, j, nb, scale):
     out = j.copy()
     pb = tree.data
     w = np.ones(j.size) if scale is None else np.asarray(scale, dtype=float)
-    k = min(nb, _GREEDY_K)
-    dk, qk = tree.query(pa[left], k=k)
-    dk, qk = dk.reshape(left.size, k), qk.reshape(left.size, k)
     while left.size:
-        free = ~taken[qk]
-        first = np.argmax(free, axis=1)
-        r = np.arange(left.size)
-        col, d = qk[r, first], dk[r, first]
-        miss = np.flatnonzero(~free[r, first])         # every listed neighbour taken
-        if miss.size:
-            fr = np.flatnonzero(~taken)
-            dm, qm = cKDTree(pb[fr]).query(pa[left[miss]], k=1)
-            col[miss], d[miss] = fr[qm], dm
+        free = np.flatnonzero(~taken)
+        d, q = cKDTree(pb[free]).query(pa[left], k=1)
+        col = free[q]
         cost = d / w[left]
         order = np.lexsort((cost, col))             # by column, cheapest first
-        win = order[np.r_[True, col[order][1:] != col[order][:-1]]]
+        first = np.ones(order.size, bool)
+        first[1:] = col[order][1:] != col[order][:-1]
+        win = order[first]
         out[left[win]] = col[win]
         taken[col[win]] = True
-        keep = np.ones(left.size, bool)
-        keep[win] = False
-        left, dk, qk = left[keep], dk[keep], qk[keep]
+        left = np.delete(left, win)
     return out
-
-
-#: neighbours per point :func:`_greedy` queries once
-_GREEDY_K = 16
 
 
 def track(prev: np.ndarray, cur: np.ndarray) -> np.ndarray:
