@@ -69,3 +69,27 @@ def test_fe_model_loop_matches_python_control():
     res = critical_gain(m, 1, 4)
     gm = control.stability_margins(P)[0]
     assert res.gain == pytest.approx(gm, rel=1e-8)
+
+
+def test_with_gain_shares_the_plants_and_repeated_analysis_is_the_same():
+    """The loop at another gain shares its plants (they do not depend on the gain), and
+    analysing the same poles again (margin: the best gain, then the operating gain)
+    gives the analysis of a fresh loop, its extra poles a copy of their own."""
+    from beamavc.control import PDController
+    from beamavc.control.analysis import modal_damping
+
+    beam = LumpedBeam(n_elements=8)
+    loop = FeedbackLoop(beam, PDController(100.0, 1.0), 1, 8)
+    assert loop.kernel is not None and loop.plant is not None   # built before with_gain
+    at = loop.with_gain(3.0)
+    assert at.displacement_plant is loop.displacement_plant and at.plant is loop.plant
+    first = at.analysis()
+    again = modal_damping.analyse_poles(at, at.poles())
+    fresh = FeedbackLoop(LumpedBeam(n_elements=8), PDController(100.0, 3.0), 1, 8).analysis()
+    assert again.modes == first.modes == fresh.modes
+    np.testing.assert_array_equal(again.extra_poles, fresh.extra_poles)
+    assert again.extra_poles is not first.extra_poles
+    fresh_poles = FeedbackLoop(LumpedBeam(n_elements=8), PDController(100.0, 3.0), 1,
+                               8).poles()
+    assert fresh_poles.size == 16
+    np.testing.assert_array_equal(at.poles(), fresh_poles)
