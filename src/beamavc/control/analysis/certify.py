@@ -573,7 +573,10 @@ def _prepare(loop, ranges):
                          f"{'a MIMO loop' if loop.is_mimo else 'a loop on a bare plant'} "
                          "(robust_critical_gain takes it, uncertified)")
     rng = parameter_ranges(loop, ranges)
-    pencil = loop_pencil(loop, rng)
+    try:
+        pencil = loop_pencil(loop, rng)
+    except ValueError as err:
+        raise ValueError(f"certify: {err}") from None
     var = {n: _variable_range(pencil, n, lo, hi) for n, (lo, hi) in rng.items()}
     return rng, pencil, var
 
@@ -586,8 +589,11 @@ def certify_stability(loop, ranges, *, min_damping: float = 0.0, resolution: flo
     ----------
     loop : FeedbackLoop
         A continuous SISO loop with node actuator and sensor, Rayleigh
-        damping, a controller on the displacement/velocity (VelocityFeedback,
-        PDController, an LTIController with a gain).
+        damping (any damping when only the gain or the positions vary, and a
+        fixed damping matrix with any parameter but alpha and beta), a
+        controller on the
+        displacement/velocity (VelocityFeedback, PDController, an LTIController
+        with a gain).
     ranges : mapping or str
         The box; see :func:`parameter_ranges` (names in :data:`PARAMETERS`,
         including ``gain``).
