@@ -262,3 +262,48 @@ def test_automatic_band_widens_when_a_mode_outside_it_is_less_damped():
     assert abs(np.log(b.gain / d.gain)) <= 3 * M.XATOL
     assert b.min_damping == pytest.approx(d.min_damping, abs=3 * M.XATOL * 0.1 + 1e-12)
     assert b.mode == d.mode
+
+
+def _fake_loop(w, z):
+    from types import SimpleNamespace
+
+    P = SimpleNamespace(modes=SimpleNamespace(omega=np.asarray(w)), damping_ratios=np.asarray(z))
+    return SimpleNamespace(displacement_plant=P, is_sampled=False, sample_time=None)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_unstable_modes_shortcut_equals_the_full_analysis(seed):
+    """The unstable modes without the greedy matching equal the full analysis' (an
+    overdamped real cluster in conflict, unstable poles kept by one mode each or
+    contested: then the full analysis decides)."""
+    from beamavc.control.analysis.modal_damping import analyse_poles, unstable_modes
+    from beamavc.lti import stability
+
+    rng = np.random.default_rng(seed)
+    m = 700
+    w = np.sort(np.concatenate([np.linspace(10.0, 1e3, 300), 1e4 + rng.random(m - 300)]))
+    z = np.where(w < 5e3, 0.01, 30.0)                    # the high ones overdamped
+    ol = stability.modal_poles(w, z)
+    s = ol * (1 + 1e-3 * (rng.random(ol.size) - 0.5))
+    s[:5] = 0.001 * np.abs(s[:5]) + 1j * s[:5].imag      # the lowest five unstable
+    s[5] = s[:5].mean()                                  # ... and one more next to them
+    loop = _fake_loop(w, z)
+    ref = analyse_poles(loop, s).unstable_modes
+    assert len(ref) >= 5
+    assert unstable_modes(loop, s) == tuple(sorted(ref))
+    one = s.copy()
+    one[5] = ol[5]                                       # each unstable pole claimed once
+    assert unstable_modes(loop, one) == tuple(sorted(analyse_poles(loop, one).unstable_modes))
+
+
+def test_unstable_modes_of_a_loop_above_its_critical_gain():
+    """A 400-element beam just above its critical gain: the same unstable modes as the
+    full analysis of the dense eigenvalues."""
+    from beamavc.control.analysis.modal_damping import analyse_poles, unstable_modes
+
+    loop = FeedbackLoop(LumpedBeam(Beam(), n_elements=400), VelocityFeedback(1.0), 1, 400,
+                        "velocity")
+    g = M.critical_gain(loop).gain * 1.01
+    lam = np.linalg.eigvals(np.asarray(loop.kernel.state_matrix(g)))
+    full = analyse_poles(loop, lam).unstable_modes
+    assert full and unstable_modes(loop, lam) == tuple(sorted(full))

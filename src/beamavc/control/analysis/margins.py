@@ -230,9 +230,10 @@ def _nearest_mode(loop, lam) -> int:
 
 
 def _unstable_modes(loop, g, K=None, sec=None) -> tuple[int, ...]:
+    from .modal_damping import unstable_modes
+
     K = loop.kernel if K is None else K
-    an = analyse_poles(loop, _deciding_poles(sec, K, g))
-    return tuple(sorted(an.unstable_modes))
+    return unstable_modes(loop, _deciding_poles(sec, K, g))
 
 
 def _most_unstable(K, g, sec=None):

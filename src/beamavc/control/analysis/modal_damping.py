@@ -180,6 +180,38 @@ def _analyse(loop, poles, w, z) -> LoopAnalysis:
                         unstable_modes=unstable, extra_poles=np.array(extra, dtype=complex))
 
 
+def unstable_modes(loop, poles: np.ndarray) -> tuple[int, ...]:
+    """``analyse_poles(loop, poles).unstable_modes`` without the whole matching when
+    it cannot change them (a continuous loop matched by nearest neighbours).
+
+    :func:`match` keeps the nearest closed-loop pole of every mode that claims it
+    alone and resolves only the others greedily among the poles not kept; when each
+    unstable pole (upper half-plane, Re s > 0) is kept by the mode that claims it
+    alone, those modes are the unstable ones whatever the greedy step does
+    (O(n log n) instead of its O(rounds x n)). Otherwise the full analysis.
+    """
+    P = loop.displacement_plant
+    w = np.asarray(P.modes.omega)
+    z = np.asarray(P.damping_ratios)
+    s = np.asarray(poles).astype(complex)
+    ol = stability.modal_poles(w, z)
+    cand = s[s.imag >= -1e-12 * np.abs(s)]
+    quick = not loop.is_sampled and 0 < ol.size <= cand.size \
+        and ol.size * cand.size > ASSIGN_ABOVE \
+        and bool(np.all(np.isfinite(ol)) and np.all(np.isfinite(cand)))
+    if quick:
+        from scipy.spatial import cKDTree
+
+        _, j = cKDTree(np.column_stack([cand.real, cand.imag])).query(
+            np.column_stack([ol.real, ol.imag]), k=1)
+        j = np.asarray(j, dtype=int)
+        claims = np.bincount(j, minlength=cand.size)
+        unstable = np.flatnonzero(cand.real > 0)
+        if np.all(claims[unstable] == 1):          # each kept by its one claimant
+            return tuple(int(i) + 1 for i in np.flatnonzero(np.isin(j, unstable)))
+    return tuple(sorted(analyse_poles(loop, poles).unstable_modes))
+
+
 def quantity_argument(quantity, sensor_type, default="velocity"):
     """The ``quantity`` of an analysis call; ``sensor_type`` is its deprecated alias."""
     if sensor_type is not None:
