@@ -148,8 +148,45 @@ def loop_kernel(loop):
 def kernel_stable(K, g) -> bool:
     from ..models import guards
 
+    if _shown_unstable(K, g):          # one certain unstable pole: not every pole needed
+        return False
     lam = K.poles(g)
     return guards.is_stable(lam, K.Ts if K.is_discrete else None, margin=1e-12)
+
+
+#: real part [-, of |s|] from which a pole continued by Newton shows instability (well
+#: above its own accuracy, 1e-12 |s|, and the dense eigenvalues', ~1e-9 |s|)
+UNSTABLE_WITNESS = 1e-8
+
+
+def _shown_unstable(K, g) -> bool:
+    """True when the loop is unstable at ``g`` by one of its poles alone.
+
+    The secular problem of a large continuous modal loop remembers the certified
+    poles of the last gains (:meth:`~beamavc.control.secular.SecularProblem.poles`);
+    those unstable at a gain within 5 % of g are continued to g by Newton's method
+    (O(modes) per pole). A converged root with Re s > :data:`UNSTABLE_WITNESS` |s| is
+    a closed-loop pole in the right half-plane whatever the others are, so the full
+    pole set (O(modes^2)) is not needed to say "unstable" (``margin``: the gain
+    margin's check just above the critical gain). False: not shown (decide by every
+    pole)."""
+    if getattr(K, "is_discrete", True) or not getattr(K, "modal", False) or \
+            "_secular_problem" not in getattr(K, "__dict__", {}):
+        return False
+    sec = K.__dict__["_secular_problem"][0]
+    cache = getattr(sec, "__dict__", {}).get("_cache", {}) if sec is not None else {}
+    g = float(g)
+    near = sorted((k for k, v in cache.items() if v is not None and k > 0 and g > 0
+                   and abs(np.log(g / k)) <= 0.05), key=lambda k: abs(np.log(g / k)))
+    for g0 in near:
+        delta, oidx = cache[g0]
+        up = np.flatnonzero(sec.roots(delta, oidx).real > 0)
+        if up.size:
+            d, ok = sec.newton(delta[up], oidx[up], g)
+            r = sec.roots(d, oidx[up])
+            if np.any(ok & (r.real > UNSTABLE_WITNESS * np.abs(r))):
+                return True
+    return False
 
 
 def confirm_bound(K, gc, inside_below: bool) -> tuple[float, float]:

@@ -307,3 +307,41 @@ def test_unstable_modes_of_a_loop_above_its_critical_gain():
     lam = np.linalg.eigvals(np.asarray(loop.kernel.state_matrix(g)))
     full = analyse_poles(loop, lam).unstable_modes
     assert full and unstable_modes(loop, lam) == tuple(sorted(full))
+
+
+def test_instability_shown_by_one_continued_pole_is_the_dense_verdict():
+    """Above the critical gain one unstable pole, continued by Newton from the certified
+    poles just above the critical gain, shows instability: the dense eigenvalues of the
+    closed-loop state matrix agree at every gain it decides, it decides nothing below
+    the critical gain, and all_margins is the same with it switched off."""
+    from beamavc.control import pair
+    from beamavc.control.analysis.allmargins import all_margins
+
+    loop = FeedbackLoop(LumpedBeam(Beam(), n_elements=320), VelocityFeedback(1.0), 1, 320,
+                        "velocity")
+    K = loop.kernel
+    crit = M.critical_gain(loop)
+    assert crit.path == "secular"
+    shown = []
+    for f in (1 + 1e-6, 1 + 1e-4, 1 + 1e-2, 1 - 1e-6, 0.5):
+        g = crit.gain * f
+        dense = np.linalg.eigvals(np.asarray(K.state_matrix(g)))
+        dense_stable = bool(np.all(dense.real < -1e-12 * np.abs(dense)))
+        if pair._shown_unstable(K, g):
+            shown.append(f)
+            assert not dense_stable
+        if f < 1:
+            assert dense_stable and not pair._shown_unstable(K, g)
+    assert 1 + 1e-6 in shown
+    at = loop.with_gain(0.4 * crit.gain)
+    on = all_margins(at)
+    saved = pair.UNSTABLE_WITNESS
+    pair.UNSTABLE_WITNESS = np.inf                     # never shown: every pole decides
+    try:
+        off = all_margins(FeedbackLoop(LumpedBeam(Beam(), n_elements=320),
+                                       VelocityFeedback(0.4 * crit.gain), 1, 320, "velocity"))
+    finally:
+        pair.UNSTABLE_WITNESS = saved
+    assert (on.gain_margin, on.lower_gain_margin, on.eigenvalue_check, on.stable) == \
+        (off.gain_margin, off.lower_gain_margin, off.eigenvalue_check, off.stable)
+    assert np.isfinite(on.gain_margin)
