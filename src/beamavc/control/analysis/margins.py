@@ -552,10 +552,9 @@ def truncation_bound(loop, omega: float) -> float | None:
     model = pm.model                         # equipped with its transducers
     b = np.asarray(pm.input_matrix, dtype=float)[:, 0]
     c = np.asarray(pm.output_matrix, dtype=float)[0]
-    V = modes.shapes
     w2 = modes.omega ** 2
     R = []
-    for v, Vv in ((b, V.T @ b), (c, V.T @ c)):
+    for v, Vv in ((b, modes.project(b)), (c, modes.project(c))):   # the held rows serve
         flex = float(v @ model.static_deflection(v))
         R.append(max(flex - float(np.sum(Vv ** 2 / w2)), 0.0))
     eps_h = np.sqrt(R[0] * R[1]) / (1.0 - (w / wm) ** 2)
@@ -834,7 +833,7 @@ def best_damping_gain(model, actuator: int = 1, sensor: int | None = None,
     from ..loop import mimo_loop_of  # MIMO loops: K -> g K
     from ..pair import as_pair
 
-    if as_pair(model) is not None:
+    if as_pair(model) is not None or isinstance(model, tuple) or hasattr(model, "n_inputs"):
         raise TypeError("best_damping_gain needs a FeedbackLoop or a structural model (it "
                         "maximises the damping of the structural modes, which a bare plant or "
                         "a (plant, controller) pair does not name); use critical_gain or "
