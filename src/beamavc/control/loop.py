@@ -511,7 +511,7 @@ class FeedbackLoop:
             raise ValueError(f"the controller {type(c).__name__} has no scalar gain to "
                              "replace (it does not implement ScalableController)")
         new = replace(self, controller=c.with_gain(gain))
-        # the plants do not depend on the gain (rebuilding one: an O(N^2) state matrix)
+        # the plants do not depend on the gain (margin rebuilt them for the operating loop)
         for k in ("kernel", "plant", "displacement_plant"):
             if k in self.__dict__:
                 new.__dict__[k] = self.__dict__[k]
