@@ -300,10 +300,10 @@ def _exactly_real_on_the_axis(monkeypatch):
     in numpy's complex products): real roots then stay exactly real under Newton."""
     evaluate = SecularProblem.evaluate
 
-    def real_on_axis(self, delta, oidx, g):
-        f, df = evaluate(self, delta, oidx, g)
+    def real_on_axis(self, delta, oidx, g, **kw):       # kw: slopes (newton's anchors)
+        out = evaluate(self, delta, oidx, g, **kw)
         real = (self.origin[np.asarray(oidx)] + np.asarray(delta, complex)).imag == 0
-        return np.where(real, f.real, f), np.where(real, df.real, df)
+        return tuple(np.where(real, x.real, x) for x in out)
 
     monkeypatch.setattr(SecularProblem, "evaluate", real_on_axis)
 
@@ -393,3 +393,145 @@ def test_duplicates_reports_a_close_pair_whose_nearest_relation_is_not_mutual():
     assert not sec._distinct(s, err)
     err[0] = 1e-12
     assert sec._distinct(s, err)
+
+
+def _condition_radius(A):
+    """Per eigenvalue of A: the first-order rounding radius kappa_i n eps ||A||_F
+    (kappa_i = 1 / |y_i^H x_i|, left and right eigenvectors normalised; Wilkinson)."""
+    import scipy.linalg as sla
+
+    lam, left, right = sla.eig(A, left=True, right=True)
+    cos = np.abs(np.einsum("ij,ij->j", left.conj(), right))
+    cos /= np.linalg.norm(left, axis=0) * np.linalg.norm(right, axis=0)
+    return lam, A.shape[0] * np.finfo(float).eps * np.linalg.norm(A) / cos
+
+
+@pytest.mark.parametrize("n", [3, 10])
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_stacked_poles_are_the_dense_eigenvalues_of_every_gain(n, case):
+    """All gains at once (one stacked eigenvalue call + Newton on the secular equation)
+    = numpy's eigenvalues of each gain's closed-loop matrix, as multisets, to the
+    eigenvalue's rounding radius (its condition) plus Newton's stopping rule 1e-12 |s|;
+    and = the per-gain path (:meth:`SecularProblem.poles`). The gains in any order."""
+    loop = as_loop(LumpedBeam(n_elements=n), **CASES[case])
+    K = loop.kernel
+    sec, why = secular_problem(K)
+    assert sec is not None, why
+    gains = np.random.default_rng(n).permutation(
+        np.concatenate([[0.0], np.geomspace(1e-3, 30.0, 24) * K.gain_scale()]))
+    delta, oidx, ok = sec.stacked_poles(gains)
+    assert delta.shape == oidx.shape == (gains.size, sec.n) and ok.all()
+    for g, d, o in zip(gains, delta, oidx):
+        s = sec.roots(d, o)
+        if case == "velocity":                          # the closed loop built from scratch
+            A = _dense_modal(sec.omega, sec.zeta, sec._b, sec._Cq, sec._Cv, sec.D,
+                             np.array([float(g)]))
+        else:
+            A = K.state_matrix(float(g))
+        dense, radius = _condition_radius(A)
+        c = np.abs(s[:, None] - dense[None, :])
+        r, k = linear_sum_assignment(c)
+        assert np.all(c[r, k] <= 10.0 * radius[k] + 1e-11 * np.abs(dense[k])), (case, g)
+        single = sec.roots(*sec.poles(float(g)))
+        err, _, _ = _match(s, single)
+        assert err < 1e-10, (case, g)
+
+
+def test_stacked_poles_with_a_gain_in_the_algebraic_loop_form_each_matrix():
+    """Acceleration feedback through a static gain: 1 + g D_v D depends on g, the
+    closed-loop matrix is not affine in g; each gain's matrix is formed and the roots
+    are those of python-control's feedback loop."""
+    control = pytest.importorskip("control")
+    from beamavc.lti.plant import plant
+
+    m = LumpedBeam(n_elements=4)
+    loop = as_loop(m, **CASES["acceleration"])
+    sec, _ = secular_problem(loop.kernel)
+    assert float(np.dot(sec.Dv, sec.D)) != 0.0
+    gains = np.array([0.1, 1.0, 5.0]) * loop.kernel.gain_scale()
+    delta, oidx, ok = sec.stacked_poles(gains)
+    assert ok.all()
+    P = plant(m, 1, 4, "acceleration").to_control()
+    for g, d, o in zip(gains, delta, oidx):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            ref = control.feedback(P, float(g)).poles()
+        err, _, _ = _match(sec.roots(d, o), ref)
+        assert err < 1e-8
+
+
+@pytest.mark.parametrize("case", ["velocity", "pd", "lti"])
+def test_affine_secular_function_is_one_plus_the_loop_gain(case):
+    """f0 + g f1 = delta (1 + sum_j (K_f + g K_v)_j(s) P_j(s)) at points off the poles:
+    P_j the plant to each signal the controller reads (displacement, velocity) from
+    its state space, K from the controller's (python-control's evaluation); f' against
+    a central difference of that reference."""
+    control = pytest.importorskip("control")
+    from beamavc.lti.plant import plant
+
+    m = LumpedBeam(n_elements=6)
+    loop = as_loop(m, **CASES[case])
+    K = loop.kernel
+    sec, _ = secular_problem(K)
+    Ps = [plant(m, 1, 6, q).to_control() for q in K.signals]
+
+    def ss(sys):
+        return None if sys is None else control.ss(sys.A, sys.B, sys.C, sys.D)
+
+    kf, kv = ss(K.fixed), ss(K.variable)
+
+    def F(s, g):
+        row = g * np.atleast_1d(np.asarray(kv(s))).ravel()
+        if kf is not None:
+            row = row + np.atleast_1d(np.asarray(kf(s))).ravel()
+        return 1.0 + sum(complex(r) * complex(P(s)) for r, P in zip(row, Ps))
+
+    rng = np.random.default_rng(3)
+    oidx = rng.integers(0, sec.n, 8)
+    delta = (0.05 + 0.1 * rng.random(8)) * np.abs(sec.origin[oidx]) * np.exp(
+        2j * np.pi * rng.random(8))
+    f0, f1, d0, d1 = sec.affine(delta, oidx)
+    for g in (0.5 * K.gain_scale(), 20.0 * K.gain_scale()):
+        for i in range(8):
+            s = sec.origin[oidx[i]] + delta[i]
+            Fs = F(s, g)
+            assert abs(f0[i] + g * f1[i] - delta[i] * Fs) <= 1e-9 * abs(delta[i]) * (
+                1 + abs(Fs - 1))
+            h = 1e-6 * abs(delta[i])
+            dref = ((delta[i] + h) * F(s + h, g) - (delta[i] - h) * F(s - h, g)) / (2 * h)
+            assert abs(d0[i] + g * d1[i] - dref) <= 1e-5 * (1 + abs(Fs - 1) + abs(dref))
+
+
+def test_newton_from_anchors_holds_the_roots_that_do_not_move():
+    """Anchored Newton (each root's last evaluated point, f affine in g there): at a
+    nearby gain the roots whose step from the anchor is below the tolerance are taken
+    without evaluation; the set equals plain Newton's and numpy's dense eigenvalues."""
+    loop = as_loop(LumpedBeam(n_elements=100))
+    K = loop.kernel
+    sec, _ = secular_problem(K)
+    g0 = 2.0 * K.gain_scale()
+    delta, oidx = sec.poles(g0)
+    delta, conv = sec.newton(delta, oidx, g0)
+    assert conv.all()
+    anchors = sec._anchors
+    g1 = g0 * (1 + 1e-7)
+    calls = []
+    orig = sec.evaluate
+
+    def counted(d, o, g, **kw):
+        calls.append(np.size(d))
+        return orig(d, o, g, **kw)
+
+    sec.evaluate = counted
+    new, ok = sec.newton(delta, oidx, g1, anchors=anchors)
+    del sec.evaluate
+    assert ok.all() and 0 < (calls[0] if calls else 0) < sec.n      # some held, some not
+    plain, ok2 = sec.newton(delta, oidx, g1)
+    assert ok2.all()
+    s_new, s_plain = sec.roots(new, oidx), sec.roots(plain, oidx)
+    ok = _resolved(sec, s_plain)
+    rel = np.abs(s_new - s_plain) / np.abs(s_plain)
+    assert np.max(rel[ok]) < 1e-10
+    err, r, k = _match(s_new, np.linalg.eigvals(K.state_matrix(g1)))
+    assert np.max((np.abs(s_new[r] - np.linalg.eigvals(K.state_matrix(g1))[k])
+                   / np.abs(s_new[r]))[_resolved(sec, s_new)[r]]) < 1e-7

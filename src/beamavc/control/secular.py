@@ -58,7 +58,7 @@ from __future__ import annotations
 import numpy as np
 import scipy.linalg as sla
 
-__all__ = ["CERTIFY_MODES", "SecularProblem", "damping_is_proportional",
+__all__ = ["CERTIFY_MODES", "STACKED_STATES", "SecularProblem", "damping_is_proportional",
            "secular_problem"]
 
 EPS = float(np.finfo(float).eps)
@@ -69,6 +69,9 @@ _CHUNK = 512
 _BLOCK = 128
 #: open-loop poles closer than this (relative) form a cluster whose roots are not resolved
 CLUSTER = 1e-6
+#: states up to which :meth:`SecularProblem.stacked_poles` (one stacked dense eigenvalue
+#: call for all gains) starts the roots of a root locus (above: continuation in g)
+STACKED_STATES = 40
 
 
 def damping_is_proportional(model, modes=None, rtol: float = 1e-9) -> bool:
@@ -225,7 +228,7 @@ class SecularProblem:
         self._b, self._Cq, self._Cv = b, np.asarray(Cq, float), np.asarray(Cv, float)
 
     # ------------------------------------------------------------ the secular function
-    def evaluate(self, delta, oidx, g: float):
+    def evaluate(self, delta, oidx, g, slopes: bool = False):
         """``f(delta) = delta F(o + delta)`` and ``f'`` for roots about origins ``oidx``.
 
         Parameters
@@ -234,13 +237,19 @@ class SecularProblem:
             Displacements of the roots from their origins [rad/s].
         oidx : ndarray of int
             Index of each root's origin in :attr:`origin`.
-        g : float
-            The scanned gain.
+        g : float or ndarray
+            The scanned gain (or one per root).
+        slopes : bool
+            Also return ``df/dg`` and ``df'/dg`` at these points: the controller
+            ``K_f + g K_v`` enters F linearly, so ``f`` at a fixed point is affine in
+            g and one evaluation gives the Newton step of every gain there (see
+            :meth:`newton`'s anchors).
 
         Returns
         -------
         f, df : ndarray of complex
-            The pole-free secular function and its derivative in s.
+            The pole-free secular function and its derivative in s
+            (and ``f1, d1`` with ``slopes``).
         """
         delta = np.asarray(delta, dtype=complex)
         o = self.origin[oidx]
@@ -263,26 +272,46 @@ class SecularProblem:
                 num = self.bq[cols] + s[rows, None] * self.bv[cols]
                 O[rows] = num * q[:, None]
                 Od[rows] = self.bv[cols] * q[:, None] - O[rows] * q[:, None]
-            mult = np.where(self.cvar, g, 1.0)
-            Kt = mult[:, None] * self.cres                                       # (nc, ny)
-            Kc = self.Df + g * self.Dv
-            Kr = np.broadcast_to(Kc, (n, Kc.size)).astype(complex)
-            Krd = np.zeros_like(Kr)
-            Q = np.zeros_like(Kr)
+            # g: one gain, or one per root (the roots of many gains at once)
+            gr = np.broadcast_to(np.asarray(g, dtype=float), (n,))[:, None]      # (n, 1)
+            Kr = (self.Df + gr * self.Dv).astype(complex)                        # (n, ny)
+            K1 = np.broadcast_to(self.Dv, (n, ny)).astype(complex)   # d/dg of the rows
+            Krd, Kd1 = np.zeros_like(Kr), np.zeros_like(Kr)
+            Q, Q1 = np.zeros_like(Kr), np.zeros_like(Kr)
             if self.n_controller:
                 Ti = 1.0 / (s[:, None] - self.cpoles[None, :])
                 crow = np.flatnonzero(self.octrl[oidx] >= 0)
                 ccol = self.octrl[oidx[crow]]
                 Ti[crow, ccol] = 0.0
-                Kr = Kr + _mm(Ti, Kt)
-                Krd = -_mm(Ti * Ti, Kt)
-                Q[crow] = Kt[ccol]
-            G = 1.0 + np.sum(Kr * P, axis=1)
-            f = delta * G + np.sum(Kr * O, axis=1) + np.sum(Q * P, axis=1)
-            df = (G + delta * (np.sum(Krd * P, axis=1) + np.sum(Kr * Pd, axis=1))
-                  + np.sum(Krd * O, axis=1) + np.sum(Kr * Od, axis=1)
-                  + np.sum(Q * Pd, axis=1))
-        return f, df
+                mult = np.where(self.cvar[None, :], gr, 1.0)                     # (n, nc)
+                Ti2 = Ti * Ti
+                Kr += _mm(Ti * mult, self.cres)
+                Krd = -_mm(Ti2 * mult, self.cres)
+                Q[crow] = mult[crow, ccol][:, None] * self.cres[ccol]
+                vr = self.cvar
+                K1 += _mm(Ti[:, vr], self.cres[vr])
+                Kd1 = -_mm(Ti2[:, vr], self.cres[vr])
+                Q1[crow] = np.where(vr[ccol, None], self.cres[ccol], 0.0)
+            # every row product at once: (Kr, Krd, Q[, K1, Kd1, Q1]) x (P, O, Pd, Od)
+            rows_k = [Kr, Krd, Q, K1, Kd1, Q1] if slopes else [Kr, Krd, Q]
+            M = np.einsum("knj,lnj->kln", np.stack(rows_k), np.stack([P, O, Pd, Od]))
+            (KrP, KrO, KrPd, KrOd), (KrdP, KrdO, _, _), (QP, _, QPd, _) = M[0], M[1], M[2]
+            G = 1.0 + KrP
+            f = delta * G + KrO + QP
+            df = G + delta * (KrdP + KrPd) + KrdO + KrOd + QPd
+            if not slopes:
+                return f, df
+            (K1P, K1O, K1Pd, K1Od), (Kd1P, Kd1O, _, _), (Q1P, _, Q1Pd, _) = M[3], M[4], M[5]
+            f1 = delta * K1P + K1O + Q1P
+            d1 = K1P + delta * (Kd1P + K1Pd) + Kd1O + K1Od + Q1Pd
+        return f, df, f1, d1
+
+    def affine(self, delta, oidx):
+        """``f`` and ``f'`` at fixed points as functions of the gain: (f0, f1, d0, d1)
+        with ``f = f0 + g f1`` and ``f' = d0 + g d1`` (:meth:`evaluate` at g = 0 with
+        its slopes)."""
+        f0, d0, f1, d1 = self.evaluate(delta, oidx, 0.0, slopes=True)
+        return f0, f1, d0, d1
 
     def _modal_sums(self, s, md):
         """``sum_k T_k(s) [bq_k, bv_k]`` and the same with ``dT_k/ds``, (n, 2 ny) each.
@@ -316,12 +345,24 @@ class SecularProblem:
         np.negative(TdB, out=TdB)
         return TB, TdB
 
-    def newton(self, delta, oidx, g: float, max_iter: int = 40, avoid=None):
+    def newton(self, delta, oidx, g, max_iter: int = 40, avoid=None, anchors=None):
         """Newton's method on ``f`` from ``delta`` (vectorised over roots).
+
+        ``g``: the gain, or one per root (roots of several gains at once).
 
         ``avoid`` (optional, per root, nan = none): a root already found
         that this one must not converge to; Newton then runs on the deflated
         ``f / (s - avoid)`` (splits two trackers that meet on the real axis).
+
+        ``anchors`` (optional): per root the point of its last evaluation, the
+        gain there, and f, f' with their gain slopes at it (f is affine in g at a
+        fixed point, :meth:`evaluate` with ``slopes``; the ``_anchors`` a previous
+        call left, at another gain). A root whose Newton step from its anchor at
+        ``g`` - known without evaluating anything - is already below the
+        tolerance, and a thousand times nearer its anchor than any other
+        open-loop pole is (next to a pole o of f the step -(s - o) is small too),
+        is converged there (the step applied); only the others are iterated.
+        Each call leaves the anchors of its roots in ``_anchors``.
 
         Returns
         -------
@@ -333,14 +374,44 @@ class SecularProblem:
         """
         delta = np.array(delta, dtype=complex)
         oidx = np.asarray(oidx)
+        n = delta.size
         scale = np.maximum(np.abs(self.origin[oidx]), 1e-300)
-        conv = np.zeros(delta.size, bool)
-        last = np.full(delta.size, np.inf)
+        conv = np.zeros(n, bool)
+        last = np.full(n, np.inf)
+        per_root = np.ndim(g) > 0                  # one gain per root (many gains at once)
+        # anchors: per root its last evaluated point, the gain there, and (f, df/dg, f',
+        # df'/dg) at it: f(g') = f + (g' - g) df/dg exactly (affine in g)
+        point, at = delta.copy(), np.zeros(n)
+        parts, valid = np.zeros((4, n), complex), np.zeros(n, bool)
+        if anchors is not None:
+            a_point, a_at, a_parts, a_valid = anchors
+            with np.errstate(all="ignore"):
+                dg = g - a_at
+                fa, da = a_parts[0] + dg * a_parts[1], a_parts[2] + dg * a_parts[3]
+                step = np.where(fa == 0, 0.0, fa / da)
+            new = a_point - step
+            size = np.abs(step)
+            tol = 1e-12 * np.maximum(np.abs(self.origin[oidx] + new), 1e-6 * scale)
+            held = a_valid & np.isfinite(step) & (size <= tol)
+            # ... and far from every other open-loop pole (a pole of f): next to a pole o
+            # the Newton step -(s - o) is small too
+            k = np.flatnonzero(held)
+            if k.size:
+                sk = self.origin[oidx[k]] + new[k]
+                d, j = self._origin_tree().query(np.column_stack([sk.real, sk.imag]), k=2)
+                other = np.where(j[:, 0] == oidx[k], d[:, 1], d[:, 0])
+                held[k] = other >= 1e3 * size[k]
+            delta[held], conv[held], last[held] = new[held], True, size[held]
+            point[held], at[held], valid[held] = a_point[held], a_at[held], True
+            parts[:, held] = a_parts[:, held]
         for _ in range(max_iter):
             idx = np.flatnonzero(~conv)
             if idx.size == 0:
                 break
-            f, df = self.evaluate(delta[idx], oidx[idx], g)
+            gi = g[idx] if per_root else g
+            f, df, f1, d1 = self.evaluate(delta[idx], oidx[idx], gi, slopes=True)
+            point[idx], at[idx], valid[idx] = delta[idx], gi, True
+            parts[:, idx] = f, f1, df, d1
             with np.errstate(all="ignore"):
                 if avoid is not None:
                     a = avoid[idx]
@@ -357,6 +428,7 @@ class SecularProblem:
         s = np.abs(self.origin[oidx] + delta)
         conv |= last <= 1e-8 * np.maximum(s, 1e-6 * scale)
         self._last_error = np.where(np.isfinite(last), last, np.inf)
+        self._anchors = (point, at, parts, valid)
         return delta, conv
 
     def roots(self, delta, oidx) -> np.ndarray:
@@ -607,11 +679,69 @@ class SecularProblem:
             return delta, oidx
         return None
 
-    def _settle(self, guess, oidx, g: float, every_root: bool = True, newton_iter: int = 12):
-        """Newton on every root from ``guess``, then the Aberth iteration on the roots
-        Newton did not settle or merged, the others held (see :meth:`aberth`), then
-        (``every_root``) on all roots; (delta, certified) as :meth:`refine`."""
-        new, conv = self.newton(guess, oidx, g, max_iter=newton_iter)
+    def stacked_poles(self, gains):
+        """All closed-loop poles at many gains at once (a small problem): :meth:`_direct`
+        vectorised over the gains, with every mode in the dense problem.
+
+        The eigenvalues of the closed-loop matrices of all gains in one stacked
+        call (the matrix is affine in g, ``A_0 + (g / h) (A_h - A_0)``, unless a
+        feedthrough makes the algebraic loop depend on g: then each is formed),
+        each mapped to its nearest origin, Newton on the full secular equation
+        for the roots of every gain together (6 steps, as :meth:`_direct`), and per
+        gain the certificate of :meth:`refine` (every root converged, no two
+        coincide). O(G n^3) for the eigenvalues: for :data:`STACKED_STATES` states
+        and fewer.
+
+        Parameters
+        ----------
+        gains : array_like
+            The gains (>= 0), any order.
+
+        Returns
+        -------
+        delta, oidx : ndarray
+            (G, n) displacements and origin indices of the roots of each gain.
+        certified : ndarray of bool
+            (G,) per gain: its n roots are certified (else use :meth:`poles`).
+        """
+        g = np.asarray(gains, dtype=float).ravel()
+        m, n, G = self.m, self.n, g.size
+        h = float(g.max()) if G and g.max() > 0 else 1.0
+        A0 = self._reduced_matrix(0.0, m)
+        if float(np.dot(self.Dv, self.D)) == 0.0:      # no gain in the algebraic loop
+            dA = self._reduced_matrix(h, m) - A0
+            A = A0[None] + (g / h)[:, None, None] * dA[None]
+        else:
+            A = np.stack([self._reduced_matrix(float(x), m) for x in g]) if G else \
+                np.zeros((0, n, n))
+        mu = np.linalg.eigvals(A) if G else np.zeros((0, n), complex)
+        oidx = np.argmin(np.abs(mu[:, :, None] - self.origin[None, None, :]), axis=2)
+        delta, conv = self.newton((mu - self.origin[oidx]).ravel(), oidx.ravel(),
+                                  np.repeat(g, n), max_iter=6)
+        err = self._last_error.reshape(G, n)
+        delta, conv = delta.reshape(G, n), conv.reshape(G, n)
+        s = self.origin[oidx] + delta
+        # distinct: each root's nearest other root farther than their accuracy (the
+        # rule of :meth:`_close_pairs`, which decides the gains where one is not)
+        D = np.abs(s[:, :, None] - s[:, None, :])
+        D[:, np.arange(n), np.arange(n)] = np.inf
+        j = np.argmin(D, axis=2) if n > 1 else np.zeros((G, n), int)
+        dj = np.take_along_axis(D, j[:, :, None], axis=2)[:, :, 0] if n > 1 else \
+            np.full((G, n), np.inf)
+        close = dj <= 10.0 * (err + np.take_along_axis(err, j, axis=1)) + 8 * EPS * np.abs(s)
+        ok = conv.all(axis=1)
+        for k in np.flatnonzero(ok & close.any(axis=1)):
+            ok[k] = self._close_pairs(s[k], err[k])[0].shape[0] == 0
+        return delta, oidx, ok
+
+    def _settle(self, guess, oidx, g: float, every_root: bool = True, newton_iter: int = 12,
+                anchors=None):
+        """Newton on every root from ``guess`` (``anchors``: see :meth:`newton`), then the
+        Aberth iteration on the roots Newton did not settle or merged, the others held
+        (see :meth:`aberth`), then (``every_root``) on all roots; (delta, certified) as
+        :meth:`refine`. ``_anchors`` is left valid for the roots Newton settled."""
+        new, conv = self.newton(guess, oidx, g, max_iter=newton_iter, anchors=anchors)
+        point, at, parts, valid = self._anchors
         err = self._last_error
         dup, seen = self._close_pairs(self.roots(new, oidx), err)
         if conv.all() and dup.shape[0] == 0:
@@ -622,10 +752,12 @@ class SecularProblem:
         done[dup.ravel()] = False
         guess = self._off_axis(guess, oidx, dup)
         start = np.where(done, new, guess)
+        self._anchors = (point, at, parts, np.zeros_like(valid))
         if done.sum() < 0.5 * done.size:
             return self.refine(guess, oidx, g) if every_root else (new, False)
         new, ok = self.refine(start, oidx, g, done, err)
         if ok or not every_root:
+            self._anchors = (point, at, parts, valid & done)    # held by the Aberth step
             return new, ok
         return self.refine(guess, oidx, g)                        # every root free
 
@@ -716,7 +848,11 @@ class SecularProblem:
         """Tracked roots along ascending gains (continuation + Newton), or None.
 
         Each step predicts the roots by the secant of the last step (only
-        over at most 4 times that step's length), runs Newton on every root
+        over at most 4 times that step's length), takes as converged the roots
+        whose Newton step from their last evaluated point is already below the
+        tolerance at the new gain (f is affine in g at a fixed point,
+        :meth:`affine`: no evaluation; most roots of a large model barely move),
+        runs Newton on every other root
         and the Aberth iteration on the roots Newton did not settle or merged,
         the settled ones held (:meth:`_settle`; all roots free only when that
         fails), and accepts the set by the certificate of :meth:`refine`.
@@ -745,6 +881,7 @@ class SecularProblem:
         delta, oidx = first
         out = [(delta, oidx)]
         g0, slope, h_prev = float(gains[0]), None, 0.0
+        anchors = None                       # f at the last evaluated points, for any gain
         for g1 in gains[1:]:
             g1 = float(g1)
             target, halvings = g1, 0
@@ -756,8 +893,9 @@ class SecularProblem:
                 guess = delta if slope is None or h > 4.0 * h_prev else delta + slope * h
                 # Newton first (no O(n) repulsion sum per root), Aberth on the roots it
                 # did not settle or merged (the others held), on all of them last
-                new, ok = self._settle(guess, oidx, target)
+                new, ok = self._settle(guess, oidx, target, anchors=anchors)
                 if ok:
+                    anchors = self._anchors
                     slope, h_prev = (new - delta) / h, h
                     delta, g0 = new, target
                     target, halvings = g1, max(halvings - 1, 0)
