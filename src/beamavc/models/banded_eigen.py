@@ -37,7 +37,10 @@ def _lapack(name: str, nargs: int):
     """The C function ``name`` of ``scipy.linalg.cython_lapack`` as a ctypes callable."""
     from scipy.linalg import cython_lapack
 
-    capsule = cython_lapack.__pyx_capi__[name]
+    capsule = getattr(cython_lapack, "__pyx_capi__", {}).get(name)
+    if capsule is None:
+        raise RuntimeError(f"banded all-mode solve: this scipy's cython_lapack has no "
+                           f"{name}; use method 'dense'")
     get_name = ctypes.pythonapi.PyCapsule_GetName
     get_name.restype, get_name.argtypes = ctypes.c_char_p, [ctypes.py_object]
     get_pointer = ctypes.pythonapi.PyCapsule_GetPointer
@@ -82,9 +85,14 @@ def pencil_eigenvalues(k_bands: np.ndarray, m_bands: np.ndarray) -> np.ndarray:
                          w.ctypes.data, z.ctypes.data, ref(ints[5]), work.ctypes.data,
                          ref(info))
     if info.value != 0:
-        raise np.linalg.LinAlgError(f"LAPACK dsbgv failed (info = {info.value}: "
-                                    + ("M is not positive definite)" if info.value > n
-                                       else "no convergence)"))
+        why = ("M is not positive definite" if info.value > n else
+               "the tridiagonal QR iteration did not converge" if info.value > 0 else
+               f"argument {-info.value} is illegal")
+        raise RuntimeError(f"banded all-mode solve: LAPACK dsbgv failed (info = "
+                           f"{info.value}: {why}); use method 'dense'")
+    if not np.all(np.isfinite(w)):
+        raise RuntimeError("banded all-mode solve: LAPACK dsbgv returned non-finite "
+                           "eigenvalues; use method 'dense'")
     return w
 
 
@@ -138,8 +146,11 @@ def splice(banded: np.ndarray, lanczos: np.ndarray, below: int) -> None:
     hi = np.where(i + 1 < banded.size, banded[np.minimum(i + 1, banded.size - 1)] - banded[i],
                   np.inf)
     off = np.abs(lanczos[i] - banded[i])
-    if np.any(off >= 0.5 * np.minimum(lo, hi)):
-        k = int(i[np.argmax(off >= 0.5 * np.minimum(lo, hi))])
+    far = ~(off < 0.5 * np.minimum(lo, hi))               # NaN is far too
+    if not np.all(np.isfinite(lanczos)):
+        bad.append("a Lanczos eigenvalue is not finite")
+    elif np.any(far):
+        k = int(i[np.argmax(far)])
         bad.append(f"Lanczos eigenvalue {k + 1} ({lanczos[k]:.9g}) is not the banded one "
                    f"({banded[k]:.9g})")
     if bad:
@@ -182,7 +193,7 @@ def check_refined(banded: np.ndarray, refined: np.ndarray, start: int) -> None:
     lo = np.where(i > 0, banded[i] - banded[np.maximum(i - 1, 0)], np.inf)
     hi = np.where(i + 1 < banded.size, banded[np.minimum(i + 1, banded.size - 1)] - banded[i],
                   np.inf)
-    bad = np.abs(refined - banded[i]) >= 0.5 * np.minimum(lo, hi)
+    bad = ~(np.abs(refined - banded[i]) < 0.5 * np.minimum(lo, hi))     # NaN is bad
     if np.any(bad):
         k = int(i[np.argmax(bad)])
         raise RuntimeError(f"banded all-mode solve: mode {k + 1} refined from {banded[k]:.9g} "
@@ -234,19 +245,34 @@ def inverse_iteration(stiffness, mass, lam0: np.ndarray, kd: int, dofs: np.ndarr
     lam = np.empty(lam0.size)
     rows = np.empty((dofs.size, lam0.size))
     rng = np.random.default_rng(12345)
+    eps = np.finfo(float).eps
     for s in range(0, lam0.size, per):
-        sig = lam0[s:s + per]
-        m = sig.size
-        ab = (gk[:, None, :] - sig[None, :, None] * gm[:, None, :]).reshape(3 * kd + 1, m * n)
-        lu, piv, info = dgbtrf(ab, kd, kd, overwrite_ab=1)
-        if info < 0:
-            raise np.linalg.LinAlgError(f"LAPACK dgbtrf failed (info = {info})")
+        m = min(per, lam0.size - s)
+        # a shift equal to the eigenvalue to the last bit makes U exactly singular (dgbtrf
+        # info > 0, then inf and NaN through the whole block): move every shift by a few
+        # ulps, far below its gap, and more if a pivot is still zero
+        for nudge in (4.0, 64.0, 1024.0):
+            sig = lam0[s:s + m] * (1.0 + nudge * eps)
+            ab = (gk[:, None, :] - sig[None, :, None] * gm[:, None, :]).reshape(
+                3 * kd + 1, m * n)
+            lu, piv, info = dgbtrf(ab, kd, kd, overwrite_ab=1)
+            if info < 0:
+                raise RuntimeError(f"banded inverse iteration: LAPACK dgbtrf failed (info "
+                                   f"= {info})")
+            if info == 0:
+                break
+        else:
+            raise RuntimeError("banded inverse iteration: a shifted pencil stayed singular "
+                               "(an exact zero pivot); use method 'dense'")
         X = rng.standard_normal((n, m))
         for _ in range(iterations):
             rhs = np.asarray(mass @ X).T.reshape(-1)          # block b: M x_b
             y, info = dgbtrs(lu, kd, kd, rhs, piv)
             X = y.reshape(m, n).T
             X /= np.max(np.abs(X), axis=0)
+        if info != 0 or not np.all(np.isfinite(X)):
+            raise RuntimeError("banded inverse iteration: the solve gave non-finite vectors; "
+                               "use method 'dense'")
         KX, MX = np.asarray(stiffness @ X), np.asarray(mass @ X)
         norm = np.einsum("ij,ij->j", X, MX)
         lam[s:s + m] = np.einsum("ij,ij->j", X, KX) / norm
@@ -257,7 +283,7 @@ def inverse_iteration(stiffness, mass, lam0: np.ndarray, kd: int, dofs: np.ndarr
 
 
 def spliced_modes(n_dof: int, count: int, dofs: np.ndarray, banded: np.ndarray,
-                  lowest: float, lanczos, rest):
+                  lowest: float, lanczos, rest, mass=None):
     """Eigenvalues and rows ``dofs`` of the lowest ``count`` modes: Lanczos below the
     seam, ``rest`` above it.
 
@@ -277,6 +303,10 @@ def spliced_modes(n_dof: int, count: int, dofs: np.ndarray, banded: np.ndarray,
     rest : callable
         ``rest(lam0) -> (lam, rows)``: the modes above the seam from their banded
         eigenvalues (the model's own row solver).
+    mass : callable, optional
+        ``mass(X) -> M X``: then the Lanczos vectors' M-orthonormality is
+        checked too (a doubled ghost mode below the seam has an O(1) overlap;
+        the bound 1e-8 is far above ARPACK's ~ eps run and far below that).
 
     Returns
     -------
@@ -289,6 +319,12 @@ def spliced_modes(n_dof: int, count: int, dofs: np.ndarray, banded: np.ndarray,
         return None
     low = lanczos(run)
     splice(banded, low.omega ** 2, below)
+    if mass is not None:
+        V = np.asarray(low.shapes)
+        G = V.T @ np.asarray(mass(V))
+        if not np.max(np.abs(G - np.eye(G.shape[0]))) < 1e-8:
+            raise RuntimeError("banded all-mode solve: the Lanczos modes below the seam are "
+                               "not M-orthonormal (a mode doubled); use method 'dense'")
     lam = np.empty(count)
     rows = np.empty((dofs.size, count))
     k = min(below, count)

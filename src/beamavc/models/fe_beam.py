@@ -368,7 +368,8 @@ class FEBeam(BeamParameters, ModelBase):
             values, rows = inverse_iteration(K, M, lam, 3, dofs, self.tip_dof)
             return values, rows * scale[dofs, None]
 
-        out = spliced_modes(n, count, dofs, lam0, lowest, self.sparse_modes, rest)
+        out = spliced_modes(n, count, dofs, lam0, lowest, self.sparse_modes, rest,
+                            mass=lambda X: self.mass_matrix @ X)
         if out is None:                                      # a small model: all dense
             return self.dense_modes()
         lam, rows = out

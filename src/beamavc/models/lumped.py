@@ -605,7 +605,7 @@ class LumpedBeam(BeamParameters, ModelBase):
         lowest = float(u @ self.mass_product(np.ones(N))) / float(u @ Mu)
         out = spliced_modes(N, count, dofs, lam0, lowest, self.sparse_modes,
                             lambda lam: _lattice_rows(N, self._stiffness_scale, dm, j, lam,
-                                                      dofs))
+                                                      dofs), mass=self.mass_product)
         if out is None:                                      # a small model: all dense
             return self.dense_modes()
         lam, rows = out

@@ -99,6 +99,10 @@ class Modes:
     def _positions(self, dofs, what: str) -> np.ndarray:
         d = np.atleast_1d(np.asarray(dofs, dtype=np.intp))
         if self.dofs is None:
+            n = self.shapes.shape[0]
+            if d.size and (d.min() < 0 or d.max() >= n):
+                raise ValueError(f"{what} must be degree-of-freedom indices in 0..{n - 1}, "
+                                 f"got {int(d.min() if d.min() < 0 else d.max())}")
             return d
         pos = np.searchsorted(self.dofs, d)
         ok = (pos < self.dofs.size) & (self.dofs[np.minimum(pos, self.dofs.size - 1)] == d)
@@ -261,6 +265,7 @@ def solve_modes(model, count: int | None, method: str, cache: dict | None = None
 
         dofs = check_dofs(dofs, n)
     hook = getattr(model, "banded_modes", None)
+    chosen = method == "auto"
     if method == "auto":
         if n > DENSE_LIMIT and count < n // 2:
             method = "sparse"
@@ -285,7 +290,12 @@ def solve_modes(model, count: int | None, method: str, cache: dict | None = None
         for (m, key), held in cache.items():
             if m == "banded" and key[0] >= count and held.holds(dofs):
                 return held if key[0] == count else held[:count]
-        solved = hook(count, dofs)
+        try:
+            solved = hook(count, dofs)
+        except RuntimeError:
+            if not chosen:                       # method='banded' asked for: say why
+                raise
+            return solve_modes(model, count, "dense", cache)   # 'auto': the dense path
         cache[("banded", (count, dofs.tobytes()))] = solved
         return solved
     key = (method, count)
