@@ -217,7 +217,7 @@ def test_the_seam_checks_catch_a_lost_or_doubled_mode():
 def test_pencil_eigenvalues_errors():
     with pytest.raises(ValueError, match="m_bands must have 4 columns"):
         pencil_eigenvalues(np.ones((3, 4)), np.ones((2, 5)))
-    with pytest.raises(np.linalg.LinAlgError, match="M is not positive definite"):
+    with pytest.raises(RuntimeError, match="M is not positive definite"):
         pencil_eigenvalues(np.ones((3, 4)), -np.ones((2, 4)))
 
 
