@@ -298,6 +298,7 @@ def test_bad_input_one_line_errors():
         certify_stability(loop, "alpha=5", min_damping=1.5)
 
 
+@pytest.mark.needs("flint")
 def test_a_gain_box_is_certified_on_a_model_with_modal_damping():
     # only the gain varies, so C is the model's own (fixed) damping matrix; the verdicts
     # follow the critical gain of the secular path (an independent algorithm)
