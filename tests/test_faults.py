@@ -690,3 +690,22 @@ def test_out_of_memory_while_computing_is_one_line_exit_1(monkeypatch, capsys):
     line = _one_line(capsys.readouterr().err)
     assert "out of memory" in line and "74.5 GiB" in line
 
+
+
+def test_a_small_estimate_skips_the_machine_probe_but_not_the_users_limit(monkeypatch):
+    # reading the cgroup and /proc limits costs more than a small analysis: estimates up
+    # to UNCHECKED_BYTES pass without it; a BEAMAVC_MEMORY_LIMIT still applies to them
+    from beamavc import _memory
+
+    def probe():
+        raise AssertionError("the machine's limits were read for a small estimate")
+
+    monkeypatch.delenv(_memory.ENV_LIMIT, raising=False)
+    monkeypatch.setattr(_memory, "memory_limit", probe)
+    assert _memory.check_memory("a small solve", 1e6) == 1e6
+    with pytest.raises(AssertionError, match="machine's limits"):
+        _memory.check_memory("a big solve", 2.0 * _memory.UNCHECKED_BYTES)
+    monkeypatch.undo()
+    monkeypatch.setenv(_memory.ENV_LIMIT, "1K")
+    with pytest.raises(_memory.ResourceError, match="more than the 1000 B usable"):
+        _memory.check_memory("a small solve", 4096.0)

@@ -166,6 +166,12 @@ def format_bytes(n: float) -> str:
     return f"{n:.3g} EiB"  # pragma: no cover
 
 
+#: estimates up to this many bytes are not checked against the machine's memory
+#: (reading the cgroup and /proc limits costs ~0.5 ms, more than a small problem's whole
+#: analysis: a critical gain at N = 10 is ~3 ms); a BEAMAVC_MEMORY_LIMIT still applies
+UNCHECKED_BYTES = 16 * 2 ** 20
+
+
 def check_memory(what: str, nbytes: float, alternative: str = "") -> float:
     """Raise :class:`ResourceError` if ``nbytes`` exceeds the memory limit; return it.
 
@@ -178,6 +184,8 @@ def check_memory(what: str, nbytes: float, alternative: str = "") -> float:
     alternative : str
         What to change, e.g. ``"ask for fewer modes (count)"``.
     """
+    if 0 <= nbytes <= UNCHECKED_BYTES and ENV_LIMIT not in os.environ:
+        return nbytes                  # small: not worth reading the cgroup and /proc
     limit, source = memory_limit()
     if not (nbytes <= limit):  # also catches nan / inf estimates
         hint = f"; {alternative}" if alternative else ""
