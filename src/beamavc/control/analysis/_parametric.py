@@ -272,7 +272,7 @@ def loop_pencil(loop, ranges: dict, *, open_loop: bool = False) -> Pencil:
     if not rayleigh and ({"alpha", "beta"} & set(ranges)):
         raise ValueError(f"alpha and beta vary Rayleigh damping (C = alpha M + beta K); the "
                          f"model has {type(damp).__name__}")
-    if not rayleigh and not isinstance(damp, MatrixDamping) and structural:
+    if not rayleigh and not (damp is None or isinstance(damp, MatrixDamping)) and structural:
         raise ValueError(f"{sorted(structural)[0]}: the model's {type(damp).__name__} "
                          "depends on the modes, so C is not a known law of M and K; vary "
                          "it on a model with Rayleigh damping (or a fixed damping matrix)")
