@@ -261,8 +261,7 @@ def _chosen_channels(loop, P):
     def numbers(name, value, count):
         if value is None:
             return tuple(range(1, count + 1))
-        items = [value] if np.ndim(value) == 0 else list(np.asarray(value).ravel()) \
-            if not isinstance(value, (list, tuple)) else list(value)
+        items = list(np.atleast_1d(np.asarray(value, dtype=object)).ravel())
         out = []
         for v in items:
             if isinstance(v, bool) or not isinstance(v, (int, np.integer)) \

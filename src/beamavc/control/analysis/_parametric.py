@@ -37,6 +37,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..._arrays import as_dense
+
 __all__ = ["PARAMETERS", "Pencil", "loop_pencil"]
 
 #: the parameters the certifier can vary, with their units
@@ -151,7 +153,7 @@ class Pencil:
 
 # ---------------------------------------------------------------- from a loop
 def _dense(a) -> np.ndarray:
-    return np.asarray(a.toarray() if hasattr(a, "toarray") else a, dtype=float)
+    return np.asarray(as_dense(a), dtype=float)
 
 
 def _check_linear(name, model, base_matrix, changed_matrix_attr) -> None:

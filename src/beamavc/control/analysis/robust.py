@@ -314,8 +314,9 @@ def _with_tip_mass(model, mass: float):
     if model.n_dof != model.n_nodes or not isinstance(model.damping, RayleighDamping):
         raise ValueError("tip_mass: the loop is rebuilt with a tip mass on models of one "
                          "degree of freedom per node with Rayleigh damping only")
-    M = np.array(model.mass_matrix.toarray() if hasattr(model.mass_matrix, "toarray")
-                 else model.mass_matrix, dtype=float)
+    from ..._arrays import as_dense
+
+    M = np.array(as_dense(model.mass_matrix), dtype=float)
     M[model.tip_dof, model.tip_dof] += mass
     return MatrixModel(M, model.stiffness_matrix, model.damping, tip_dof=model.tip_dof,
                        node_positions_m=model.dof_map.node_positions_m,
