@@ -644,6 +644,30 @@ def test_robust_workers_agree_with_a_serial_map(capsys):
                                                                     range(-20, 3)]
 
 
+
+_KEPT_QUEUES = """
+import os
+from beamavc._pool import abandon_pool, process_pool
+if __name__ == "__main__":
+    pool = process_pool(1)
+    print(pool.submit(abs, -3).result())
+    kept = [pool._call_queue, pool._result_queue]  # as an interrupted start's worker holds them
+    abandon_pool(pool)
+    os._exit(0)                                    # as the command line ends after Ctrl-C
+"""
+
+
+def test_an_abandoned_pool_leaks_no_semaphore():
+    """The rare tail of the start-up Ctrl-C case above, made certain: a pool's queues
+    still referenced when the process ends by ``os._exit`` (the CLI's exit 130) left
+    five named semaphores that the resource tracker reported as leaked on stderr."""
+    r = subprocess.run([sys.executable, "-c", _KEPT_QUEUES], env=ENV, capture_output=True,
+                       text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.strip() == "3"
+    assert "leaked" not in r.stderr and r.stderr.strip() == ""
+
+
 # ------------------------------------------------------------------ 8. output hygiene
 def test_control_characters_from_a_file_are_escaped(tmp_path):
     import scipy.io

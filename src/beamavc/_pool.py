@@ -104,6 +104,7 @@ def abandon_pool(pool) -> None:
     ``shutdown`` finishes. The futures must not be cancelled before (Python
     3.11's manager thread fails on a cancelled one).
     """
+    queues = [getattr(pool, name, None) for name in ("_call_queue", "_result_queue")]
     kill = getattr(pool, "kill_workers", None)       # Python >= 3.14: the public way
     if callable(kill):
         with contextlib.suppress(Exception):
@@ -129,6 +130,33 @@ def abandon_pool(pool) -> None:
     else:  # pragma: no cover - the manager did not finish: do not wait for it
         with contextlib.suppress(Exception):
             pool.shutdown(wait=False)
+    _release_semaphores(queues)
+
+
+def _release_semaphores(queues) -> None:
+    """Unlink the named semaphores of a pool's queues now, not when they are collected.
+
+    Each queue's locks unlink their POSIX semaphore when garbage collected or at
+    a normal exit (a multiprocessing finalizer). An interrupted run can keep a
+    queue alive past its end (the half-started worker of an interrupted
+    ``start()`` holds both queues in its arguments, referenced by the
+    traceback) and the command line then ends by ``os._exit``: the resource
+    tracker found them and printed "leaked semaphore objects" after a Ctrl-C.
+    Running their finalizers here unlinks the names (an open semaphore stays
+    usable by whoever still holds it) and tells the tracker.
+    """
+    from multiprocessing import util
+
+    locks = {id(lock) for q in queues if q is not None
+             for lock in (getattr(q, name, None) for name in ("_rlock", "_wlock", "_sem"))
+             if lock is not None}
+    if not locks:
+        return
+    with contextlib.suppress(Exception):
+        for finalizer in list(getattr(util, "_finalizer_registry", {}).values()):
+            ref = getattr(finalizer, "_weakref", None)
+            if ref is not None and id(ref()) in locks:
+                finalizer()
 
 
 def die_with_parent(parent_pid: int) -> None:
