@@ -65,8 +65,10 @@ EPS = float(np.finfo(float).eps)
 #: modes of the reduced secular problem whose dense eigenvalues start Newton
 CERTIFY_MODES = 60
 _CHUNK = 512
-#: roots per block of the (roots x modes) work of the secular function
-_BLOCK = 128
+#: entries (roots x modes) of one block of the secular function's modal sums and of the
+#: Aberth sums: a block's few passes stay in cache (with 128 roots per block at 10^4
+#: modes, 20 MB arrays, each pair cost 33 ns instead of 6 ns)
+_BLOCK_ENTRIES = 1 << 15
 #: open-loop poles closer than this (relative) form a cluster whose roots are not resolved
 CLUSTER = 1e-6
 #: states up to which :meth:`SecularProblem.stacked_poles` (one stacked dense eigenvalue
@@ -105,6 +107,23 @@ def damping_is_proportional(model, modes=None, rtol: float = 1e-9) -> bool:
     off = Cm - np.diag(np.diag(Cm))
     scale = float(np.max(np.abs(Cm))) if Cm.size else 0.0
     return bool(scale == 0.0 or float(np.max(np.abs(off))) <= rtol * scale)
+
+
+def _block_rows(width: int) -> int:
+    """Rows of a block of at most :data:`_BLOCK_ENTRIES` entries of ``width`` columns."""
+    return max(1, _BLOCK_ENTRIES // max(int(width), 1))
+
+
+def _cauchy_sums(s, points, skip):
+    """``sum_{k != skip_i} 1 / (s_i - points_k)`` per point s_i, in cache-sized blocks."""
+    out = np.empty(s.size, complex)
+    rows = _block_rows(points.size)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        for c0 in range(0, s.size, rows):
+            r = 1.0 / (s[c0:c0 + rows, None] - points[None, :])
+            r[np.arange(r.shape[0]), skip[c0:c0 + rows]] = 0.0
+            out[c0:c0 + rows] = r.sum(axis=1)
+    return out
 
 
 def _mm(a, b):
@@ -319,16 +338,18 @@ class SecularProblem:
         ``T_k = 1 / ((s - l_k+)(s - l_k-))`` in its factored form (no
         cancellation next to a pole), the term of each root's own mode
         ``md`` (-1: none) left out. The (roots x modes) work is done in
-        blocks of :data:`_BLOCK` roots, so that its few passes stay in cache;
-        the products only with the columns that are not zero.
+        blocks of at most :data:`_BLOCK_ENTRIES` entries, so that its few
+        passes stay in cache; the products only with the columns that are
+        not zero.
         """
         n = s.size
         w = self._bqv.shape[1]
         cols, B = self._cols, self._bqv_nz
         TB = np.zeros((n, w), complex)
         TdB = np.zeros((n, w), complex)
-        for c0 in range(0, n, _BLOCK):
-            sc = s[c0:c0 + _BLOCK, None]
+        rows = _block_rows(self.m)
+        for c0 in range(0, n, rows):
+            sc = s[c0:c0 + rows, None]
             a = sc - self.lp[None, :]
             b = sc - self.lm[None, :]
             T = a * b
@@ -336,12 +357,12 @@ class SecularProblem:
             a += b                                # -dT/ds = (2 s - l+ - l-) T^2
             a *= T
             a *= T
-            own = md[c0:c0 + _BLOCK]
+            own = md[c0:c0 + rows]
             k = np.flatnonzero(own >= 0)
             T[k, own[k]] = 0.0
             a[k, own[k]] = 0.0
-            TB[c0:c0 + _BLOCK, cols] = T @ B
-            TdB[c0:c0 + _BLOCK, cols] = a @ B
+            TB[c0:c0 + rows, cols] = T @ B
+            TdB[c0:c0 + rows, cols] = a @ B
         np.negative(TdB, out=TdB)
         return TB, TdB
 
@@ -573,15 +594,10 @@ class SecularProblem:
                 sub = idx[c0:c0 + _CHUNK]
                 f, df = self.evaluate(delta[sub], oidx[sub], g)
                 s = s_all[sub]
-                k = np.arange(sub.size)
                 with np.errstate(all="ignore"):
-                    so = 1.0 / (s[:, None] - self.origin[None, :])
-                    so[k, oidx[sub]] = 0.0
-                    rp = 1.0 / (s[:, None] - s_all[None, :])
-                    rp[k, sub] = 0.0
-                    lg = df / f + np.sum(so, axis=1)
+                    lg = df / f + _cauchy_sums(s, self.origin, oidx[sub])
                     N = 1.0 / lg
-                    cc = N / (1.0 - N * np.sum(rp, axis=1))
+                    cc = N / (1.0 - N * _cauchy_sums(s, s_all, sub))
                 corr[c0:c0 + _CHUNK] = np.where(f == 0, 0.0, cc)
             ok = np.isfinite(corr)
             delta[idx[ok]] -= corr[ok]
