@@ -71,6 +71,8 @@ _CHUNK = 512
 _BLOCK_ENTRIES = 1 << 15
 #: open-loop poles closer than this (relative) form a cluster whose roots are not resolved
 CLUSTER = 1e-6
+#: a root within this many cluster radii of such a cluster counts as inside it
+CLUSTER_REACH = 10.0
 #: states up to which :meth:`SecularProblem.stacked_poles` (one stacked dense eigenvalue
 #: call for all gains) starts the roots of a root locus (above: continuation in g)
 STACKED_STATES = 40
@@ -405,24 +407,14 @@ class SecularProblem:
         point, at = delta.copy(), np.zeros(n)
         parts, valid = np.zeros((4, n), complex), np.zeros(n, bool)
         if anchors is not None:
+            from ._secular_bounds import certified_hold
+
             a_point, a_at, a_parts, a_valid = anchors
-            with np.errstate(all="ignore"):
-                dg = g - a_at
-                fa, da = a_parts[0] + dg * a_parts[1], a_parts[2] + dg * a_parts[3]
-                step = np.where(fa == 0, 0.0, fa / da)
-            new = a_point - step
-            size = np.abs(step)
-            tol = 1e-12 * np.maximum(np.abs(self.origin[oidx] + new), 1e-6 * scale)
-            held = a_valid & np.isfinite(step) & (size <= tol)
-            # ... and far from every other open-loop pole (a pole of f): next to a pole o
-            # the Newton step -(s - o) is small too
-            k = np.flatnonzero(held)
-            if k.size:
-                sk = self.origin[oidx[k]] + new[k]
-                d, j = self._origin_tree().query(np.column_stack([sk.real, sk.imag]), k=2)
-                other = np.where(j[:, 0] == oidx[k], d[:, 1], d[:, 0])
-                held[k] = other >= 1e3 * size[k]
-            delta[held], conv[held], last[held] = new[held], True, size[held]
+            tol = 1e-12 * np.maximum(np.abs(self.origin[oidx] + a_point), 1e-6 * scale)
+            held, new, err = certified_hold(self, anchors, oidx, g, tol)
+            s_new = np.abs(self.origin[oidx] + new)
+            err = np.maximum(err, EPS * s_new)
+            delta[held], conv[held], last[held] = new[held], True, err[held]
             point[held], at[held], valid[held] = a_point[held], a_at[held], True
             parts[:, held] = a_parts[:, held]
         for _ in range(max_iter):
@@ -535,6 +527,13 @@ class SecularProblem:
         r = CLUSTER * np.abs(s[i])
         crowd = np.asarray(tree.query_ball_point(          # counts, no index lists
             np.column_stack([s[i].real, s[i].imag]), r, return_length=True))
+        # ... or next to such a cluster (within CLUSTER_REACH times its size: the roots of
+        # a cluster leave the axis by more than the cluster's width)
+        do, jo = tree.query(np.column_stack([s[i].real, s[i].imag]), k=min(2, self.n))
+        if self.n >= 2:
+            gap = np.abs(self.origin[jo[:, 0]] - self.origin[jo[:, 1]])
+            near = (gap <= r) & (do[:, 1] <= CLUSTER_REACH * r)
+            crowd = np.where(near, np.maximum(crowd, 2), crowd)
         # ... but not two exactly real roots on the same spot (a complex pair may be
         # lost: :meth:`_off_axis` splits them for the Aberth step)
         real_double = (dj == 0) & (s[i].imag == 0)
@@ -897,7 +896,15 @@ class SecularProblem:
         delta, oidx = first
         out = [(delta, oidx)]
         g0, slope, h_prev = float(gains[0]), None, 0.0
-        anchors = None                       # f at the last evaluated points, for any gain
+        # f at the last evaluated points, for any gain; from the open loop: the origins'
+        # (one evaluation for every gain, cached: the roots that barely move are held from
+        # the first step on, see :mod:`._secular_bounds`)
+        anchors = None
+        if oidx.size == self.n and np.array_equal(oidx, np.arange(self.n)) \
+                and not np.any(delta):
+            from ._secular_bounds import origin_anchors
+
+            anchors = origin_anchors(self)
         for g1 in gains[1:]:
             g1 = float(g1)
             target, halvings = g1, 0
