@@ -45,7 +45,7 @@ RHO_FRACTION = 0.25
 _INFLATE = 1.0 + 1e-8
 #: anchors tried for a hold: free Newton step below this fraction of the disc (the
 #: others are evaluated anyway: no bound pass spent on them)
-_TRY = 0.5
+_TRY = 0.008
 
 
 def origin_anchors(sec):

@@ -916,7 +916,7 @@ class SecularProblem:
                 guess = delta if slope is None or h > 4.0 * h_prev else delta + slope * h
                 # Newton first (no O(n) repulsion sum per root), Aberth on the roots it
                 # did not settle or merged (the others held), on all of them last
-                new, ok = self._settle(guess, oidx, target, anchors=anchors)
+                new, ok = self._settle(guess, oidx, target, anchors=anchors, newton_iter=6)
                 if ok:
                     anchors = self._anchors
                     slope, h_prev = (new - delta) / h, h
