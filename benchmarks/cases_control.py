@@ -129,21 +129,29 @@ def critical_gain_n10000(quick: bool = False) -> Result:
     return _run_reduced(10000, 50, 1e-12)
 
 
-@case("root_locus_n1000", quick=False)
-def root_locus_n1000(quick: bool = False) -> Result:
-    """Root locus at N = 1000 (2000 poles) on 200 gains by the secular path.
+def _secular_residual(sec, delta, oidx, g):
+    """Largest |delta F(s)| over the sum of its terms' moduli at the roots (velocity loop
+    1 + g P, summed here term by term): ~eps for a root, ~1 for a point that is none."""
+    import numpy as np
 
-    ours: ``root_locus(model, gains=...)`` (continuation + Aberth on the secular
-    equation, every mode kept; the model's modes are computed beforehand and
-    timed apart as ``modes_s``, as is the critical gain the locus includes).
-    peer: numpy's dense eigenvalues of the closed-loop state matrix per gain
-    (``Kernel.state_matrix``), timed on ``peer_gains`` of the 200 gains and
-    scaled to 200 (``peer_s``; ``peer_s_measured`` is the raw time).
-    ours_error: the largest relative distance of a matched pole to the dense
-    ones on those gains, over the poles not inside the cluster of open-loop
-    poles at -1/beta (``ours_error_all`` includes them: there neither method
-    resolves the individual roots); peer_error: None.
-    """
+    s = sec.roots(delta, oidx)
+    worst = 0.0
+    for c0 in range(0, s.size, 64):
+        sc, dc, oc = s[c0:c0 + 64], delta[c0:c0 + 64], oidx[c0:c0 + 64]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            T = 1.0 / ((sc[:, None] - sec.lp[None, :]) * (sc[:, None] - sec.lm[None, :]))
+            num = sec.bq[None, :, 0] + sc[:, None] * sec.bv[None, :, 0]
+            terms = g * num * T * dc[:, None]
+        own = sec.omode[oc]
+        k = np.flatnonzero(own >= 0)
+        terms[k, own[k]] = g * num[k, own[k]] / (sc[k] - sec.partner[oc[k]])
+        F = dc + terms.sum(axis=1)
+        size = np.abs(dc) + np.abs(terms).sum(axis=1)
+        worst = max(worst, float(np.max(np.abs(F) / np.maximum(size, 1e-300))))
+    return worst
+
+
+def _root_locus_case(n: int, n_gains: int, dense_peer: bool, target_s: float) -> Result:
     import numpy as np
     from scipy.optimize import linear_sum_assignment
 
@@ -151,7 +159,7 @@ def root_locus_n1000(quick: bool = False) -> Result:
     from beamavc.control.loop import as_loop
     from beamavc.control.secular import CLUSTER, secular_problem
 
-    n, n_gains, n_peer = 1000, 200, 3
+    n_peer = 3
     model = LumpedBeam(n_elements=n)
     t = time.perf_counter()
     model.modes()
@@ -163,11 +171,27 @@ def root_locus_n1000(quick: bool = False) -> Result:
     crit_s = time.perf_counter() - t
     gains = np.geomspace(1e-3, 3.0, n_gains - 1) * crit.gain
 
-    t = time.perf_counter()
+    t, c = time.perf_counter(), time.process_time()
     rl = root_locus(loop, gains=gains, max_points=n_gains)
-    ours_s = time.perf_counter() - t
+    ours_s, cpu_s = time.perf_counter() - t, time.process_time() - c
     sec, _ = secular_problem(K)
     pick = np.linspace(1, rl.gains.size - 1, n_peer).astype(int)
+    extra = {"n_gains": int(rl.gains.size), "n_poles": int(rl.poles.shape[1]),
+             "path": rl.path, "cpu_s": cpu_s, "target_s": target_s, "modes_s": modes_s,
+             "critical_gain_s": crit_s, "critical_gain": crit.gain,
+             "critical_gain_path": crit.path}
+    if not dense_peer:
+        # no dense peer at this size (eigenvalues of a 2N x 2N matrix per gain): the error
+        # column is the secular residual at the reported poles, summed independently
+        res = []
+        if rl.path == "secular":
+            for i in pick:
+                s = rl.poles[i]
+                oidx = sec.nearest_origin(s)
+                res.append(_secular_residual(sec, s - sec.origin[oidx], oidx,
+                                             float(rl.gains[i])))
+        extra["error_is"] = "max |delta F| / sum |terms| at the poles of 3 gains"
+        return Result(ours_s, max(res) if res else None, None, None, None, extra)
     peer_t, errs, errs_all = 0.0, [], []
     for i in pick:
         t = time.perf_counter()
@@ -181,9 +205,37 @@ def root_locus_n1000(quick: bool = False) -> Result:
                        <= CLUSTER * np.abs(s[r])[:, None], axis=1) >= 2
         errs.append(float(np.max(rel[~crowd])))
         errs_all.append(float(np.max(rel)))
-    return Result(ours_s, max(errs), "dense eig per gain (numpy)", peer_t / n_peer * rl.gains.size,
-                  None, {"n_gains": int(rl.gains.size), "n_poles": int(rl.poles.shape[1]),
-                         "path": rl.path, "peer_gains": n_peer, "peer_s_measured": peer_t,
-                         "ours_error_all": max(errs_all), "modes_s": modes_s,
-                         "critical_gain_s": crit_s, "critical_gain": crit.gain,
-                         "critical_gain_path": crit.path})
+    extra.update({"peer_gains": n_peer, "peer_s_measured": peer_t,
+                  "ours_error_all": max(errs_all)})
+    return Result(ours_s, max(errs), "dense eig per gain (numpy)",
+                  peer_t / n_peer * rl.gains.size, None, extra)
+
+
+@case("root_locus_n1000", quick=False)
+def root_locus_n1000(quick: bool = False) -> Result:
+    """Root locus at N = 1000 (2000 poles) on 200 gains by the secular path (target 1 s).
+
+    ours: ``root_locus(model, gains=...)`` (continuation + Aberth on the secular
+    equation, every mode kept; the model's modes are computed beforehand and
+    timed apart as ``modes_s``, as is the critical gain the locus includes).
+    peer: numpy's dense eigenvalues of the closed-loop state matrix per gain
+    (``Kernel.state_matrix``), timed on ``peer_gains`` of the 200 gains and
+    scaled to 200 (``peer_s``; ``peer_s_measured`` is the raw time).
+    ours_error: the largest relative distance of a matched pole to the dense
+    ones on those gains, over the poles not inside the cluster of open-loop
+    poles at -1/beta (``ours_error_all`` includes them: there neither method
+    resolves the individual roots); peer_error: None.
+    """
+    return _root_locus_case(1000, 200, True, 1.0)
+
+
+@case("root_locus_n10000", quick=False)
+def root_locus_n10000(quick: bool = False) -> Result:
+    """Root locus at N = 10^4 (20,000 poles) on 200 gains (target 10 s).
+
+    As ``root_locus_n1000``; no dense peer (a 20,000-state eigenvalue problem per
+    gain): ours_error is the largest relative residual ``|delta F(s)| / sum |terms|``
+    of the secular function at the reported poles of 3 gains, summed independently
+    of the package's evaluation.
+    """
+    return _root_locus_case(10000, 200, False, 10.0)
