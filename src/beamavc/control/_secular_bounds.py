@@ -105,13 +105,11 @@ def anchor_bounds(sec, delta, oidx):
 
 
 def _compute(sec, st, delta, oidx):
-    from .secular import _block_rows
-
     z = sec.origin[oidx] + delta
     n = z.size
     # the nearest open-loop pole other than the root's own origin (a pole of f)
     k = min(3, sec.n)
-    d, j = sec._origin_tree().query(np.column_stack([z.real, z.imag]), k=k)
+    d, j = sec.origin_tree().query(np.column_stack([z.real, z.imag]), k=k)
     d, j = np.atleast_2d(d).reshape(n, k), np.atleast_2d(j).reshape(n, k)
     d = np.where(j == oidx[:, None], np.inf, d)
     dmin = np.min(d, axis=1)
@@ -125,7 +123,7 @@ def _compute(sec, st, delta, oidx):
     Wc = W[:, cols]
     P = np.zeros((3, n, ny))
     S = np.zeros((3, n, 2 * ny))          # sums t_i @ [|bq|, |bv|]
-    rows = _block_rows(sec.m)
+    rows = sec.block_rows()
     with np.errstate(divide="ignore", over="ignore", invalid="ignore"):
         for c0 in range(0, n, rows):
             zc = z[c0:c0 + rows, None]
@@ -217,7 +215,7 @@ def certified_hold(sec, anchors, oidx, g, tol):
     # cheap filter first: the step must fit well inside a quarter of the distance to the
     # nearest other pole (no bound pass is spent on roots that are evaluated anyway)
     z = sec.origin[oidx[cand]] + a_point[cand]
-    dd, jj = sec._origin_tree().query(np.column_stack([z.real, z.imag]), k=min(2, sec.n))
+    dd, jj = sec.origin_tree().query(np.column_stack([z.real, z.imag]), k=min(2, sec.n))
     dd, jj = dd.reshape(cand.size, -1), jj.reshape(cand.size, -1)
     dnear = np.min(np.where(jj == oidx[cand, None], np.inf, dd), axis=1)
     cand = cand[2.0 * beta[cand] <= _TRY * RHO_FRACTION * dnear]

@@ -850,6 +850,14 @@ class SecularProblem:
             target = g0 + 0.5 * (target - g0)
         return delta
 
+    def block_rows(self) -> int:
+        """Roots per cache-sized block of a pass over the modes (:data:`_BLOCK_ENTRIES`)."""
+        return _block_rows(self.m)
+
+    def origin_tree(self):
+        """The k-d tree of the origins (open-loop poles) in the plane, built once."""
+        return self._origin_tree()
+
     def _separation(self) -> np.ndarray:
         """Per origin: the distance to the nearest other origin (open-loop pole)."""
         if getattr(self, "_sep", None) is None:
