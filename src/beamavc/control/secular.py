@@ -381,11 +381,12 @@ class SecularProblem:
         gain there, and f, f' with their gain slopes at it (f is affine in g at a
         fixed point, :meth:`evaluate` with ``slopes``; the ``_anchors`` a previous
         call left, at another gain). A root whose Newton step from its anchor at
-        ``g`` - known without evaluating anything - is already below the
-        tolerance, and a thousand times nearer its anchor than any other
-        open-loop pole is (next to a pole o of f the step -(s - o) is small too),
-        is converged there (the step applied); only the others are iterated.
-        Each call leaves the anchors of its roots in ``_anchors``.
+        ``g`` - known without evaluating anything - is certified by Kantorovich's
+        bound to land within the tolerance of a root
+        (:func:`~._secular_bounds.certified_hold`: a bound of ``|f''|`` on a disc
+        about the anchor, one O(modes) pass per anchor, cached) is converged there
+        (the step applied, its certified error as its accuracy); only the others
+        are iterated. Each call leaves the anchors of its roots in ``_anchors``.
 
         Returns
         -------
@@ -486,7 +487,9 @@ class SecularProblem:
         nearest other root (two on the same spot included, whichever the
         k-d tree lists first), every close pair reported once. Excused:
         pairs inside a cluster of open-loop poles tighter than
-        :data:`CLUSTER` (relative) well left of the imaginary axis, unless
+        :data:`CLUSTER` (relative) well left of the imaginary axis (or within
+        :data:`CLUSTER_REACH` times that radius of two origins that close: the
+        roots of a cluster leave the axis by more than its width), unless
         the two are exactly real and on the same spot (see the module
         docstring).
         """
@@ -872,10 +875,12 @@ class SecularProblem:
 
         Each step predicts the roots by the secant of the last step (only
         over at most 4 times that step's length), takes as converged the roots
-        whose Newton step from their last evaluated point is already below the
-        tolerance at the new gain (f is affine in g at a fixed point,
-        :meth:`affine`: no evaluation; most roots of a large model barely move),
-        runs Newton on every other root
+        whose Newton step from their last evaluated point is certified to be
+        the root to the tolerance at the new gain (f is affine in g at a fixed
+        point, :meth:`affine`: no evaluation; most roots of a large model barely
+        move; from the open loop every root's anchor is its origin, one
+        evaluation for all gains, see :mod:`._secular_bounds`), runs Newton (6
+        steps) on every other root
         and the Aberth iteration on the roots Newton did not settle or merged,
         the settled ones held (:meth:`_settle`; all roots free only when that
         fails), and accepts the set by the certificate of :meth:`refine`.
