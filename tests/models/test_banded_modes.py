@@ -231,3 +231,154 @@ def test_fe_modal_sum_is_the_flexibility(mass_model):
         modes = model.modes(method="banded", dofs=[r, q])
         error, bound, _ = _modal_sum(model, r, q, modes)
         assert abs(error) <= bound
+
+
+# --- the Lanczos range grows when a seam check fails (banded_eigen.spliced_modes) --------
+
+def _spliced(n, lanczos, tries=3):
+    from beamavc.models.banded_eigen import spliced_modes
+
+    lam0 = np.arange(1.0, n + 1.0) ** 2
+    # lowest = lambda_max puts the natural seam at the top: the cap sets it
+    return lam0, spliced_modes(n, n, np.array([n - 1]), lam0, lam0[-1], lanczos,
+                               lambda lam: (lam, np.zeros((1, lam.size))), tries=tries)
+
+
+def test_the_seam_moves_up_when_the_sets_do_not_match():
+    from beamavc.models.banded_eigen import SpliceError, seam_cap
+    from beamavc.models.modal import Modes
+
+    n = 3000
+    calls = []
+
+    def lanczos(k):                                    # the first solve misses mode 4
+        calls.append(k)
+        w = np.arange(1.0, k + 2.0) ** 2
+        w = np.delete(w, 3) if len(calls) == 1 else w[:k]
+        return Modes(np.sqrt(w), np.zeros((n, k)), n - 1)
+
+    lam0, (lam, rows) = _spliced(n, lanczos)
+    cap = seam_cap(n)
+    assert calls == [cap + max(8, cap // 4), 4 * cap + 4 * cap // 4]   # retried, x 4
+    np.testing.assert_array_equal(lam, lam0)
+    calls.clear()
+
+    def never(k):
+        calls.append(k)
+        return Modes(np.sqrt(np.delete(np.arange(1.0, k + 2.0) ** 2, 3)), np.zeros((n, k)),
+                     n - 1)
+
+    with pytest.raises(SpliceError) as info:
+        _spliced(n, never)
+    assert len(calls) == 3 and calls[0] < calls[1] < calls[2]
+    message = str(info.value)
+    assert "\n" not in message and "Lanczos eigenvalues below the seam" in message
+    assert (f"with Lanczos ranges of {calls[0]}, {calls[1]}, {calls[2]} modes; method must "
+            "be 'dense' or 'auto' (which falls back to it) for this model, got 'banded'"
+            in message)
+
+
+def _failing_splice(monkeypatch, fails):
+    """be.splice failing its first ``fails`` calls; returns the Lanczos sizes it saw."""
+    from beamavc.models import banded_eigen as be
+
+    seen, real = [], be.splice
+
+    def splice(banded, lanczos, below):
+        seen.append(lanczos.size)
+        if len(seen) <= fails:
+            raise be.SpliceError("forced mismatch")
+        return real(banded, lanczos, below)
+
+    monkeypatch.setattr(be, "splice", splice)
+    return seen
+
+
+def _check_against_dense(model, banded, dofs):
+    # the bounds of test_banded_equals_dense (module docstring)
+    dense = model.dense_modes()
+    assert banded.count == model.n_dof and not banded.complete and banded.holds(dofs)
+    lam_d, lam_b = dense.omega ** 2, banded.omega ** 2
+    top, kl = lam_d[-1], _kappa_l(model)
+    tol = EIG_C * EPS * kl * (1.0 + np.sqrt(top / lam_d))
+    assert np.all(np.abs(lam_b - lam_d) <= tol * lam_d)
+    norm = np.linalg.norm(dense.shapes, axis=0)
+    vtol = VEC_C * EPS * kl * top / _gaps(lam_d) + EIG_C * EPS
+    err = np.max(np.abs(banded.rows(dofs) - dense.shapes[dofs]), axis=0) / norm
+    assert np.all(err <= vtol), (int(np.argmax(err / vtol)), float(np.max(err / vtol)))
+
+
+@pytest.mark.parametrize("kind,mass_model,N", [
+    ("lumped", "uniform", 200), ("lumped", "concentrated", 1000),
+    ("fe", "consistent", 100), ("fe", "lumped", 500)])
+def test_a_failed_seam_check_retries_and_equals_dense(monkeypatch, kind, mass_model, N):
+    from beamavc.models import banded_eigen as be
+    from beamavc.models.fe_beam import FEBeam
+
+    monkeypatch.setattr(be, "seam_cap", lambda n: 4)     # the cap sets the first seam
+    seen = _failing_splice(monkeypatch, fails=1)
+    model = (LumpedBeam if kind == "lumped" else FEBeam)(n_elements=N, mass_model=mass_model)
+    n = model.n_dof
+    dofs = np.array(sorted({0, 1, n // 2, n - 2, n - 1}))
+    banded = model.modes(method="banded", dofs=dofs)
+    assert len(seen) == 2 and seen[1] > seen[0] == 4 + 8    # retried with a larger range
+    _check_against_dense(model, banded, dofs)
+
+
+def test_a_first_range_too_small_is_retried(monkeypatch):
+    # a concentrated mass's lambda_max ~ 1e20: with a seam after mode 1 the banded
+    # eigenvalue of mode 2 is 4 % off and its lattice refinement leaves its gap (a real
+    # check_refined failure); the range x 4 passes. Reference: the Lanczos modes
+    # (exact flexibility) for modes 5.. (lattice rows in the banded result)
+    from beamavc.models import banded_eigen as be
+
+    seen, real = [], be.check_refined
+
+    def check_refined(banded, refined, start):
+        seen.append(start)
+        return real(banded, refined, start)
+
+    N = 3000
+    monkeypatch.setattr(be, "seam_cap", lambda n: 1)
+    monkeypatch.setattr(be, "check_refined", check_refined)
+    dofs = np.array([0, N // 2, N - 1])
+    banded = LumpedBeam(n_elements=N, mass_model="concentrated").modes(method="banded",
+                                                                        dofs=dofs)
+    assert seen == [1, 4]                              # failed at 1, passed at 4
+    k = 60
+    ref = LumpedBeam(n_elements=N, mass_model="concentrated").sparse_modes(k + 1)
+    lam_r, lam_b = ref.omega ** 2, banded.omega[:k + 1] ** 2
+    top = banded.omega[-1] ** 2
+    tol = EIG_C * EPS * (1.0 + np.sqrt(top / lam_r))
+    assert np.all(np.abs(lam_b - lam_r) <= tol * lam_r)
+    gaps = _gaps(lam_r)[:k]
+    norm = np.linalg.norm(ref.shapes[:, :k], axis=0)
+    err = np.max(np.abs(banded.rows(dofs)[:, :k] - ref.shapes[dofs, :k]), axis=0) / norm
+    assert np.all(err <= VEC_C * EPS * top / gaps + EIG_C * EPS)
+
+
+def test_the_error_after_the_last_retry_names_the_method(monkeypatch):
+    from beamavc.models import banded_eigen as be
+
+    monkeypatch.setattr(be, "seam_cap", lambda n: 4)
+    seen = _failing_splice(monkeypatch, fails=10)
+    with pytest.raises(RuntimeError) as info:
+        LumpedBeam(n_elements=600, mass_model="concentrated").modes(method="banded",
+                                                                     dofs=[599])
+    assert len(seen) == 3 and seen[0] < seen[1] < seen[2]
+    assert str(info.value) == (
+        f"banded all-mode solve: forced mismatch, with Lanczos ranges of {seen[0]}, "
+        f"{seen[1]}, {seen[2]} modes; method must be 'dense' or 'auto' (which falls back "
+        "to it) for this model, got 'banded'")
+    seen.clear()                                       # 'auto': the retries, then dense
+    md = LumpedBeam(n_elements=600, mass_model="concentrated").modes(dofs=[599])
+    assert len(seen) == 3 and md.complete and md.count == 600
+
+
+def test_no_retry_when_the_cap_did_not_set_the_seam(monkeypatch):
+    # a uniform beam's seam sqrt(lambda_1 lambda_max) lies under the cap: a larger
+    # range would give the same seam, so the first failure is the error
+    seen = _failing_splice(monkeypatch, fails=10)
+    with pytest.raises(RuntimeError, match=r"Lanczos ranges of \d+ modes; method must"):
+        LumpedBeam(n_elements=600).modes(method="banded", dofs=[599])
+    assert len(seen) == 1

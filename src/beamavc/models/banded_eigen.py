@@ -15,8 +15,10 @@ n x n array (the dense SVD/eig path is O(n^3) time, O(n^2) memory):
    up to eps lambda_max / lambda_1 ~ eps n^4) are useless there;
 2. the lowest modes (below ``sqrt(lambda_1 lambda_max)``, as the dense path's
    Rayleigh-quotient range, plus a margin) from the model's shift-invert
-   Lanczos with its exact flexibility (~ eps), spliced by :func:`splice`,
-   which proves that no mode is lost or doubled at the seam;
+   Lanczos with its exact flexibility (~ eps), at most sqrt(n) + 16 of them
+   at first, spliced by :func:`splice`, which proves that no mode is lost or
+   doubled at the seam; :func:`spliced_modes` grows the range when a check
+   fails;
 3. the eigenvector rows of the rest from a model-specific O(1)- or
    O(n)-per-mode solver (e.g. :meth:`beamavc.models.lumped.LumpedBeam.banded_modes`).
 """
@@ -27,8 +29,9 @@ import ctypes
 
 import numpy as np
 
-__all__ = ["check_dofs", "check_refined", "inverse_iteration", "pencil_eigenvalues",
-           "seam_count", "splice", "spliced_modes", "upper_bands"]
+__all__ = ["SpliceError", "check_dofs", "check_refined", "inverse_iteration",
+           "pencil_eigenvalues", "seam_count", "seam_cap", "splice", "spliced_modes",
+           "upper_bands"]
 
 _EPS = float(np.finfo(float).eps)
 
@@ -96,22 +99,49 @@ def pencil_eigenvalues(k_bands: np.ndarray, m_bands: np.ndarray) -> np.ndarray:
     return w
 
 
-def seam_count(banded: np.ndarray, lowest: float, margin: int = 8) -> tuple[int, int]:
+class SpliceError(RuntimeError):
+    """A check of the spliced spectra failed: the Lanczos modes below the seam and the
+    banded eigenvalues above it do not match (a mode lost or doubled), or a refined
+    eigenvalue left its banded one. :func:`spliced_modes` retries with a larger Lanczos
+    range; a :class:`RuntimeError`, so 'auto' falls back to the dense path after it.
+
+    Attribute ``reason``: what failed (the message without the prefix and advice).
+    """
+
+    def __init__(self, reason: str, advice: str = "use method 'dense'"):
+        super().__init__(f"banded all-mode solve: {reason}; {advice}")
+        self.reason = reason
+
+
+#: the Lanczos range of :func:`spliced_modes` grows by this factor after a failed check
+SEAM_GROWTH = 4
+#: ... this many ranges in all (sqrt(n) + 16, x 4, x 16) before the error
+SEAM_TRIES = 3
+
+
+def seam_cap(n: int) -> int:
+    """The first Lanczos range's cap, sqrt(n) + 16 modes (its cost grows with its square)."""
+    return int(np.sqrt(n)) + 16
+
+
+def seam_count(banded: np.ndarray, lowest: float, margin: int = 8,
+               cap: int | None = None) -> tuple[int, int]:
     """(below, run): the modes Lanczos supplies, and how many it computes (a margin more).
 
     ``below``: the number under sqrt(lambda_1 lambda_max) (the dense path's
     Rayleigh-quotient range, where a banded eigenvalue's relative error
     eps lambda_max / lambda exceeds eps sqrt(lambda_max / lambda_1)), at most
-    2 sqrt(n) + 16 (the Lanczos cost grows with its square; a 'concentrated'
-    lumped mass, nearly singular, has a huge lambda_max). ``lowest``: an
-    estimate of lambda_1 (a Rayleigh quotient >= lambda_1). Whether the banded
-    eigenvalues above are good enough is checked after the fact
-    (:func:`splice`, :func:`check_refined`).
+    ``cap`` (default :func:`seam_cap`, sqrt(n) + 16: the Lanczos cost grows
+    with its square; a 'concentrated' lumped mass, nearly singular, has a huge
+    lambda_max). ``lowest``: an estimate of lambda_1 (a Rayleigh quotient
+    >= lambda_1). Whether the banded eigenvalues above are good enough is
+    checked after the fact (:func:`splice`, :func:`check_refined`);
+    :func:`spliced_modes` raises the cap when they are not.
     """
     n = banded.size
     seam = np.sqrt(max(lowest, 0.0) * banded[-1])
     below = max(1, int(np.count_nonzero(banded < seam)))
-    below = min(below, int(2 * np.sqrt(n)) + 16)
+    below = min(below, seam_cap(n) if cap is None else int(cap))
     return below, min(n, below + max(margin, below // 4))
 
 
@@ -130,8 +160,8 @@ def splice(banded: np.ndarray, lanczos: np.ndarray, below: int) -> None:
 
     Raises
     ------
-    RuntimeError
-        When the two sets do not match (a missed Lanczos mode).
+    SpliceError
+        When the two sets do not match (a missed or doubled Lanczos mode).
     """
     run = lanczos.size
     if not 0 < below < run <= banded.size:
@@ -154,8 +184,8 @@ def splice(banded: np.ndarray, lanczos: np.ndarray, below: int) -> None:
         bad.append(f"Lanczos eigenvalue {k + 1} ({lanczos[k]:.9g}) is not the banded one "
                    f"({banded[k]:.9g})")
     if bad:
-        raise RuntimeError("banded all-mode solve: the Lanczos and banded spectra do not "
-                           "splice (" + "; ".join(bad) + "); use method 'dense'")
+        raise SpliceError("the Lanczos and banded spectra do not splice ("
+                          + "; ".join(bad) + ")")
 
 
 def check_dofs(dofs, n_dof: int) -> np.ndarray:
@@ -186,7 +216,7 @@ def check_refined(banded: np.ndarray, refined: np.ndarray, start: int) -> None:
 
     Raises
     ------
-    RuntimeError
+    SpliceError
         Naming the first mode that moved too far.
     """
     i = start + np.arange(refined.size)
@@ -196,9 +226,8 @@ def check_refined(banded: np.ndarray, refined: np.ndarray, start: int) -> None:
     bad = ~(np.abs(refined - banded[i]) < 0.5 * np.minimum(lo, hi))     # NaN is bad
     if np.any(bad):
         k = int(i[np.argmax(bad)])
-        raise RuntimeError(f"banded all-mode solve: mode {k + 1} refined from {banded[k]:.9g} "
-                           f"to {refined[k - start]:.9g}, more than half its gap; use method "
-                           "'dense'")
+        raise SpliceError(f"mode {k + 1} refined from {banded[k]:.9g} to "
+                          f"{refined[k - start]:.9g}, more than half its gap")
 
 
 def upper_bands(A, kd: int) -> np.ndarray:
@@ -283,9 +312,18 @@ def inverse_iteration(stiffness, mass, lam0: np.ndarray, kd: int, dofs: np.ndarr
 
 
 def spliced_modes(n_dof: int, count: int, dofs: np.ndarray, banded: np.ndarray,
-                  lowest: float, lanczos, rest, mass=None):
+                  lowest: float, lanczos, rest, mass=None, tries: int = SEAM_TRIES):
     """Eigenvalues and rows ``dofs`` of the lowest ``count`` modes: Lanczos below the
     seam, ``rest`` above it.
+
+    The seam lies under sqrt(lambda_1 lambda_max), the Lanczos range capped at
+    :func:`seam_cap` modes. When a check fails (:func:`splice`, the Lanczos
+    modes' M-orthonormality, :func:`check_refined`: a :class:`SpliceError`)
+    and the cap set the seam, the cap grows (x :data:`SEAM_GROWTH`) and the
+    splice is redone, ``tries`` ranges in all: the banded eigenvalues'
+    absolute error ~ eps lambda_max is a smaller share of the gaps higher up,
+    and the Lanczos modes are ~ eps at every range. The last failure raises a
+    :class:`SpliceError` naming the ranges tried and the valid methods.
 
     Parameters
     ----------
@@ -307,24 +345,53 @@ def spliced_modes(n_dof: int, count: int, dofs: np.ndarray, banded: np.ndarray,
         ``mass(X) -> M X``: then the Lanczos vectors' M-orthonormality is
         checked too (a doubled ghost mode below the seam has an O(1) overlap;
         the bound 1e-8 is far above ARPACK's ~ eps run and far below that).
+    tries : int
+        Lanczos ranges tried, >= 1.
 
     Returns
     -------
     (ndarray, ndarray) or None
         omega^2 (count,) and the rows (len(dofs), count); None when the seam
-        leaves no modes above it (a small model: the caller solves densely).
+        leaves no modes above it (a small model, or a range grown to the whole
+        spectrum: the caller solves densely).
+
+    Raises
+    ------
+    SpliceError
+        When the checks fail at the last range (or at one the cap did not set).
     """
-    below, run = seam_count(banded, lowest)
-    if run >= n_dof - 1:
-        return None
+    cap = seam_cap(n_dof)
+    ranges = []
+    for attempt in range(tries):
+        below, run = seam_count(banded, lowest, cap=cap)
+        if run >= n_dof - 1:
+            return None
+        ranges.append(run)
+        try:
+            return _splice_once(count, dofs, banded, below, run, lanczos, rest, mass)
+        except SpliceError as error:
+            grown = seam_count(banded, lowest, cap=cap * SEAM_GROWTH)[0]
+            if attempt + 1 < tries and grown > below:     # the cap set the seam: raise it
+                cap *= SEAM_GROWTH
+                continue
+            tried = ", ".join(str(r) for r in ranges)
+            raise SpliceError(f"{error.reason}, with Lanczos ranges of {tried} modes",
+                              "method must be 'dense' or 'auto' (which falls back to it) "
+                              "for this model, got 'banded'") from error
+    raise AssertionError("unreachable")
+
+
+def _splice_once(count: int, dofs: np.ndarray, banded: np.ndarray, below: int, run: int,
+                 lanczos, rest, mass):
+    """One splice of :func:`spliced_modes` at the seam ``below``, Lanczos ``run`` modes."""
     low = lanczos(run)
     splice(banded, low.omega ** 2, below)
     if mass is not None:
         V = np.asarray(low.shapes)
         G = V.T @ np.asarray(mass(V))
         if not np.max(np.abs(G - np.eye(G.shape[0]))) < 1e-8:
-            raise RuntimeError("banded all-mode solve: the Lanczos modes below the seam are "
-                               "not M-orthonormal (a mode doubled); use method 'dense'")
+            raise SpliceError("the Lanczos modes below the seam are not M-orthonormal (a "
+                              "mode doubled)")
     lam = np.empty(count)
     rows = np.empty((dofs.size, count))
     k = min(below, count)

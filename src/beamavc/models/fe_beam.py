@@ -340,7 +340,9 @@ class FEBeam(BeamParameters, ModelBase):
         sqrt(lambda_1 lambda_max), plus a margin) with their shapes from
         the shift-invert Lanczos of :meth:`sparse_modes` (exact flexibility),
         the rest by banded inverse iteration (two steps, the eigenvalue its
-        Rayleigh quotient). Shape error ~ eps lambda_max / gap_i.
+        Rayleigh quotient). Shape error ~ eps lambda_max / gap_i. When a
+        check of the splice fails the Lanczos range grows (x 4, twice) before
+        the error (:func:`~beamavc.models.banded_eigen.spliced_modes`).
         """
         import scipy.sparse as sp
 

@@ -582,7 +582,10 @@ class LumpedBeam(BeamParameters, ModelBase):
         gap_i the distance to the nearest other eigenvalue): the shape has a
         normwise error ~ eps lambda_max / gap_i (the banded eigenvalue's
         error over the gap), the eigenvalue a relative error
-        ~ eps sqrt(lambda_max / lambda_i) (as the dense path's).
+        ~ eps sqrt(lambda_max / lambda_i) (as the dense path's). No mode is
+        lost or doubled: checked at the seam and after the refinement
+        (:func:`~beamavc.models.banded_eigen.spliced_modes`); when a check
+        fails the Lanczos range grows (x 4, twice) before the error.
         """
         from .banded_eigen import pencil_eigenvalues, spliced_modes
 

@@ -250,6 +250,9 @@ def solve_modes(model, count: int | None, method: str, cache: dict | None = None
     modes of a model with more than :data:`DENSE_LIMIT` degrees of freedom
     are asked for; else 'banded' when ``dofs`` is given, the model has the
     hook and more than :data:`BANDED_LIMIT` degrees of freedom; else 'dense'.
+    When the banded solve fails (its seam checks, after the larger Lanczos
+    ranges of :func:`beamavc.models.banded_eigen.spliced_modes`), 'auto' takes
+    the dense path and an explicit 'banded' raises the solver's error.
     Results are kept in ``cache`` (a dict owned by the model, e.g.
     :class:`beamavc.models.protocol.ModelBase`'s private cache field) when one is given;
     a dense solve serves every count and every ``dofs``, a sparse one every
