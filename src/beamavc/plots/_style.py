@@ -63,6 +63,16 @@ def new_axes(ax=None, nrows: int = 1, sharex: bool = False, figsize=None):
     return axes
 
 
+def finish_axes(ax, xlabel: str, ylabel: str, title: str | None = None):
+    """Label ``ax``, draw its legend (best place) and its title if given; return ``ax``."""
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.legend(loc="best")
+    if title:
+        ax.set_title(title)
+    return ax
+
+
 def save_figure(fig, path: str | os.PathLike) -> Path:
     """Save ``fig`` atomically; format from the suffix (.png, .svg, .pdf)."""
     from ..io.files import atomic_path

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._style import new_axes
+from ._style import finish_axes, new_axes
 
 __all__ = ["plot_band_figure", "plot_loop_band", "plot_nyquist_band", "plot_pole_cloud",
            "plot_root_locus_cloud"]
@@ -66,12 +66,8 @@ def plot_loop_band(band, ax=None, title: str | None = None):
     ax.plot(f, nom, color="C0", lw=1.0, label="nominal")
     ax.set_xscale("log")
     ax.set_yscale("log")
-    ax.set_xlabel("frequency [Hz]")
-    ax.set_ylabel("σ_max(L)" if band.is_mimo else "|L(jω)|")
-    ax.legend(loc="best")
-    if title:
-        ax.set_title(title)
-    return ax
+    return finish_axes(ax, "frequency [Hz]", "σ_max(L)" if band.is_mimo else "|L(jω)|",
+                       title)
 
 
 def plot_nyquist_band(band, ax=None, title: str | None = None, limit: float = 3.0):
@@ -96,12 +92,7 @@ def plot_nyquist_band(band, ax=None, title: str | None = None, limit: float = 3.
     ax.set_xlim(-limit, limit)
     ax.set_ylim(-limit, limit)
     ax.set_aspect("equal")
-    ax.set_xlabel("Re L")
-    ax.set_ylabel("Im L")
-    ax.legend(loc="best")
-    if title:
-        ax.set_title(title)
-    return ax
+    return finish_axes(ax, "Re L", "Im L", title)
 
 
 def plot_root_locus_cloud(cloud, ax=None, title: str | None = None,
@@ -126,12 +117,7 @@ def _s_plane(ax, nominal, max_hz, title, color: str, ms: float):
     ax.axvline(0.0, color="k", lw=0.8)
     if max_hz is not None:
         ax.set_ylim(0, max_hz)
-    ax.set_xlabel("Re(s) / 2π [Hz]")
-    ax.set_ylabel("Im(s) / 2π [Hz]")
-    ax.legend(loc="best")
-    if title:
-        ax.set_title(title)
-    return ax
+    return finish_axes(ax, "Re(s) / 2π [Hz]", "Im(s) / 2π [Hz]", title)
 
 
 def plot_band_figure(band, cloud=None):

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._style import new_axes
+from ._style import finish_axes, new_axes
 
 __all__ = ["plot_critical_gain_vs_sample_time", "plot_margins", "plot_mimo_margins",
            "plot_root_locus"]
@@ -183,11 +183,8 @@ def plot_critical_gain_vs_sample_time(continuous, sampled, ax=None, title: str |
     if continuous.gain:
         ax.axhline(continuous.gain, color="k", ls="--", lw=1,
                    label=f"continuous: {continuous.gain:.4g}")
-    ax.set_xlabel("sampling period Ts [s]")
-    ax.set_ylabel(f"critical {continuous.gain_name}{unit}")
-    ax.set_title(title or "Critical gain vs sampling period")
-    ax.legend(loc="best")
-    return ax
+    return finish_axes(ax, "sampling period Ts [s]", f"critical {continuous.gain_name}{unit}",
+                       title or "Critical gain vs sampling period")
 
 
 def plot_margins(frequency_hz, response, *, gain_margin=None, gain_margin_hz=None,
