@@ -278,6 +278,30 @@ def test_the_seam_moves_up_when_the_sets_do_not_match():
             in message)
 
 
+
+def test_no_retry_with_a_range_that_would_not_fit_in_memory(monkeypatch):
+    """A grown Lanczos range is refused by the memory check (BEAMAVC_MEMORY_LIMIT below
+    its ~3 n x run floats): the first failure is the error, no allocation attempted."""
+    from beamavc.models.banded_eigen import SpliceError, seam_cap
+    from beamavc.models.modal import Modes
+
+    n = 3000
+    calls = []
+
+    def never(k):
+        calls.append(k)
+        return Modes(np.sqrt(np.delete(np.arange(1.0, k + 2.0) ** 2, 3)), np.zeros((n, k)),
+                     n - 1)
+
+    first = seam_cap(n) + max(8, seam_cap(n) // 4)
+    grown = 4 * seam_cap(n) + seam_cap(n)
+    assert 3 * 8 * n * first < 3 * 8 * n * grown
+    monkeypatch.setenv("BEAMAVC_MEMORY_LIMIT", str(3 * 8 * n * (first + grown) // 2))
+    with pytest.raises(SpliceError) as info:
+        _spliced(n, never)
+    assert calls == [first]
+    assert f"with Lanczos ranges of {first} modes;" in str(info.value)
+
 def _failing_splice(monkeypatch, fails):
     """be.splice failing its first ``fails`` calls; returns the Lanczos sizes it saw."""
     from beamavc.models import banded_eigen as be

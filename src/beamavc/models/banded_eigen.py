@@ -370,15 +370,27 @@ def spliced_modes(n_dof: int, count: int, dofs: np.ndarray, banded: np.ndarray,
         try:
             return _splice_once(count, dofs, banded, below, run, lanczos, rest, mass)
         except SpliceError as error:
-            grown = seam_count(banded, lowest, cap=cap * SEAM_GROWTH)[0]
-            if attempt + 1 < tries and grown > below:     # the cap set the seam: raise it
-                cap *= SEAM_GROWTH
+            grown, grown_run = seam_count(banded, lowest, cap=cap * SEAM_GROWTH)
+            if attempt + 1 < tries and grown > below and _lanczos_fits(n_dof, grown_run):
+                cap *= SEAM_GROWTH                         # the cap set the seam: raise it
                 continue
             tried = ", ".join(str(r) for r in ranges)
             raise SpliceError(f"{error.reason}, with Lanczos ranges of {tried} modes",
                               "method must be 'dense' or 'auto' (which falls back to it) "
                               "for this model, got 'banded'") from error
     raise AssertionError("unreachable")
+
+
+def _lanczos_fits(n_dof: int, run: int) -> bool:
+    """Whether a Lanczos range of ``run`` modes fits in memory (its vectors and ARPACK's
+    work space, ~3 n_dof x run floats): a grown range at N ~ 10^4-10^5 is ~10^3 modes."""
+    from .._memory import ResourceError, check_memory, estimate_dense
+
+    try:
+        check_memory(f"a Lanczos range of {run} modes", estimate_dense(n_dof, run, copies=3))
+    except ResourceError:
+        return False
+    return True
 
 
 def _splice_once(count: int, dofs: np.ndarray, banded: np.ndarray, below: int, run: int,
