@@ -182,36 +182,70 @@ def test_anchor_bounds_bound_the_plant_on_the_disc():
                 assert np.all(np.abs(v[i]) <= b["P"][i, :, c] * (1 + 1e-9))
 
 
+HELD = []
+
+
 @settings(max_examples=25, deadline=None)
 @given(st.integers(3, 8), st.integers(0, 2 ** 31 - 1),
-       st.lists(st.floats(1e-3, 3.0), min_size=2, max_size=12))
-def test_locus_on_random_gain_sequences_gives_every_root(m, seed, steps):
-    """Random modal data, random ascending gains: at every gain each root (held or
+       st.lists(st.floats(-3.0, 0.5), min_size=2, max_size=12))
+def test_locus_on_random_gain_sequences_gives_every_root(m, seed, log_steps):
+    """Random modal data (couplings over eight decades, so that some roots barely
+    move and are held), random ascending gains: at every gain each root (held or
     evaluated) makes the secular function small against the sum of its terms'
     moduli, the n roots are distinct, and they are the dense eigenvalues."""
+    import beamavc.control._secular_bounds as bounds
+
     rng = np.random.default_rng(seed)
     omega = np.sort(rng.uniform(1.0, 50.0, m))
     zeta = rng.uniform(1e-3, 0.2, m)
     b = rng.uniform(-1.0, 1.0, m)
-    cv = rng.uniform(-1.0, 1.0, m)
+    cv = rng.choice([-1.0, 1.0], m) * 10.0 ** rng.uniform(-8.0, 0.0, m)
     sec = _problem(omega, zeta, b, cv)
-    gains = np.concatenate([[0.0], np.cumsum(steps)])
-    path = sec.locus(gains)
+    gains = np.concatenate([[0.0], np.cumsum(10.0 ** np.asarray(log_steps))])
+    held = []
+    hold = bounds.certified_hold
+
+    def counted(*a):
+        out = hold(*a)
+        held.append(int(out[0].sum()))
+        return out
+
+    bounds.certified_hold = counted
+    try:
+        path = sec.locus(gains)
+    finally:
+        bounds.certified_hold = hold
+    HELD.append(sum(held))
     if path is None:                    # not certified: the callers take dense eigenvalues
         return
-    for g, (delta, oidx) in zip(gains, path):
+    def f_terms(delta, oidx, g):
+        """delta F(o + delta) summed term by term here, and the sum of the moduli."""
         s = sec.roots(delta, oidx)
         num = (b * cv)[None, :] * s[:, None]
         own = sec.omode[oidx]
         with np.errstate(divide="ignore", invalid="ignore"):   # the own term: below
             T = 1.0 / ((s[:, None] - sec.lp[None, :]) * (s[:, None] - sec.lm[None, :]))
-            terms = g * num * T * delta[:, None]          # delta F(s), term by term
+            terms = g * num * T * delta[:, None]
         k = np.flatnonzero(own >= 0)
         terms[k, own[k]] = g * num[k, own[k]] / (s[k] - sec.partner[oidx[k]])
-        F = delta + terms.sum(axis=1)
-        size = np.abs(delta) + np.abs(terms).sum(axis=1)
-        assert np.all(np.abs(F) <= 1e-8 * size + 1e-300)
+        return delta + terms.sum(axis=1), np.abs(delta) + np.abs(terms).sum(axis=1)
+
+    for g, (delta, oidx) in zip(gains, path):
+        s = sec.roots(delta, oidx)
+        F, size = f_terms(delta, oidx, g)
+        h = 1e-7 * np.abs(s)
+        dF = (f_terms(delta + h, oidx, g)[0] - f_terms(delta - h, oidx, g)[0]) / (2 * h)
+        # |f| at rounding level of its terms, or within 1e-10 |s| of a root (Newton's
+        # tolerance 1e-12 |s| with margin)
+        assert np.all(np.abs(F) <= 1e-8 * size + 1e-10 * np.abs(s) * np.abs(dF))
         D = np.abs(s[:, None] - s[None, :])
         np.fill_diagonal(D, np.inf)
         assert D.min() > 0
         _check_equal_to_dense(s, _dense(sec, g))
+
+
+def test_the_random_gain_sequences_exercised_the_hold():
+    """The property test above held roots (it checks held ones, not only evaluated)."""
+    if not HELD:
+        pytest.skip("run with the property test")
+    assert sum(HELD) > 0
