@@ -129,26 +129,41 @@ def critical_gain_n10000(quick: bool = False) -> Result:
     return _run_reduced(10000, 50, 1e-12)
 
 
-def _secular_residual(sec, delta, oidx, g):
-    """Largest |delta F(s)| over the sum of its terms' moduli at the roots (velocity loop
-    1 + g P, summed here term by term): ~eps for a root, ~1 for a point that is none."""
+def _secular_error(sec, s, g):
+    """Largest relative Newton correction ``|f / f'| / |s|`` at the poles ``s`` of a
+    velocity loop ``1 + g P``, f = delta F(o + delta) about each pole's nearest origin
+    summed here term by term (independently of the package's evaluation), f' by a
+    central difference: the first-order distance of each pole to a root of F."""
     import numpy as np
 
-    s = sec.roots(delta, oidx)
-    worst = 0.0
-    for c0 in range(0, s.size, 64):
-        sc, dc, oc = s[c0:c0 + 64], delta[c0:c0 + 64], oidx[c0:c0 + 64]
+    oidx = sec.nearest_origin(s)
+    o = sec.origin[oidx]
+
+    def f(delta, c):
+        sc = o[c] + delta
         with np.errstate(divide="ignore", invalid="ignore"):
             T = 1.0 / ((sc[:, None] - sec.lp[None, :]) * (sc[:, None] - sec.lm[None, :]))
             num = sec.bq[None, :, 0] + sc[:, None] * sec.bv[None, :, 0]
-            terms = g * num * T * dc[:, None]
-        own = sec.omode[oc]
+            terms = g * num * T * delta[:, None]
+        own = sec.omode[oidx[c]]
         k = np.flatnonzero(own >= 0)
-        terms[k, own[k]] = g * num[k, own[k]] / (sc[k] - sec.partner[oc[k]])
-        F = dc + terms.sum(axis=1)
-        size = np.abs(dc) + np.abs(terms).sum(axis=1)
-        worst = max(worst, float(np.max(np.abs(F) / np.maximum(size, 1e-300))))
-    return worst
+        terms[k, own[k]] = g * num[k, own[k]] / (sc[k] - sec.partner[oidx[c][k]])
+        return delta + terms.sum(axis=1)
+
+    from beamavc.control.secular import CLUSTER
+
+    err = np.empty(s.size)
+    for c0 in range(0, s.size, 64):
+        c = np.arange(c0, min(c0 + 64, s.size))
+        d = s[c] - o[c]
+        h = 1e-9 * np.abs(s[c])
+        df = (f(d + h, c) - f(d - h, c)) / (2 * h)
+        err[c] = np.abs(f(d, c) / df) / np.abs(s[c])
+    # inside the cluster of open-loop poles at -1/beta (two within CLUSTER |s|) the roots
+    # nearly coincide (f' ~ 0): a first-order correction says nothing there
+    crowd = np.asarray(sec.origin_tree().query_ball_point(
+        np.column_stack([s.real, s.imag]), CLUSTER * np.abs(s), return_length=True)) >= 2
+    return float(np.max(err[~crowd], initial=0.0)), float(np.max(err))
 
 
 def _root_locus_case(n: int, n_gains: int, dense_peer: bool, target_s: float) -> Result:
@@ -162,10 +177,11 @@ def _root_locus_case(n: int, n_gains: int, dense_peer: bool, target_s: float) ->
     n_peer = 3
     model = LumpedBeam(n_elements=n)
     t = time.perf_counter()
-    model.modes()
-    modes_s = time.perf_counter() - t
+    if dense_peer:
+        model.modes()                # every mode shape (the dense peer's state matrix)
     loop = as_loop(model)
-    K = loop.kernel
+    K = loop.kernel                  # without the peer: the transducer rows only
+    modes_s = time.perf_counter() - t
     t = time.perf_counter()
     crit = critical_gain(loop)
     crit_s = time.perf_counter() - t
@@ -183,15 +199,11 @@ def _root_locus_case(n: int, n_gains: int, dense_peer: bool, target_s: float) ->
     if not dense_peer:
         # no dense peer at this size (eigenvalues of a 2N x 2N matrix per gain): the error
         # column is the secular residual at the reported poles, summed independently
-        res = []
-        if rl.path == "secular":
-            for i in pick:
-                s = rl.poles[i]
-                oidx = sec.nearest_origin(s)
-                res.append(_secular_residual(sec, s - sec.origin[oidx], oidx,
-                                             float(rl.gains[i])))
-        extra["error_is"] = "max |delta F| / sum |terms| at the poles of 3 gains"
-        return Result(ours_s, max(res) if res else None, None, None, None, extra)
+        res = [_secular_error(sec, rl.poles[i], float(rl.gains[i])) for i in pick]
+        extra["error_is"] = ("max relative Newton correction |f/f'|/|s| at the poles of 3 "
+                             "gains outside the cluster at -1/beta (ours_error_all: all)")
+        extra["ours_error_all"] = max(r[1] for r in res)
+        return Result(ours_s, max(r[0] for r in res), None, None, None, extra)
     peer_t, errs, errs_all = 0.0, [], []
     for i in pick:
         t = time.perf_counter()
@@ -233,9 +245,10 @@ def root_locus_n1000(quick: bool = False) -> Result:
 def root_locus_n10000(quick: bool = False) -> Result:
     """Root locus at N = 10^4 (20,000 poles) on 200 gains (target 10 s).
 
-    As ``root_locus_n1000``; no dense peer (a 20,000-state eigenvalue problem per
-    gain): ours_error is the largest relative residual ``|delta F(s)| / sum |terms|``
-    of the secular function at the reported poles of 3 gains, summed independently
-    of the package's evaluation.
+    As ``root_locus_n1000`` (the modes through the loop's kernel: transducer rows
+    only); no dense peer (a 20,000-state eigenvalue problem per gain): ours_error is
+    the largest relative Newton correction ``|f / f'| / |s|`` of the secular function
+    at the reported poles of 3 gains, summed independently of the package's
+    evaluation (the first-order distance of each pole to a root).
     """
     return _root_locus_case(10000, 200, False, 10.0)
