@@ -340,13 +340,24 @@ class SecularProblem:
         ``md`` (-1: none) left out. The (roots x modes) work is done in
         blocks of at most :data:`_BLOCK_ENTRIES` entries, so that its few
         passes stay in cache; the products only with the columns that are
-        not zero.
+        not zero. Points exactly on the real axis (the roots about the real
+        poles of overdamped modes: most of them in a Rayleigh-damped model)
+        are summed in real arithmetic (:meth:`_modal_sums_real`, the same
+        factored form; T_k is real there).
         """
         n = s.size
         w = self._bqv.shape[1]
         cols, B = self._cols, self._bqv_nz
         TB = np.zeros((n, w), complex)
         TdB = np.zeros((n, w), complex)
+        real = s.imag == 0
+        if real.any():
+            r = np.flatnonzero(real)
+            TB[r[:, None], cols], TdB[r[:, None], cols] = self._modal_sums_real(s.real[r], md[r])
+            c = np.flatnonzero(~real)
+            if c.size:
+                TB[c], TdB[c] = self._modal_sums(s[c], md[c])
+            return TB, TdB
         rows = _block_rows(self.m)
         for c0 in range(0, n, rows):
             sc = s[c0:c0 + rows, None]
@@ -363,6 +374,42 @@ class SecularProblem:
             a[k, own[k]] = 0.0
             TB[c0:c0 + rows, cols] = T @ B
             TdB[c0:c0 + rows, cols] = a @ B
+        np.negative(TdB, out=TdB)
+        return TB, TdB
+
+    def _modal_sums_real(self, x, md):
+        """:meth:`_modal_sums` at real points x, on the non-zero columns only (real
+        arrays): ``(s - l+)(s - l-)`` is ``(x - l+)(x - l-)`` for an overdamped mode
+        (real poles) and ``(x - Re l)^2 + (Im l)^2`` for an underdamped one, both
+        without cancellation; ``-dT/ds = (2 x - l+ - l-) T^2``."""
+        if "_real_modes" not in self.__dict__:
+            self._real_modes = (np.ascontiguousarray(self.lp.real),
+                                np.ascontiguousarray(self.lm.real),
+                                np.ascontiguousarray(self.lp.imag ** 2),
+                                np.ascontiguousarray(self._bqv_nz.real))
+        rp, rm, im2, B = self._real_modes
+        with_im = bool(np.any(im2))
+        n = x.size
+        TB = np.empty((n, B.shape[1]))
+        TdB = np.empty((n, B.shape[1]))
+        rows = _block_rows(self.m)
+        for c0 in range(0, n, rows):
+            xc = x[c0:c0 + rows, None]
+            a = xc - rp[None, :]
+            b = xc - rm[None, :]
+            T = a * b
+            if with_im:
+                T += im2[None, :]
+            np.reciprocal(T, out=T)
+            a += b
+            a *= T
+            a *= T
+            own = md[c0:c0 + rows]
+            k = np.flatnonzero(own >= 0)
+            T[k, own[k]] = 0.0
+            a[k, own[k]] = 0.0
+            TB[c0:c0 + rows] = T @ B
+            TdB[c0:c0 + rows] = a @ B
         np.negative(TdB, out=TdB)
         return TB, TdB
 
