@@ -392,7 +392,9 @@ class SecularProblem:
         n = x.size
         TB = np.empty((n, B.shape[1]))
         TdB = np.empty((n, B.shape[1]))
-        rows = _block_rows(self.m)
+        rows = _block_rows(self.m // 2)             # real entries: half the bytes
+        every = bool(np.all(md >= 0))               # each root has its own mode
+        span = np.arange(rows)
         for c0 in range(0, n, rows):
             xc = x[c0:c0 + rows, None]
             a = xc - rp[None, :]
@@ -405,7 +407,7 @@ class SecularProblem:
             a *= T
             a *= T
             own = md[c0:c0 + rows]
-            k = np.flatnonzero(own >= 0)
+            k = span[:own.size] if every else np.flatnonzero(own >= 0)
             T[k, own[k]] = 0.0
             a[k, own[k]] = 0.0
             TB[c0:c0 + rows] = T @ B
@@ -413,7 +415,8 @@ class SecularProblem:
         np.negative(TdB, out=TdB)
         return TB, TdB
 
-    def newton(self, delta, oidx, g, max_iter: int = 40, avoid=None, anchors=None):
+    def newton(self, delta, oidx, g, max_iter: int = 40, avoid=None, anchors=None,
+               stall: bool = False):
         """Newton's method on ``f`` from ``delta`` (vectorised over roots).
 
         ``g``: the gain, or one per root (roots of several gains at once).
@@ -431,6 +434,11 @@ class SecularProblem:
         open-loop pole is (next to a pole o of f the step -(s - o) is small too),
         is converged there (the step applied); only the others are iterated.
         Each call leaves the anchors of its roots in ``_anchors``.
+
+        ``stall``: a root whose step is below 1e-8 |s| and no longer shrinking (at
+        least half the last one: rounding noise, the roots inside the cluster of
+        overdamped poles) is converged at once instead of after ``max_iter`` steps
+        (the rule :meth:`aberth` uses).
 
         Returns
         -------
@@ -491,8 +499,12 @@ class SecularProblem:
             size = np.abs(step)
             s = np.abs(self.origin[oidx[idx]] + delta[idx])
             tol = 1e-12 * np.maximum(s, 1e-6 * scale[idx])
+            prev = last[idx]
             last[idx] = np.where(ok, size, np.inf)
-            conv[idx[ok & (size <= tol)]] = True
+            done = ok & (size <= tol)
+            if stall:
+                done |= ok & (size <= 1e4 * tol) & (size >= 0.5 * prev)
+            conv[idx[done]] = True
         s = np.abs(self.origin[oidx] + delta)
         conv |= last <= 1e-8 * np.maximum(s, 1e-6 * scale)
         self._last_error = np.where(np.isfinite(last), last, np.inf)
@@ -572,20 +584,25 @@ class SecularProblem:
         if close.size == 0:
             return none
         jc = j[close]
-        pairs, inv = np.unique(np.column_stack([np.maximum(close, jc), np.minimum(close, jc)]),
-                               axis=0, return_inverse=True)
+        # each pair once, as (larger, smaller) index: unique int64 keys (a 1-D sort)
+        key, inv = np.unique(np.maximum(close, jc).astype(np.int64) * s.size
+                             + np.minimum(close, jc), return_inverse=True)
+        pairs = np.column_stack([key // s.size, key % s.size])
         seen = np.zeros(pairs.shape[0], bool)
         seen[np.ravel(inv)[close > jc]] = True
         i, j = pairs[:, 0], pairs[:, 1]
         dj = np.abs(s[i] - s[j])
         tree = self._origin_tree()
         r = CLUSTER * np.abs(s[i])
-        crowd = np.asarray(tree.query_ball_point(          # counts, no index lists
-            np.column_stack([s[i].real, s[i].imag]), r, return_length=True))
+        # a crowd: at least two open-loop poles within r (closed ball) of the root - the
+        # second-nearest pole's distance (cheaper than counting the ball's members)
+        d2, _ = tree.query(np.column_stack([s[i].real, s[i].imag]), k=2,
+                           distance_upper_bound=float(np.nextafter(r.max(), np.inf)))
+        crowd = d2[:, 1] <= r
         # ... but not two exactly real roots on the same spot (a complex pair may be
         # lost: :meth:`_off_axis` splits them for the Aberth step)
         real_double = (dj == 0) & (s[i].imag == 0)
-        excused = ((crowd >= 2) & (dj <= r) & (s[i].real < -1e-3 * np.abs(s[i]))
+        excused = (crowd & (dj <= r) & (s[i].real < -1e-3 * np.abs(s[i]))
                    & ~real_double)
         return pairs[~excused], seen[~excused]
 
@@ -710,7 +727,7 @@ class SecularProblem:
             return None
         g0 = min(near, key=lambda k: abs(np.log(g / k)))
         delta, oidx = cache[g0]
-        new, ok = self._settle(delta, oidx, g, every_root=False)
+        new, ok = self._settle(delta, oidx, g, every_root=False, stall=True)
         return (new, oidx) if ok else None
 
     def remember(self, g: float, roots) -> None:
@@ -737,7 +754,7 @@ class SecularProblem:
         delta = np.concatenate([mu - self.origin[oi], np.zeros(rest.size, complex)])
         # 6 Newton steps: from the reduced problem's start a root settles in 3-5 or not
         # at all (inside the cluster at -1/beta, left to the Aberth iteration)
-        delta, ok = self._settle(delta, oidx, g, newton_iter=6)
+        delta, ok = self._settle(delta, oidx, g, newton_iter=6, stall=True)
         if ok:
             return delta, oidx
         return None
@@ -798,12 +815,13 @@ class SecularProblem:
         return delta, oidx, ok
 
     def _settle(self, guess, oidx, g: float, every_root: bool = True, newton_iter: int = 12,
-                anchors=None):
+                anchors=None, stall: bool = False):
         """Newton on every root from ``guess`` (``anchors``: see :meth:`newton`), then the
         Aberth iteration on the roots Newton did not settle or merged, the others held
         (see :meth:`aberth`), then (``every_root``) on all roots; (delta, certified) as
         :meth:`refine`. ``_anchors`` is left valid for the roots Newton settled."""
-        new, conv = self.newton(guess, oidx, g, max_iter=newton_iter, anchors=anchors)
+        new, conv = self.newton(guess, oidx, g, max_iter=newton_iter, anchors=anchors,
+                                stall=stall)
         point, at, parts, valid = self._anchors
         err = self._last_error
         dup, seen = self._close_pairs(self.roots(new, oidx), err)
