@@ -478,7 +478,8 @@ class Kernel:
                     cols += [self.b * (kf @ Cq), self.b * (kf @ Cv)]
                     d.append(float(kf @ d0))
                 terms = {"w2": self.omega ** 2, "c1": 2.0 * self.zeta * self.omega,
-                         "Q": np.column_stack(cols).astype(complex), "d": d,
+                         "Qr": np.ascontiguousarray(np.column_stack(cols), dtype=float),
+                         "d": d,
                          "A": np.column_stack([np.abs(self.b) * np.abs(Cq).sum(axis=0),
                                                np.abs(self.b) * np.abs(Cv).sum(axis=0)]),
                          "ad": float(np.sum(np.abs(self.D))),
@@ -502,8 +503,17 @@ class Kernel:
             return (np.concatenate([p[0] for p in parts]),
                     np.concatenate([p[1] for p in parts]))
         xx = x[:, None]
-        inv = 1.0 / ((t["w2"] - xx * xx) + 1j * (t["c1"] * xx))           # (F, m)
-        R = inv @ t["Q"]                                                  # (F, 2 or 4)
+        # 1 / (a + j b) = (a - j b) / (a^2 + b^2) in real arithmetic (a = w^2 - x^2,
+        # b = 2 zeta w x; no cancellation: a^2 + b^2 is a sum of squares)
+        a = t["w2"] - xx * xx                                             # (F, m)
+        b = t["c1"] * xx
+        d = a * a
+        d += b * b
+        np.reciprocal(d, out=d)
+        a *= d
+        b *= d
+        Q = t["Qr"]
+        R = a @ Q - 1j * (b @ Q)                                          # (F, 2 or 4)
         s = 1j * x
         num = R[:, 0] + s * R[:, 1] + t["d"][0]
         if len(t["d"]) > 1:
@@ -511,7 +521,7 @@ class Kernel:
             num = num / den
         if not with_floor:
             return num
-        S = np.abs(inv) @ t["A"]                                          # (F, 2)
+        S = np.sqrt(d, out=d) @ t["A"]                      # |1 / (a + j b)|, (F, 2)
         floor = 1e-13 * t["kmax"] * (S[:, 0] + np.abs(x) * S[:, 1] + t["ad"])
         if len(t["d"]) > 1:
             floor = floor / np.abs(den)
