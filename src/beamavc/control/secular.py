@@ -416,7 +416,7 @@ class SecularProblem:
         return TB, TdB
 
     def newton(self, delta, oidx, g, max_iter: int = 40, avoid=None, anchors=None,
-               stall: bool = False):
+               stall: bool = False, anchor_error=None):
         """Newton's method on ``f`` from ``delta`` (vectorised over roots).
 
         ``g``: the gain, or one per root (roots of several gains at once).
@@ -438,7 +438,10 @@ class SecularProblem:
         ``stall``: a root whose step is below 1e-8 |s| and no longer shrinking (at
         least half the last one: rounding noise, the roots inside the cluster of
         overdamped poles) is converged at once instead of after ``max_iter`` steps
-        (the rule :meth:`aberth` uses).
+        (the rule :meth:`aberth` uses). ``anchor_error`` (with ``stall`` and
+        ``anchors``): per root its last step at the anchors' gain, the step the first
+        one here is compared with (a root certified there at the rounding level needs
+        one evaluation here, not two).
 
         Returns
         -------
@@ -454,6 +457,9 @@ class SecularProblem:
         scale = np.maximum(np.abs(self.origin[oidx]), 1e-300)
         conv = np.zeros(n, bool)
         last = np.full(n, np.inf)
+        prev_step = np.full(n, np.inf)        # the step before (for ``stall``)
+        if stall and anchors is not None and anchor_error is not None:
+            prev_step = np.where(anchors[3], np.asarray(anchor_error, dtype=float), np.inf)
         per_root = np.ndim(g) > 0                  # one gain per root (many gains at once)
         # anchors: per root its last evaluated point, the gain there, and (f, df/dg, f',
         # df'/dg) at it: f(g') = f + (g' - g) df/dg exactly (affine in g)
@@ -499,8 +505,9 @@ class SecularProblem:
             size = np.abs(step)
             s = np.abs(self.origin[oidx[idx]] + delta[idx])
             tol = 1e-12 * np.maximum(s, 1e-6 * scale[idx])
-            prev = last[idx]
+            prev = prev_step[idx]
             last[idx] = np.where(ok, size, np.inf)
+            prev_step[idx] = last[idx]
             done = ok & (size <= tol)
             if stall:
                 done |= ok & (size <= 1e4 * tol) & (size >= 0.5 * prev)
@@ -711,6 +718,9 @@ class SecularProblem:
             out = self._from_nearby(g, cache)
             if out is None:
                 out = self._direct(g, certify_modes)
+            if out is not None:       # f at the roots' last points, for a gain nearby
+                self.__dict__.setdefault("_anchor_cache", {})[g] = (self._anchors,
+                                                                    self._last_error)
             if out is None:
                 path = self.locus(np.array([0.0, g]))
                 out = None if path is None else path[-1]
@@ -727,13 +737,18 @@ class SecularProblem:
             return None
         g0 = min(near, key=lambda k: abs(np.log(g / k)))
         delta, oidx = cache[g0]
-        new, ok = self._settle(delta, oidx, g, every_root=False, stall=True)
+        # the anchors of g0's solve (f is affine in g at a fixed point): the roots whose
+        # step at g is known below the tolerance without an evaluation are held
+        anchors, error = self.__dict__.get("_anchor_cache", {}).get(g0, (None, None))
+        new, ok = self._settle(delta, oidx, g, every_root=False, stall=True,
+                               anchors=anchors, anchor_error=error)
         return (new, oidx) if ok else None
 
     def remember(self, g: float, roots) -> None:
         """Keep certified roots (delta, oidx) at gain g for :meth:`poles` (last 8 gains)."""
         cache = self.__dict__.setdefault("_cache", {})
         if len(cache) >= 8:
+            self.__dict__.get("_anchor_cache", {}).pop(next(iter(cache)), None)
             cache.pop(next(iter(cache)))
         cache[float(g)] = roots
 
@@ -815,13 +830,13 @@ class SecularProblem:
         return delta, oidx, ok
 
     def _settle(self, guess, oidx, g: float, every_root: bool = True, newton_iter: int = 12,
-                anchors=None, stall: bool = False):
+                anchors=None, stall: bool = False, anchor_error=None):
         """Newton on every root from ``guess`` (``anchors``: see :meth:`newton`), then the
         Aberth iteration on the roots Newton did not settle or merged, the others held
         (see :meth:`aberth`), then (``every_root``) on all roots; (delta, certified) as
         :meth:`refine`. ``_anchors`` is left valid for the roots Newton settled."""
         new, conv = self.newton(guess, oidx, g, max_iter=newton_iter, anchors=anchors,
-                                stall=stall)
+                                stall=stall, anchor_error=anchor_error)
         point, at, parts, valid = self._anchors
         err = self._last_error
         dup, seen = self._close_pairs(self.roots(new, oidx), err)

@@ -662,12 +662,13 @@ def _secular_near(sec, K, g0: float, x0: float):
     below = sec.poles(gb * (1 - 1e-7))
     if below is None:
         return None, "uncertified"
-    above = sec.locus(np.array([gb * (1 - 1e-7), gb * (1 + 1e-7)]), start=below)
+    # from the roots just below (Newton, the anchors of that solve held: f is affine
+    # in g), the same certificate; continuation in g when that does not certify
+    above = sec.poles(gb * (1 + 1e-7))
     if above is None:
         return None, "uncertified"
-    sec.remember(gb * (1 + 1e-7), above[-1])
     h_lo = stability.boundary_distance(sec.roots(*below), None)
-    h_hi = stability.boundary_distance(sec.roots(*above[-1]), None)
+    h_hi = stability.boundary_distance(sec.roots(*above), None)
     if h_lo < 0 <= h_hi:
         return gb, "confirmed"
     return None, "rejected"
