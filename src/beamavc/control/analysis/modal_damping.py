@@ -279,8 +279,12 @@ ASSIGN_ABOVE = 250_000
 
 
 def _greedy(tree, pa, j, nb, scale):
-    """Nearest neighbours with conflicts resolved greedily: in rounds, each unmatched
-    point proposes its nearest free neighbour and the cheapest proposal wins."""
+    """Nearest neighbours with conflicts resolved greedily: the conflicting points and
+    their ``k`` nearest free neighbours, every such pair cheapest first, each taken when
+    both its ends are still free; the points left (their k neighbours taken) again with
+    2k from the points still free. O(n k log(n k)) per pass, a few passes (a round per
+    winner of a contested point took thousands of rounds in the cluster of overdamped
+    poles at -1/beta: 5 s at 10^4 modes)."""
     from scipy.spatial import cKDTree
 
     u, c = np.unique(j, return_counts=True)
@@ -290,18 +294,27 @@ def _greedy(tree, pa, j, nb, scale):
     out = j.copy()
     pb = tree.data
     w = np.ones(j.size) if scale is None else np.asarray(scale, dtype=float)
+    k = 8
     while left.size:
         free = np.flatnonzero(~taken)
-        d, q = cKDTree(pb[free]).query(pa[left], k=1)
-        col = free[q]
-        cost = d / w[left]
-        order = np.lexsort((cost, col))             # by column, cheapest first
-        first = np.ones(order.size, bool)
-        first[1:] = col[order][1:] != col[order][:-1]
-        win = order[first]
-        out[left[win]] = col[win]
-        taken[col[win]] = True
-        left = np.delete(left, win)
+        kk = min(k, free.size)
+        d, q = cKDTree(pb[free]).query(pa[left], k=kk)
+        d, q = d.reshape(left.size, kk), q.reshape(left.size, kk)
+        cost = (d / w[left][:, None]).ravel()
+        order = np.argsort(cost, kind="stable")
+        rows = order // kk
+        cols = free[q.ravel()[order]]
+        done, busy, won = bytearray(left.size), bytearray(taken.tobytes()), []
+        for r, col in zip(rows.tolist(), cols.tolist()):
+            if not done[r] and not busy[col]:
+                done[r] = busy[col] = 1
+                won.append((r, col))
+        if won:
+            r, col = np.array(won).T
+            out[left[r]] = col
+            taken[col] = True
+        left = left[np.frombuffer(bytes(done), np.uint8) == 0]
+        k *= 2
     return out
 
 
