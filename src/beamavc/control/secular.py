@@ -184,8 +184,43 @@ def _secular_problem(kernel):
     v = _pole_residue(kernel.variable, ny)
     if f is None or v is None:
         return None, "defective controller realisation"
-    return SecularProblem(w, z, kernel.b, kernel.C[:, :m], kernel.C[:, m:], kernel.D[:, 0],
-                          f, v, kernel.fixed, kernel.variable), ""
+    key = _problem_key(w, z, kernel.b, kernel.C, kernel.D, kernel.fixed, kernel.variable)
+    if key in _PROBLEMS:            # the same plant and controller in another loop
+        _PROBLEMS[key] = _PROBLEMS.pop(key)                 # most recently used last
+        return _PROBLEMS[key], ""
+    sec = SecularProblem(w, z, kernel.b, kernel.C[:, :m], kernel.C[:, m:], kernel.D[:, 0],
+                         f, v, kernel.fixed, kernel.variable)
+    if len(_PROBLEMS) >= _PROBLEMS_KEPT:
+        _PROBLEMS.pop(next(iter(_PROBLEMS)))
+    _PROBLEMS[key] = sec
+    return sec, ""
+
+
+#: the last few secular problems by their data (:func:`_problem_key`): a loop rebuilt on
+#: the same plant and controller (``loop.with_gain``, a fresh ``FeedbackLoop`` of the same
+#: model: ``margin`` runs the critical gain, the best gain and the margins on three)
+#: shares the certified roots of the gains already solved (their gains are the scanned
+#: gain g of ``K_f + g K_v``, the same in each)
+_PROBLEMS: dict = {}
+_PROBLEMS_KEPT = 2
+
+
+def _problem_key(*parts) -> tuple:
+    """A key of everything a :class:`SecularProblem` is built from: the bytes of each
+    array (and of the controllers' state-space matrices; None for no controller)."""
+    out = []
+    for p in parts:
+        if p is None or isinstance(p, np.ndarray):
+            arrs = [p]
+        else:
+            arrs = [getattr(p, k, None) for k in ("A", "B", "C", "D")]
+        for a in arrs:
+            if a is None:
+                out.append(None)
+                continue
+            a = np.ascontiguousarray(np.asarray(a))
+            out.append((a.dtype.str, a.shape, a.tobytes()))
+    return tuple(out)
 
 
 class SecularProblem:
