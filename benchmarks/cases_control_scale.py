@@ -54,13 +54,15 @@ def _full_pole_best(loop, chosen):
 def _best_case(loop, chosen) -> Result:
     import numpy as np
 
-    from beamavc.control import critical_gain
+    from beamavc.control import critical_gain, secular
     from beamavc.control.analysis.margins import best_damping_gain
 
     crit = critical_gain(loop)
     t = time.perf_counter()
     b = best_damping_gain(loop, damping_modes=chosen, critical=crit)
     ours_s = time.perf_counter() - t
+    secular._PROBLEMS.clear()      # the peer from scratch too (no roots of ours shared)
+    loop = loop.with_gain(1.0)
     t = time.perf_counter()
     d = _full_pole_best(loop, chosen)
     peer_s = time.perf_counter() - t
@@ -88,6 +90,37 @@ def best_damping_gain_n1000(quick: bool = False) -> Result:
     loop = FeedbackLoop(LumpedBeam(n_elements=1000), VelocityFeedback(1.0), 1, 1000,
                         "velocity")
     return _best_case(loop, 10)
+
+
+@case("best_damping_gain_n10000", quick=False)
+def best_damping_gain_n10000(quick: bool = False) -> Result:
+    """N = 10^4, every mode kept, the objective on the lowest 10 modes (the CLI's default
+    band); the critical gain first (timed apart, ``critical_gain_s``), as ``beamavc
+    margin`` does. No peer at this size (the objective on all 2 x 10^4 poles at each of
+    ~40 gains); ours_error: the smallest damping of the band at the best gain against
+    that of every certified pole there (the check the result passed), absolute."""
+    import numpy as np
+
+    from beamavc import LumpedBeam
+    from beamavc.control import FeedbackLoop, VelocityFeedback, critical_gain
+    from beamavc.control.analysis.margins import best_damping_gain
+
+    model = LumpedBeam(n_elements=10_000)
+    loop = FeedbackLoop(model, VelocityFeedback(1.0), 1, 10_000, "velocity")
+    t = time.perf_counter()
+    _ = loop.displacement_plant
+    modes_s = time.perf_counter() - t
+    t = time.perf_counter()
+    crit = critical_gain(loop)
+    crit_s = time.perf_counter() - t
+    t = time.perf_counter()
+    b = best_damping_gain(loop, damping_modes=10, critical=crit)
+    ours_s = time.perf_counter() - t
+    band = [r.closed_damping for r in b.analysis.modes if r.mode <= 10]
+    err = abs(float(np.min(band)) - b.min_damping)
+    return Result(ours_s, err, None, None, None,
+                  {"best_gain": b.gain, "min_damping": b.min_damping, "modes_s": modes_s,
+                   "critical_gain_s": crit_s, "critical_gain": crit.gain, "states": 20_000})
 
 
 @case("best_damping_gain_fe_patch", quick=False)

@@ -55,6 +55,15 @@ def _rows_only(model):
     return replace(model)
 
 
+def _cold() -> None:
+    """Forget the secular problems of earlier loops (shared by their data: a loop on the
+    same model and controller reuses their certified roots), so that a case times the
+    solve itself."""
+    from beamavc.control import secular
+
+    secular._PROBLEMS.clear()
+
+
 def _rel(a, b) -> float:
     a, b = np.asarray(a), np.asarray(b)
     return float(np.max(np.abs(a - b) / np.abs(b)))
@@ -131,6 +140,7 @@ def margins_at_gain_n1000(quick: bool = False) -> Result:
     g = 0.4 * crit
 
     def ours():
+        _cold()                 # each repeat from scratch (no roots of an earlier call)
         return all_margins(FeedbackLoop(model, VelocityFeedback(g), 1, N, "velocity"))
 
     ours_s, m = best_time(ours, repeat=3, min_time=0.0)
@@ -164,9 +174,12 @@ def margins_at_gain_n10000(quick: bool = False) -> Result:
 
     No peer runs at this size (python-control's polynomials of 20000 states); the
     critical gain (``critical_gain_s``, both methods) and the margins are timed on a
-    model whose all-mode solve (``modes_s``) ran first. ours_error: the gain margin
-    times the operating gain against the critical gain, relative; peer_error: the
-    critical gain's frequency-method value against its eigenvalue (secular) value.
+    model whose all-mode solve (``modes_s``) ran first; ``ours_s`` from scratch (the
+    secular problems of the critical gain's loop forgotten), ``after_critical_gain_s``
+    right after it (its certified roots shared, as in ``beamavc margin``). ours_error:
+    the gain margin times the operating gain against the critical gain, relative;
+    peer_error: the critical gain's frequency-method value against its eigenvalue
+    (secular) value.
     """
     from beamavc.control import FeedbackLoop, VelocityFeedback, all_margins, critical_gain
 
@@ -179,11 +192,17 @@ def margins_at_gain_n10000(quick: bool = False) -> Result:
     crit_s = time.perf_counter() - t
     g = 0.4 * c.gain
     t = time.perf_counter()
+    warm = all_margins(FeedbackLoop(model, VelocityFeedback(g), 1, BIG, "velocity"))
+    warm_s = time.perf_counter() - t
+    _cold()
+    t = time.perf_counter()
     m = all_margins(FeedbackLoop(model, VelocityFeedback(g), 1, BIG, "velocity"))
     ours_s = time.perf_counter() - t
+    assert m.gain_margin == warm.gain_margin
     return Result(ours_s, abs(m.gain_margin * g - c.gain) / c.gain, None, None,
                   abs(c.frequency_gain - c.gain) / c.gain,
                   {"modes_s": modes_s, "critical_gain_s": crit_s, "critical_gain": c.gain,
+                   "after_critical_gain_s": warm_s,
                    "critical_gain_path": c.path, "n_modes": c.n_modes, "gain": g,
                    "gain_margin": m.gain_margin, "phase_margin_deg": m.phase_margin_deg})
 

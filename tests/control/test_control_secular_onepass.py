@@ -243,7 +243,9 @@ def test_duplicates_are_the_brute_force_rule(seed, rel_err):
     srt = np.sort(D, axis=1)
     unique_nn = srt[:, 0] < srt[:, 1]
     ref = _brute_pairs(sec, s, err)
-    keep = lambda ps: {p for p in ps if unique_nn[p[0]] and unique_nn[p[1]]}  # noqa: E731
+    def keep(ps):
+        return {p for p in ps if unique_nn[p[0]] and unique_nn[p[1]]}
+
     assert keep(got) == keep(ref)
 
 
