@@ -32,7 +32,16 @@ its poles (an unobservable mode's pole is kept as the root delta = 0 of f).
 controller, a small dense matrix) and from the open-loop poles of the other
 modes, and accepts the result only when all n roots converged and are
 pairwise distinct (farther apart than their accuracy): n distinct roots of
-the degree-n characteristic polynomial are all of its roots. Otherwise it
+the degree-n characteristic polynomial are all of its roots. Converged: the
+last Newton (Aberth) step below 1e-12 |s|, or below 1e-8 |s| once the steps
+no longer shrink (rounding noise: the roots inside the cluster below) or the
+iterations are spent, that step being the root's accuracy in the
+distinctness test. A gain beside one already
+solved (a margin's check at g (1 +- 1e-6)) starts from its roots, and the
+roots whose Newton step there is known below the tolerance from the last
+evaluation (f is affine in g at a fixed point) are not evaluated again. Points
+exactly on the real axis (about the real poles of overdamped modes) are
+evaluated in real arithmetic. Otherwise it
 continues in the gain from 0 (:meth:`SecularProblem.locus`, steps halved
 when the check fails) and reports failure (None) when that does not certify
 either; callers then use the dense eigenvalues. One exception to
@@ -54,6 +63,8 @@ pole), defective controller realisations.
 """
 
 from __future__ import annotations
+
+import threading
 
 import numpy as np
 import scipy.linalg as sla
@@ -160,6 +171,10 @@ def secular_problem(kernel):
     -------
     (SecularProblem or None, str)
         The problem (None when not applicable) and a reason ('' when it is).
+        One per kernel, and the same for kernels of the same data (plant rows,
+        modes and controllers, in the same thread; the last :data:`_PROBLEMS_KEPT`), so
+        that a loop rebuilt on the same model and controller starts from the
+        certified roots of the gains already solved.
     """
     cache = getattr(kernel, "__dict__", {})
     if "_secular_problem" not in cache:
@@ -184,25 +199,29 @@ def _secular_problem(kernel):
     v = _pole_residue(kernel.variable, ny)
     if f is None or v is None:
         return None, "defective controller realisation"
-    key = _problem_key(w, z, kernel.b, kernel.C, kernel.D, kernel.fixed, kernel.variable)
-    if key in _PROBLEMS:            # the same plant and controller in another loop
-        _PROBLEMS[key] = _PROBLEMS.pop(key)                 # most recently used last
-        return _PROBLEMS[key], ""
-    sec = SecularProblem(w, z, kernel.b, kernel.C[:, :m], kernel.C[:, m:], kernel.D[:, 0],
-                         f, v, kernel.fixed, kernel.variable)
-    if len(_PROBLEMS) >= _PROBLEMS_KEPT:
-        _PROBLEMS.pop(next(iter(_PROBLEMS)))
-    _PROBLEMS[key] = sec
+    # per thread: a problem keeps its last iteration's state (``_last_error``,
+    # ``_anchors``) between calls
+    key = (threading.get_ident(),) + _problem_key(w, z, kernel.b, kernel.C, kernel.D,
+                                                  kernel.fixed, kernel.variable)
+    with _PROBLEMS_LOCK:
+        sec = _PROBLEMS.pop(key, None)     # the same plant and controller in another loop
+        if sec is None:
+            sec = SecularProblem(w, z, kernel.b, kernel.C[:, :m], kernel.C[:, m:],
+                                 kernel.D[:, 0], f, v, kernel.fixed, kernel.variable)
+        while len(_PROBLEMS) >= _PROBLEMS_KEPT:
+            _PROBLEMS.pop(next(iter(_PROBLEMS)))
+        _PROBLEMS[key] = sec                                # most recently used last
     return sec, ""
 
 
-#: the last few secular problems by their data (:func:`_problem_key`): a loop rebuilt on
-#: the same plant and controller (``loop.with_gain``, a fresh ``FeedbackLoop`` of the same
-#: model: ``margin`` runs the critical gain, the best gain and the margins on three)
+#: the last few secular problems by thread and data (:func:`_problem_key`): a loop rebuilt
+#: on the same plant and controller (``loop.with_gain``, a fresh ``FeedbackLoop`` of the
+#: same model: ``margin`` runs the critical gain, the best gain and the margins on three)
 #: shares the certified roots of the gains already solved (their gains are the scanned
 #: gain g of ``K_f + g K_v``, the same in each)
 _PROBLEMS: dict = {}
 _PROBLEMS_KEPT = 2
+_PROBLEMS_LOCK = threading.Lock()
 
 
 def _problem_key(*parts) -> tuple:
@@ -890,7 +909,21 @@ class SecularProblem:
         if ok or not every_root:
             self._anchors = (point, at, parts, valid & done)    # held by the Aberth step
             return new, ok
-        return self.refine(guess, oidx, g)                        # every root free
+        new, ok = self.refine(guess, oidx, g)                     # every root free
+        if ok:
+            return new, ok
+        # exactly real roots that did not converge: the Aberth iteration keeps a real
+        # start real, so the complex pair they may stand for is never formed - once
+        # more with them off the axis, alternately up and down
+        r = self.roots(new, oidx)
+        stuck = np.flatnonzero((r.imag == 0) & ~(self._last_error
+                                                  <= 1e-8 * np.maximum(np.abs(r), 1e-300)))
+        if stuck.size == 0:
+            return new, ok
+        push = np.array(new, dtype=complex)
+        push[stuck] += 1j * 1e-3 * np.abs(r[stuck]) * np.where(np.arange(stuck.size) % 2,
+                                                               -1.0, 1.0)
+        return self.refine(push, oidx, g)
 
     def _off_axis(self, delta, oidx, pairs):
         """The starts ``delta`` with each merged pair ``pairs`` whose two starts are
