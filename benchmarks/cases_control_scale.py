@@ -54,14 +54,14 @@ def _full_pole_best(loop, chosen):
 def _best_case(loop, chosen) -> Result:
     import numpy as np
 
-    from beamavc.control import critical_gain, secular
+    from beamavc.control import _secular_shared, critical_gain
     from beamavc.control.analysis.margins import best_damping_gain
 
     crit = critical_gain(loop)
     t = time.perf_counter()
     b = best_damping_gain(loop, damping_modes=chosen, critical=crit)
     ours_s = time.perf_counter() - t
-    secular._PROBLEMS.clear()      # the peer from scratch too (no roots of ours shared)
+    _secular_shared.forget()       # the peer from scratch too (no roots of ours shared)
     loop = loop.with_gain(1.0)
     t = time.perf_counter()
     d = _full_pole_best(loop, chosen)

@@ -59,9 +59,9 @@ def _cold() -> None:
     """Forget the secular problems of earlier loops (shared by their data: a loop on the
     same model and controller reuses their certified roots), so that a case times the
     solve itself."""
-    from beamavc.control import secular
+    from beamavc.control import _secular_shared
 
-    secular._PROBLEMS.clear()
+    _secular_shared.forget()
 
 
 def _rel(a, b) -> float:

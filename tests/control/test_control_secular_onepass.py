@@ -33,6 +33,7 @@ from beamavc.control import (
     critical_gain,
 )
 from beamavc.control import secular as S
+from beamavc.control._secular_shared import forget
 from beamavc.control.damping_laws import PositivePositionFeedback
 from beamavc.control.loop import as_loop
 from beamavc.control.protocol import static_gain
@@ -113,7 +114,7 @@ def test_near_gain_solve_from_anchors_is_the_fresh_solve_with_fewer_evaluations(
     and fewer evaluations than a solve from scratch."""
     loop = as_loop(LumpedBeam(n_elements=300))
     K = loop.kernel
-    S._PROBLEMS.clear()
+    forget()
     sec, _ = secular_problem(K)
     g = 0.8 * K.gain_scale()
     assert sec.poles(g) is not None
@@ -129,7 +130,7 @@ def test_near_gain_solve_from_anchors_is_the_fresh_solve_with_fewer_evaluations(
         near = sec.poles(g * (1 + 1e-6))
         near_count = count["roots"]
         count["roots"] = 0
-        S._PROBLEMS.clear()
+        forget()
         fresh_sec = secular_problem(as_loop(LumpedBeam(n_elements=300)).kernel)[0]
         assert fresh_sec is not sec
         fresh = fresh_sec._direct(g * (1 + 1e-6), S.CERTIFY_MODES)

@@ -64,10 +64,10 @@ pole), defective controller realisations.
 
 from __future__ import annotations
 
-import threading
-
 import numpy as np
 import scipy.linalg as sla
+
+from ._secular_real import modal_sums_real
 
 __all__ = ["CERTIFY_MODES", "STACKED_STATES", "SecularProblem", "damping_is_proportional",
            "secular_problem"]
@@ -172,7 +172,7 @@ def secular_problem(kernel):
     (SecularProblem or None, str)
         The problem (None when not applicable) and a reason ('' when it is).
         One per kernel, and the same for kernels of the same data (plant rows,
-        modes and controllers, in the same thread; the last :data:`_PROBLEMS_KEPT`), so
+        modes and controllers, in the same thread; the last few: :mod:`._secular_shared`), so
         that a loop rebuilt on the same model and controller starts from the
         certified roots of the gains already solved.
     """
@@ -199,47 +199,11 @@ def _secular_problem(kernel):
     v = _pole_residue(kernel.variable, ny)
     if f is None or v is None:
         return None, "defective controller realisation"
-    # per thread: a problem keeps its last iteration's state (``_last_error``,
-    # ``_anchors``) between calls
-    key = (threading.get_ident(),) + _problem_key(w, z, kernel.b, kernel.C, kernel.D,
-                                                  kernel.fixed, kernel.variable)
-    with _PROBLEMS_LOCK:
-        sec = _PROBLEMS.pop(key, None)     # the same plant and controller in another loop
-        if sec is None:
-            sec = SecularProblem(w, z, kernel.b, kernel.C[:, :m], kernel.C[:, m:],
-                                 kernel.D[:, 0], f, v, kernel.fixed, kernel.variable)
-        while len(_PROBLEMS) >= _PROBLEMS_KEPT:
-            _PROBLEMS.pop(next(iter(_PROBLEMS)))
-        _PROBLEMS[key] = sec                                # most recently used last
-    return sec, ""
+    from ._secular_shared import shared
 
-
-#: the last few secular problems by thread and data (:func:`_problem_key`): a loop rebuilt
-#: on the same plant and controller (``loop.with_gain``, a fresh ``FeedbackLoop`` of the
-#: same model: ``margin`` runs the critical gain, the best gain and the margins on three)
-#: shares the certified roots of the gains already solved (their gains are the scanned
-#: gain g of ``K_f + g K_v``, the same in each)
-_PROBLEMS: dict = {}
-_PROBLEMS_KEPT = 2
-_PROBLEMS_LOCK = threading.Lock()
-
-
-def _problem_key(*parts) -> tuple:
-    """A key of everything a :class:`SecularProblem` is built from: the bytes of each
-    array (and of the controllers' state-space matrices; None for no controller)."""
-    out = []
-    for p in parts:
-        if p is None or isinstance(p, np.ndarray):
-            arrs = [p]
-        else:
-            arrs = [getattr(p, k, None) for k in ("A", "B", "C", "D")]
-        for a in arrs:
-            if a is None:
-                out.append(None)
-                continue
-            a = np.ascontiguousarray(np.asarray(a))
-            out.append((a.dtype.str, a.shape, a.tobytes()))
-    return tuple(out)
+    C, fx, vr = kernel.C, kernel.fixed, kernel.variable
+    return shared((w, z, kernel.b, C, kernel.D, fx, vr), lambda: SecularProblem(
+        w, z, kernel.b, C[:, :m], C[:, m:], kernel.D[:, 0], f, v, fx, vr)), ""
 
 
 class SecularProblem:
@@ -396,7 +360,7 @@ class SecularProblem:
         passes stay in cache; the products only with the columns that are
         not zero. Points exactly on the real axis (the roots about the real
         poles of overdamped modes: most of them in a Rayleigh-damped model)
-        are summed in real arithmetic (:meth:`_modal_sums_real`, the same
+        are summed in real arithmetic (:func:`._secular_real.modal_sums_real`, the same
         factored form; T_k is real there).
         """
         n = s.size
@@ -407,7 +371,8 @@ class SecularProblem:
         real = s.imag == 0
         if real.any():
             r = np.flatnonzero(real)
-            TB[r[:, None], cols], TdB[r[:, None], cols] = self._modal_sums_real(s.real[r], md[r])
+            TB[r[:, None], cols], TdB[r[:, None], cols] = modal_sums_real(self, s.real[r],
+                                                                          md[r])
             c = np.flatnonzero(~real)
             if c.size:
                 TB[c], TdB[c] = self._modal_sums(s[c], md[c])
@@ -428,44 +393,6 @@ class SecularProblem:
             a[k, own[k]] = 0.0
             TB[c0:c0 + rows, cols] = T @ B
             TdB[c0:c0 + rows, cols] = a @ B
-        np.negative(TdB, out=TdB)
-        return TB, TdB
-
-    def _modal_sums_real(self, x, md):
-        """:meth:`_modal_sums` at real points x, on the non-zero columns only (real
-        arrays): ``(s - l+)(s - l-)`` is ``(x - l+)(x - l-)`` for an overdamped mode
-        (real poles) and ``(x - Re l)^2 + (Im l)^2`` for an underdamped one, both
-        without cancellation; ``-dT/ds = (2 x - l+ - l-) T^2``."""
-        if "_real_modes" not in self.__dict__:
-            self._real_modes = (np.ascontiguousarray(self.lp.real),
-                                np.ascontiguousarray(self.lm.real),
-                                np.ascontiguousarray(self.lp.imag ** 2),
-                                np.ascontiguousarray(self._bqv_nz.real))
-        rp, rm, im2, B = self._real_modes
-        with_im = bool(np.any(im2))
-        n = x.size
-        TB = np.empty((n, B.shape[1]))
-        TdB = np.empty((n, B.shape[1]))
-        rows = _block_rows(self.m // 2)             # real entries: half the bytes
-        every = bool(np.all(md >= 0))               # each root has its own mode
-        span = np.arange(rows)
-        for c0 in range(0, n, rows):
-            xc = x[c0:c0 + rows, None]
-            a = xc - rp[None, :]
-            b = xc - rm[None, :]
-            T = a * b
-            if with_im:
-                T += im2[None, :]
-            np.reciprocal(T, out=T)
-            a += b
-            a *= T
-            a *= T
-            own = md[c0:c0 + rows]
-            k = span[:own.size] if every else np.flatnonzero(own >= 0)
-            T[k, own[k]] = 0.0
-            a[k, own[k]] = 0.0
-            TB[c0:c0 + rows] = T @ B
-            TdB[c0:c0 + rows] = a @ B
         np.negative(TdB, out=TdB)
         return TB, TdB
 

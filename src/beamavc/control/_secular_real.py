@@ -1,0 +1,67 @@
+"""The secular function's modal sums at real points, in real arithmetic.
+
+The roots about the real poles of overdamped modes - most of them in a
+Rayleigh-damped model at N = 10^4 - stay exactly on the real axis (the
+secular function of a real plant is real there), where every term
+``T_k = 1 / ((s - l_k+)(s - l_k-))`` is real: real arrays cost a third of
+the complex ones per root-mode pair. Used by
+:meth:`beamavc.control.secular.SecularProblem._modal_sums`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+#: entries (roots x modes) of one block of real work: the complex path's cache-sized
+#: block (``secular._BLOCK_ENTRIES``) in bytes
+_BLOCK_ENTRIES = 1 << 16
+
+
+def modal_sums_real(problem, x, md):
+    """``_modal_sums`` of ``problem`` at real points ``x`` on its non-zero columns.
+
+    ``(s - l+)(s - l-)`` is ``(x - l+)(x - l-)`` for an overdamped mode (real
+    poles) and ``(x - Re l)^2 + (Im l)^2`` for an underdamped one, both without
+    cancellation; ``-dT/ds = (2 x - l+ - l-) T^2``; the term of each point's own
+    mode ``md`` (-1: none) left out.
+
+    Returns
+    -------
+    TB, TdB : ndarray
+        (n, columns) real sums with T and with dT/ds.
+    """
+    cache = problem.__dict__
+    if "_real_modes" not in cache:
+        B = np.hstack([problem.bq, problem.bv])
+        cols = np.flatnonzero(np.any(B != 0, axis=0))     # the problem's non-zero columns
+        cache["_real_modes"] = (np.ascontiguousarray(problem.lp.real),
+                                np.ascontiguousarray(problem.lm.real),
+                                np.ascontiguousarray(problem.lp.imag ** 2),
+                                np.ascontiguousarray(B[:, cols], dtype=float))
+    rp, rm, im2, B = cache["_real_modes"]
+    with_im = bool(np.any(im2))
+    n = x.size
+    TB = np.empty((n, B.shape[1]))
+    TdB = np.empty((n, B.shape[1]))
+    rows = max(1, _BLOCK_ENTRIES // max(rp.size, 1))
+    every = bool(np.all(md >= 0))               # each point has its own mode
+    span = np.arange(rows)
+    for c0 in range(0, n, rows):
+        xc = x[c0:c0 + rows, None]
+        a = xc - rp[None, :]
+        b = xc - rm[None, :]
+        T = a * b
+        if with_im:
+            T += im2[None, :]
+        np.reciprocal(T, out=T)
+        a += b
+        a *= T
+        a *= T
+        own = md[c0:c0 + rows]
+        k = span[:own.size] if every else np.flatnonzero(own >= 0)
+        T[k, own[k]] = 0.0
+        a[k, own[k]] = 0.0
+        TB[c0:c0 + rows] = T @ B
+        TdB[c0:c0 + rows] = a @ B
+    np.negative(TdB, out=TdB)
+    return TB, TdB
