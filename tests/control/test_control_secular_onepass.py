@@ -157,6 +157,19 @@ def test_loops_of_the_same_data_share_one_problem():
     g = 0.5 * a.kernel.gain_scale()
     assert np.array_equal(sa.roots(*sa.poles(g)), sb.roots(*sb.poles(g)))
     _assert_equal_to_dense(sb, sb.roots(*sb.poles(g)), b.kernel.state_matrix(g))
+    # the margins' frequency grid too: the second loop's is the first's, which is the
+    # grid computed from scratch on a third loop of the same data
+    from beamavc.control.analysis.margins import loop_response_grid
+
+    ga = loop_response_grid(a.kernel)
+    assert loop_response_grid(b.kernel) is ga
+    assert loop_response_grid(d.kernel) is not ga
+    forget()
+    fresh = loop_response_grid(FeedbackLoop(model, VelocityFeedback(2.0), 1, 40,
+                                            "velocity").kernel)
+    assert fresh is not ga
+    for u, v in zip(fresh, ga):
+        assert np.array_equal(u, v)
 
 
 def _modal(m, seed, overdamped):

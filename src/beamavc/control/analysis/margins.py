@@ -103,14 +103,31 @@ def loop_response_grid(kernel):
     """
     cache = kernel.__dict__
     if "_response_grid" not in cache:     # one grid per kernel (shared by with_gain)
-        x = _grid(kernel)
-        with np.errstate(all="ignore"):
-            L, fl = kernel.loop_response(x, with_floor=True)
-            out = _refine(kernel, x, L, fl)
-        for a in out:
-            a.flags.writeable = False
+        # ... and per secular problem: the loops of the same data share it (their L0
+        # is the same function, :mod:`beamavc.control._secular_shared`)
+        sec = _secular_of(kernel)
+        out = None if sec is None else sec.__dict__.get("_response_grid")
+        if out is None:
+            x = _grid(kernel)
+            with np.errstate(all="ignore"):
+                L, fl = kernel.loop_response(x, with_floor=True)
+                out = _refine(kernel, x, L, fl)
+            for a in out:
+                a.flags.writeable = False
+            if sec is not None:
+                sec.__dict__["_response_grid"] = out
         cache["_response_grid"] = out
     return cache["_response_grid"]
+
+
+def _secular_of(kernel):
+    """The secular problem of a continuous modal loop kernel, else None."""
+    from .._kernel import Kernel
+    from ..secular import secular_problem
+
+    if not isinstance(kernel, Kernel) or kernel.is_discrete or not kernel.modal:
+        return None
+    return secular_problem(kernel)[0]
 
 
 def frequency_crossings(kernel) -> list[tuple[float, float]]:
