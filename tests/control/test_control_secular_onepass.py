@@ -308,3 +308,19 @@ def test_critical_gain_and_margins_at_n1000_bracketed_by_dense_eigenvalues():
     m = all_margins(FeedbackLoop(model, VelocityFeedback(g0), 1, 1000, "velocity"))
     assert m.stable
     assert m.gain_margin * g0 == pytest.approx(c.gain, rel=1e-6)
+
+
+def test_fe_pd_loop_with_real_doubles_in_the_cluster_is_certified():
+    """FE N = 400 (1600 states, 787 modes overdamped) under PD at 1.7 x the gain scale:
+    the exact real sums keep two roots merged inside the -1/beta cluster on the real
+    axis, where the Aberth step left them unresolved (no certificate, the gain
+    continuation took 11 s); the solve retried in complex arithmetic certifies the set,
+    which is the dense one."""
+    loop = as_loop(FEBeam(n_elements=400), **CONTROLLERS["pd"])
+    K = loop.kernel
+    forget()
+    sec, _ = secular_problem(K)
+    g = 1.7 * K.gain_scale()
+    out = sec._direct(g, S.CERTIFY_MODES)
+    assert out is not None
+    _assert_equal_to_dense(sec, sec.roots(*out), K.state_matrix(g))

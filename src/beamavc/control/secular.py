@@ -36,12 +36,8 @@ the degree-n characteristic polynomial are all of its roots. Converged: the
 last Newton (Aberth) step below 1e-12 |s|, or below 1e-8 |s| once the steps
 no longer shrink (rounding noise: the roots inside the cluster below) or the
 iterations are spent, that step being the root's accuracy in the
-distinctness test. A gain beside one already
-solved (a margin's check at g (1 +- 1e-6)) starts from its roots, and the
-roots whose Newton step there is known below the tolerance from the last
-evaluation (f is affine in g at a fixed point) are not evaluated again. Points
-exactly on the real axis (about the real poles of overdamped modes) are
-evaluated in real arithmetic. Otherwise it
+distinctness test. A gain beside one solved starts from its roots and
+anchors (:meth:`newton`); points on the real axis are summed in real arithmetic. Otherwise it
 continues in the gain from 0 (:meth:`SecularProblem.locus`, steps halved
 when the check fails) and reports failure (None) when that does not certify
 either; callers then use the dense eigenvalues. One exception to
@@ -368,7 +364,7 @@ class SecularProblem:
         cols, B = self._cols, self._bqv_nz
         TB = np.zeros((n, w), complex)
         TdB = np.zeros((n, w), complex)
-        real = s.imag == 0
+        real = (s.imag == 0) & self.__dict__.get("_real_axis", True)
         if real.any():
             r = np.flatnonzero(real)
             TB[r[:, None], cols], TdB[r[:, None], cols] = modal_sums_real(self, s.real[r],
@@ -750,10 +746,17 @@ class SecularProblem:
         delta = np.concatenate([mu - self.origin[oi], np.zeros(rest.size, complex)])
         # 6 Newton steps: from the reduced problem's start a root settles in 3-5 or not
         # at all (inside the cluster at -1/beta, left to the Aberth iteration)
-        delta, ok = self._settle(delta, oidx, g, newton_iter=6, stall=True)
-        if ok:
-            return delta, oidx
-        return None
+        out, ok = self._settle(delta, oidx, g, newton_iter=6, stall=True)
+        if not ok and self.__dict__.get("_real_axis", True):
+            # once more in complex arithmetic: its rounding lets two real roots merged
+            # inside the -1/beta cluster leave the axis (the exact real sums keep them
+            # on it, a double that the Aberth step may leave unresolved)
+            self._real_axis = False
+            try:
+                out, ok = self._settle(delta, oidx, g, newton_iter=6, stall=True)
+            finally:
+                self._real_axis = True
+        return (out, oidx) if ok else None
 
     def stacked_poles(self, gains):
         """All closed-loop poles at many gains at once (a small problem): :meth:`_direct`
@@ -837,20 +840,15 @@ class SecularProblem:
             self._anchors = (point, at, parts, valid & done)    # held by the Aberth step
             return new, ok
         new, ok = self.refine(guess, oidx, g)                     # every root free
-        if ok:
-            return new, ok
         # exactly real roots that did not converge: the Aberth iteration keeps a real
-        # start real, so the complex pair they may stand for is never formed - once
-        # more with them off the axis, alternately up and down
+        # start real (the complex pair they may stand for is never formed): once more
+        # with them off the axis, alternately up and down
         r = self.roots(new, oidx)
-        stuck = np.flatnonzero((r.imag == 0) & ~(self._last_error
-                                                  <= 1e-8 * np.maximum(np.abs(r), 1e-300)))
-        if stuck.size == 0:
+        stuck = np.flatnonzero((r.imag == 0) & ~(self._last_error <= 1e-8 * np.abs(r)))
+        if ok or stuck.size == 0:
             return new, ok
-        push = np.array(new, dtype=complex)
-        push[stuck] += 1j * 1e-3 * np.abs(r[stuck]) * np.where(np.arange(stuck.size) % 2,
-                                                               -1.0, 1.0)
-        return self.refine(push, oidx, g)
+        new[stuck] += 1e-3j * np.abs(r[stuck]) * (1 - 2 * (np.arange(stuck.size) % 2))
+        return self.refine(new, oidx, g)
 
     def _off_axis(self, delta, oidx, pairs):
         """The starts ``delta`` with each merged pair ``pairs`` whose two starts are
