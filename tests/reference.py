@@ -72,7 +72,7 @@ def lumped_fundamental_mp(n_elements: int, mass_model: str = "uniform", dps: int
         return 1 / mu
 
 
-def mp_release_tip_response(model, td, times, dps=30):
+def mp_release_tip_response(model, td, times, dps=30, modal=None):
     """Tip displacement of the release test under F_1 = -T_D v_N, in extended precision.
 
     Closed-loop poles mu solve the secular equation 1 = sum_i u_i v_i / (mu -
@@ -80,14 +80,23 @@ def mp_release_tip_response(model, td, times, dps=30):
     (mu - Lambda)^-1 u and v^T (mu - Lambda)^-1. Only the modal data (omega_n,
     zeta_n, v_n) come from beamavc. At time t the poles with Re(mu) t < -40
     are left out (their terms are below e^-40). Used by the tests and the benchmarks.
+    ``modal``: optional (omega, zeta, row of node 1, row of node N, q0) instead of
+    the model's complete modes and ``q0 = V^T M y0``.
     """
     from beamavc.simulation import release_state
 
-    modes = model.modes()
-    w, z, V = modes.omega, model.damping.ratios(modes.omega), modes.shapes
     N = model.n_nodes
-    y0 = release_state(model).displacement
-    q0 = V.T @ (model.mass_matrix @ y0)
+    if modal is None:
+        modes = model.modes()
+        w, z, V = modes.omega, model.damping.ratios(modes.omega), modes.shapes
+        y0 = release_state(model).displacement
+        q0 = V.T @ (model.mass_matrix @ y0)
+    else:
+        # given modal data: (omega, zeta, row of node 1, row of node N, q0), e.g. the
+        # row-only modes of a large model with q0 = V^T f / omega^2
+        w, z, row1, rowN, q0 = (np.asarray(a, dtype=float) for a in modal)
+        V = np.zeros((N, w.size))
+        V[0], V[N - 1] = row1, rowN
     out = []
     with mp.workdps(dps):
         lam, uu, vv, cc, x0t = [], [], [], [], []

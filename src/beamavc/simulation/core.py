@@ -46,7 +46,7 @@ def simulate(model, duration: float = 1.0, sample_rate: float = 10_000.0, *,
              disturbances=(), gravity: bool = False,
              sensor_noise: float = 0.0, noise_seed: int = 0, actuator_model=None,
              displacement_limit: float | None = None, substeps: int | None = None,
-             inputs=None, quantity: str | None = None) -> SimulationResult:
+             inputs=None, quantity: str | None = None, nodes=None) -> SimulationResult:
     """Time response of the beam, open or closed loop, exact for held inputs.
 
     Parameters
@@ -103,6 +103,11 @@ def simulate(model, duration: float = 1.0, sample_rate: float = 10_000.0, *,
         RK4 steps per output step on the nonlinear path (default: automatic).
     inputs : array_like, shape (K, m), optional
         A bare plant only: external plant inputs w held over each output step.
+    nodes : sequence of int, optional
+        Nodes (1..N) whose displacement, velocity and acceleration are
+        recorded (``result.nodes``, the columns of ``result.displacements``
+        etc.; the tip is always added); default every node. On row-only
+        modes (below) the default is the tip alone.
 
     A bare plant (a continuous ``StateSpace``, a ``(plant, controller)`` pair,
     a FeedbackLoop on a plant): see
@@ -147,6 +152,21 @@ def simulate(model, duration: float = 1.0, sample_rate: float = 10_000.0, *,
     * dynamic controllers, an actuator lag, ill-conditioned rank-one
       eigenvectors: the dense eigen-decomposition of A_cl (O(N^3));
     * sampled loops: the dense eigen-decomposition of the discrete loop at Ts.
+
+    Row-only modes (a large model, e.g. a LumpedBeam with N > 500, whose
+    all-mode solve keeps only the mode-shape rows asked for,
+    :mod:`beamavc.models.banded_eigen`, O(N^2)): open loop or static SISO
+    feedback of a continuous loop, from rest or the static deflection under a
+    point force (the release test), without disturbances, gravity, noise or
+    an actuator model, needs only the rows of the actuator, the sensor, the
+    load and ``nodes`` (:mod:`._rows`: the closed-loop poles from the secular
+    equation of :mod:`beamavc.control.secular`, residues from the rows,
+    O(N^2) in all; ``metadata['eigen_path']`` says so). Such a record holds
+    the recorded nodes, force, command and sensor signal; the energies need
+    every row and raise a ValueError. Anything else takes the complete modes
+    (``model.modes()``, O(N^3) for a large model), as does a model whose
+    complete modes are already computed; ``metadata['row_only_fallback']``
+    says why.
     """
     from ..control.analysis.modal_damping import quantity_argument
     from ..control.loop import FeedbackLoop
@@ -182,11 +202,6 @@ def simulate(model, duration: float = 1.0, sample_rate: float = 10_000.0, *,
         from ..models.protocol import check_model
 
         check_model("model", model)
-    from .._memory import check_memory, estimate_record
-
-    check_memory(f"a simulation record of {n_samples} samples",
-                 estimate_record(n_samples, 4 * int(model.n_dof) + 8),
-                 "shorten the duration or lower the sample rate")
     if n_samples < 2:
         raise ValueError(f"duration * sample_rate must give at least 2 samples, got "
                          f"duration {T:g} s at {fs:g} Hz")
@@ -218,9 +233,25 @@ def simulate(model, duration: float = 1.0, sample_rate: float = 10_000.0, *,
                              "simulated")
         model = controller.structure
     ic = resolve_initial(model, initial)
+    node_list = _check_nodes(model, nodes)
+    dists = check_disturbances(disturbances, model, T, fs, gravity)
+    from .._memory import check_memory, estimate_record
+    from . import _rows
+
+    explicit = {"actuator": actuator, "sensor": sensor, "quantity": sensor_type,
+                "sample_time": sample_time, "delay_samples": delay_samples}
+    rp, why_not_rows = _rows.plan(model, controller, ic, dists, gravity, actuator_model,
+                                  sensor_noise, node_list, explicit)
+    if rp is not None:
+        check_memory(f"a simulation record of {n_samples} samples",
+                     estimate_record(n_samples, 3 * len(rp.nodes) + 8),
+                     "shorten the duration or lower the sample rate")
+        return _rows.simulate_rows(rp, t, h, displacement_limit, ic)
+    check_memory(f"a simulation record of {n_samples} samples",
+                 estimate_record(n_samples, 4 * int(model.n_dof) + 8),
+                 "shorten the duration or lower the sample rate")
     loop = resolve_loop(model, controller, actuator, sensor, sensor_type, sample_time,
                          delay_samples)
-    dists = check_disturbances(disturbances, model, T, fs, gravity)
     if actuator_model is not None and check_actuator(actuator_model).is_nonlinear:
         from .actuator import simulate_nonlinear
 
@@ -228,11 +259,58 @@ def simulate(model, duration: float = 1.0, sample_rate: float = 10_000.0, *,
         if base.n_inputs != 1:        # saturation / hysteresis of one actuator's force
             raise ValueError(f"actuator_model: a nonlinear actuator (saturation, hysteresis) "
                              f"applies to one actuator; the loop has {base.n_inputs}")
-        return simulate_nonlinear(base, t, loop, actuator_model, sensor_noise, noise_seed,
-                                  displacement_limit, substeps)
+        return _select(simulate_nonlinear(base, t, loop, actuator_model, sensor_noise,
+                                          noise_seed, displacement_limit, substeps),
+                       model, node_list, why_not_rows)
     tau = 0.0 if actuator_model is None else actuator_model.time_constant
     sys = PlantSystem(model, loop, dists, t, ic, tau, gravity)
     if loop.ctrl is None or loop.ctrl.dt is None:
-        return solve_continuous(sys, loop, t, h, sensor_noise, noise_seed, displacement_limit)
-    return solve_sampled(sys, loop, t, h, sensor_noise, noise_seed, displacement_limit)
+        res = solve_continuous(sys, loop, t, h, sensor_noise, noise_seed, displacement_limit)
+    else:
+        res = solve_sampled(sys, loop, t, h, sensor_noise, noise_seed, displacement_limit)
+    return _select(res, model, node_list, why_not_rows)
+
+
+def _check_nodes(model, nodes):
+    """The ``nodes`` argument: None, or a tuple of valid 1-based nodes (ascending)."""
+    if nodes is None:
+        return None
+    from .._validation import check_node
+
+    vals = np.atleast_1d(np.asarray(nodes, dtype=object)).tolist()
+    if not vals:
+        raise ValueError("nodes must name at least one node (1..N), got an empty list")
+    return tuple(sorted({check_node("nodes", v, model.n_nodes) for v in vals}))
+
+
+def _select(res, model, node_list, why_not_rows):
+    """The record restricted to ``node_list`` (and the tip), with why the complete
+    modes were used when the model has a row-only solver."""
+    from dataclasses import replace
+
+    meta = dict(res.metadata)
+    from ..models.modal import BANDED_LIMIT
+
+    if why_not_rows and hasattr(model, "banded_modes") and model.n_dof > BANDED_LIMIT:
+        meta["row_only_fallback"] = why_not_rows
+    if node_list is None:
+        return replace(res, metadata=meta) if meta != res.metadata else res
+    tip = int(model.dof_map.nodes[model.tip_dof])
+    keep = tuple(sorted(set(node_list) | {tip}))
+    meta["tip_node"] = tip
+    return replace(res, metadata=meta, nodes=keep,
+                   _source=NodeColumns(res._source, [n - 1 for n in keep]))
+
+
+class NodeColumns:
+    """A record's source with the node quantities restricted to some columns."""
+
+    def __init__(self, source, columns):
+        self.source, self.columns = source, list(columns)
+
+    def get(self, name):
+        val = self.source.get(name)
+        if name in ("displacement", "velocity", "acceleration"):
+            return np.asarray(val)[:, self.columns]
+        return val
 

@@ -45,11 +45,12 @@ def _simulationresult_frame(r) -> list[dict]:
     sens = np.asarray(r.sensor_signal)
     sens = sens.reshape(sens.shape[0], -1) if sens.size else np.zeros((len(r.time_s), 0))
     y = np.asarray(r.displacements)
+    names = r.nodes or range(1, y.shape[1] + 1)
     rows = []
     for k, t in enumerate(r.time_s):
         row = {"time_s": float(t), "force": float(r.force[k]), "command": float(r.command[k])}
         row.update({f"sensor_{j + 1}": float(sens[k, j]) for j in range(sens.shape[1])})
-        row.update({f"y{j + 1}": float(y[k, j]) for j in range(y.shape[1])})
+        row.update({f"y{n}": float(y[k, j]) for j, n in enumerate(names)})
         rows.append(row)
     return rows
 
@@ -103,6 +104,11 @@ class SimulationResult:
         A bare plant: the feedback gain g of ``u = w - g y`` (0 open loop; 1
         with a controller given as a system, ``u = w - K y``); None for a
         structural model (its loop is in ``metadata``).
+    nodes : tuple of int
+        The nodes (1-based, ascending) of the columns of ``displacements``,
+        ``velocities`` and ``accelerations`` when only some are recorded
+        (``simulate(..., nodes=...)``, or row-only modes of a large model);
+        empty: every node 1..N.
 
     One record type for every ``simulate``: a bare plant's record was the
     separate ``PlantResponse`` (kept as an alias of this class); it holds
@@ -137,6 +143,7 @@ class SimulationResult:
     output_names: tuple = ()
     output_units: tuple = ()
     gain: float | None = None
+    nodes: tuple = ()
 
     def __post_init__(self):
         object.__setattr__(self, "time_s", _ro(self.time_s))
@@ -149,6 +156,7 @@ class SimulationResult:
                 object.__setattr__(self, name, _ro(getattr(self, name)))
         object.__setattr__(self, "output_names", tuple(self.output_names))
         object.__setattr__(self, "output_units", tuple(self.output_units))
+        object.__setattr__(self, "nodes", tuple(int(n) for n in self.nodes))
 
     @property
     def is_bare_plant(self) -> bool:
@@ -174,7 +182,8 @@ class SimulationResult:
 
     @cached_property
     def displacements(self) -> np.ndarray:
-        """y_1..y_N [m], shape (K, N)."""
+        """y_1..y_N [m], shape (K, N) (the columns of :attr:`nodes` when only some are
+        recorded)."""
         return self._get("displacement")
 
     @cached_property
@@ -210,6 +219,8 @@ class SimulationResult:
     @property
     def tip_velocity(self) -> np.ndarray:
         """y_N' [m/s]."""
+        if self.nodes:
+            return self.velocities[:, self.nodes.index(int(self.metadata["tip_node"]))]
         return self.velocities[:, -1]
 
     @cached_property
@@ -256,12 +267,12 @@ class SimulationResult:
     def csv_header(self) -> list[str]:
         """``time_s, y1_m..yN_m, force_N, v1_mps..vN_mps, ..., energies`` (a loop with m
         actuators: ``force1_N..forcem_N``, in the order of its actuators)."""
-        N = self.displacements.shape[1]
+        nodes = self.nodes or range(1, self.displacements.shape[1] + 1)
         f = np.asarray(self.force)
         forces = ["force_N"] if f.ndim == 1 else [f"force{j}_N" for j in range(1, f.shape[1] + 1)]
-        return (["time_s"] + [f"y{i}_m" for i in range(1, N + 1)] + forces
-                + [f"v{i}_m_per_s" for i in range(1, N + 1)]
-                + [f"a{i}_m_per_s2" for i in range(1, N + 1)]
+        return (["time_s"] + [f"y{i}_m" for i in nodes] + forces
+                + [f"v{i}_m_per_s" for i in nodes]
+                + [f"a{i}_m_per_s2" for i in nodes]
                 + ["kinetic_J", "potential_J", "dissipated_J", "supplied_J"])
 
     def to_csv_rows(self):

@@ -1,0 +1,443 @@
+"""The time simulation on row-only modes (package-internal).
+
+A large model's all-mode solve keeps only the mode-shape rows that are asked
+for (``model.modes(dofs=...)``, :mod:`beamavc.models.banded_eigen`: O(N^2)
+time, O(N) memory per mode). :func:`plan` decides whether a simulation needs
+no more than such rows: open loop or a continuous SISO loop with static
+feedback (velocity, displacement, PD, acceleration), started from rest or
+from the static deflection under a point force (the release test, eq. 26),
+without disturbances, gravity, sensor noise or an actuator model. Then
+:func:`solve` computes the response from the rows alone:
+
+* the initial state in modal coordinates from the load's row: with
+  mass-normalised modes ``K phi_i = w_i^2 M phi_i``, so ``q0 = V^T M K^-1 f
+  = V^T f / w^2`` (one row of V for a point force), ``q0' = 0``;
+* the closed-loop poles mu_j: the certified roots of the loop's secular
+  equation (:mod:`beamavc.control.secular`, THE closed-loop pole solver of
+  a modal plant under SISO feedback), O(N^2);
+* the residue of each output row c at each pole, from Sherman-Morrison on
+  ``A_cl = A + b k^T`` (``R(s) = (sI - A)^-1`` block-diagonal in the modes):
+  ``Y(s) = c R x0 + (c R b)(k^T R x0) / (1 - k^T R b)``, whose poles are the
+  roots of the secular function F, so ``r_j = (c R b)(k^T R x0) / F_SM'(mu_j)``
+  with ``F_SM = 1 - k^T R b``. Each factor is a modal sum, O(N) per pole;
+  with the root written about its origin pole ``mu = o + delta`` the own
+  mode's term is formed without cancellation (``delta * (c R b)`` etc.), so a
+  pole that barely moves keeps its residue's digits. O(N^2) in all, in
+  cache-sized blocks, no N x N array;
+* ``y(t_k) = sum_j w_j Re(r_j z_j^k)``, ``z_j = exp(mu_j h)``, by the power
+  tables of :class:`._engine.FreeTrajectory` (``z^(a + B b) = z^a (z^B)^b``,
+  B ~ sqrt(K): round-off ~ 2 sqrt(K) eps per term).
+
+Accuracy: each term carries the pole's error times t (``|d mu| t``, with the
+certified roots' ``|d mu| ~ eps |mu|``, the dense path's eps ||A|| t bound
+restricted to the modes that have not decayed) plus the power tables'
+2 sqrt(K) eps, relative to ``sum_j |r_j|``.
+
+What needs complete shapes (every degree of freedom's row) is not available
+on this path; the record says which nodes it holds (``result.nodes``) and
+the energies raise a one-line ValueError.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..lti import stability
+from . import _engine as eng
+
+__all__ = ["ROW_ONLY_UNAVAILABLE", "RowSource", "plan", "simulate_rows", "solve"]
+
+#: the one line saying what a record on row-only modes does not have
+ROW_ONLY_UNAVAILABLE = ("a simulation on row-only modes (the large model's all-mode solve "
+                        "keeps the mode-shape rows of the transducers, the load and the "
+                        "asked-for nodes only) has no {what}: it needs every degree of "
+                        "freedom's row; ask simulate(..., nodes=[...]) for node "
+                        "responses, or call model.modes() first for the complete shapes "
+                        "(O(N^3))")
+
+#: entries (poles x modes) of one block of the residue sums (cache-sized, as secular.py)
+_BLOCK_ENTRIES = 1 << 15
+
+
+class RowPlan:
+    """What a row-only simulation needs (internal): the loop, the rows and q0's load."""
+
+    def __init__(self, model, loop, kernel, sec, dofs, load, nodes, tip_node):
+        self.model, self.loop, self.kernel, self.sec = model, loop, kernel, sec
+        self.dofs, self.load, self.nodes, self.tip_node = dofs, load, nodes, tip_node
+
+
+def _release_load(model, ic):
+    """The point load whose static deflection ``ic`` is (released from rest), zero for
+    the rest state, or None when ``ic`` is neither (it needs every row)."""
+    if np.any(ic.velocity != 0):
+        return None
+    if not np.any(ic.displacement != 0):
+        return np.zeros(model.n_dof)
+    d = ic.details if isinstance(ic.details, dict) else {}
+    if d.get("kind") != "release":
+        return None
+    try:
+        f = model.point_load(int(d["node"]), -float(d["force_N"]))
+        y0 = model.static_deflection(f)
+    except (KeyError, TypeError, ValueError):
+        return None
+    return f if np.array_equal(np.asarray(y0), ic.displacement) else None
+
+
+def plan(model, controller, ic, dists, gravity, actuator_model, sensor_noise, nodes,
+         explicit):
+    """A :class:`RowPlan` when the simulation needs only mode-shape rows and the model's
+    all-mode solve gives rows only (a large model), else ``(None, reason)``.
+
+    ``explicit``: the loop settings given to simulate (actuator, sensor, quantity,
+    sample_time, delay_samples).
+    """
+    from ..control.loop import FeedbackLoop
+    from ..models.modal import modes_with_rows, takes_rows
+
+    if not takes_rows(model) or not hasattr(model, "banded_modes"):
+        return None, "the model has no row-only all-mode solver"
+    why = []
+    if dists:
+        why.append("disturbances (their load patterns)")
+    if gravity:
+        why.append("gravity=True (a distributed load)")
+    if actuator_model is not None:
+        why.append("an actuator model")
+    if sensor_noise:
+        why.append("sensor noise")
+    load = _release_load(model, ic)
+    if load is None:
+        why.append(f"the initial state {ic.label!r} (not rest or the static deflection "
+                   "under a point force)")
+    loop = None
+    if controller is not None:
+        if hasattr(controller, "A") and not isinstance(controller, FeedbackLoop):
+            why.append("a StateSpace controller")
+        elif isinstance(controller, FeedbackLoop):
+            loop = controller
+        else:
+            try:
+                loop = FeedbackLoop(model, controller,
+                                    actuator=explicit["actuator"] or 1,
+                                    sensor=explicit["sensor"],
+                                    quantity=explicit["quantity"] or "velocity",
+                                    sample_time=explicit["sample_time"],
+                                    delay_samples=explicit["delay_samples"] or 0)
+            except (TypeError, ValueError):
+                return None, "the controller is resolved by the complete-modes path"
+        if loop is not None and (getattr(loop, "is_mimo", False)
+                                 or getattr(loop, "has_transducers", False)
+                                 or getattr(loop, "on_plant", False)
+                                 or loop.is_sampled or loop.n_modes is not None):
+            why.append("a MIMO, transducer, sampled or truncated loop")
+            loop = None
+    if why:
+        return None, "; ".join(why)
+    dofs = set()
+    if load is not None and np.any(load):
+        dofs.update(np.flatnonzero(load).tolist())
+    tip_node = int(model.dof_map.nodes[model.tip_dof])
+    nodes = (tip_node,) if nodes is None else tuple(sorted(set(nodes) | {tip_node}))
+    for n in nodes:
+        dofs.add(int(model.dof(n)))
+    if loop is not None:
+        from .._validation import check_node
+
+        for n in (loop.actuator_node, loop.sensor_node):
+            check_node("node", n, model.n_nodes)
+            dofs.add(int(model.dof(n)))
+    dofs = np.array(sorted(dofs), dtype=np.intp)
+    modes = modes_with_rows(model, None, dofs)
+    if modes.complete:
+        return None, "the complete modes are at hand (small model or cached)"
+    kernel = sec = None
+    if loop is not None:
+        from ._inputs import check_loop_settings
+
+        check_loop_settings(loop, {k: v for k, v in explicit.items()})
+        if loop.model is not model and loop.model != model:
+            raise ValueError("the FeedbackLoop was built on a different model than the one "
+                             "simulated")
+        from ..control.secular import secular_problem
+
+        kernel = loop.kernel
+        sec, reason = secular_problem(kernel)
+        if sec is None:
+            return None, f"the loop has no secular problem ({reason})"
+        if sec.n_controller:
+            return None, "a dynamic controller (controller states)"
+        if not np.array_equal(sec.omega, modes.omega):
+            return None, "the loop's modes differ from the simulation's"
+    return RowPlan(model, loop, kernel, sec, dofs, load, nodes, tip_node), ""
+
+
+def _modal_sums(s, own, sec, N0, N1, k0, k1):
+    """Bulk modal sums of the residues at the roots ``s`` (their own modes ``own``
+    left out): ``S = sum_k T_k (N0_k + s N1_k)`` (r, c) and for the feedback
+    columns ``k0, k1`` (m,) also ``Sk = sum_k T_k (k0_k + s k1_k)`` and its
+    derivative ``dSk`` (r,), ``T_k = 1 / ((s - l_k+)(s - l_k-))``.
+
+    Real roots are done in real arithmetic: ``(s - l+)(s - l-)`` is
+    ``(s - a)(s - b)`` for an overdamped mode (a, b its real poles) and
+    ``(s - Re l)^2 + (Im l)^2`` for an underdamped one, both without
+    cancellation; complex roots in complex arithmetic. Cache-sized blocks.
+    """
+    m = sec.m
+    real = np.isrealobj(s)
+    lp, lm = sec.lp, sec.lm
+    if real:
+        under = np.abs(lp.imag) > 0
+        a = lp.real
+        b = np.where(under, lp.real, lm.real)
+        c = np.where(under, lp.imag ** 2, 0.0)
+    cols = np.column_stack([N0, k0])
+    cols1 = np.column_stack([N1, k1])
+    nc = N0.shape[1]
+    dt = float if real else complex
+    S = np.empty((s.size, nc), dt)
+    Sk = np.empty(s.size, dt)
+    dSk = np.empty(s.size, dt)
+    rows = max(1, _BLOCK_ENTRIES // max(m, 1))
+    for c0 in range(0, s.size, rows):
+        sl = slice(c0, c0 + rows)
+        sc = s[sl, None]
+        if real:
+            da, db = sc - a[None, :], sc - b[None, :]
+            T = da * db
+            T += c[None, :]
+        else:
+            da, db = sc - lp[None, :], sc - lm[None, :]
+            T = da * db
+        with np.errstate(divide="ignore", invalid="ignore"):
+            np.reciprocal(T, out=T)          # the own mode's entry (maybe 1/0) is dropped
+        o = own[sl]
+        k = np.arange(o.size)
+        T[k, o] = 0.0
+        da += db
+        da *= T
+        da *= T                                  # -dT/ds = (2 s - l+ - l-) T^2
+        A0 = T @ cols
+        A1 = T @ cols1
+        S[sl] = A0[:, :nc] + s[sl, None] * A1[:, :nc]
+        Sk[sl] = A0[:, nc] + s[sl] * A1[:, nc]
+        # d/ds sum T_k (k0 + s k1) = sum T_k k1 + T_k' (k0 + s k1)
+        dSk[sl] = A1[:, nc] - (da @ k0 + s[sl] * (da @ k1))
+    return S, Sk, dSk
+
+
+def _residues(sec, mu, oidx, real, rows, b, kq, kv, w, zeta, q0, qd0):
+    """Residues (r, p) of the output rows at the closed-loop roots ``mu`` (origins
+    ``oidx``; ``real``: the real ones, done in real arithmetic), Sherman-Morrison:
+    ``r = (delta c R b)(delta k R x0) / (delta^2 F'(mu))``, ``F = 1 - k^T R b``,
+    every factor pole-free about the root's origin (own mode's term in closed form).
+    """
+    Nb0 = np.column_stack([cq * b for _, cq, _ in rows])        # c R b numerators
+    Nb1 = np.column_stack([cv * b for _, _, cv in rows])
+    x0n0 = kq * (2 * zeta * w * q0 + qd0) - kv * w ** 2 * q0     # k R x0 numerators
+    x0n1 = kq * q0 + kv * qd0
+    kb0, kb1 = kq * b, kv * b                                    # k R b numerators
+    N0 = np.column_stack([Nb0, x0n0])
+    N1 = np.column_stack([Nb1, x0n1])
+    out = np.empty((mu.size, Nb0.shape[1]), complex)
+    md = sec.omode[oidx]
+    o = sec.origin[oidx]
+    partner = sec.partner[oidx]
+    for part, is_real in ((np.flatnonzero(real), True), (np.flatnonzero(~real), False)):
+        if not part.size:
+            continue
+        s = mu[part].real if is_real else mu[part]
+        S, Sk, dSk = _modal_sums(s, md[part], sec, N0, N1, kb0, kb1)
+        sc = mu[part] if np.iscomplexobj(s) else s.astype(complex)
+        d = sc - o[part]                                         # delta (no cancellation:
+        own = md[part]                                           # o is the nearest pole)
+        q = 1.0 / (sc - partner[part])
+        num = (N0[own] + sc[:, None] * N1[own]) * q[:, None]     # own terms x delta
+        a = d[:, None] * S + num
+        cRb, kRx0 = a[:, :-1], a[:, -1]
+        Nk = kb0[own] + sc * kb1[own]
+        # delta^2 F'(s) = -delta^2 dSk - (delta k1/(s-p) - Nk/(s-p) - delta Nk/(s-p)^2)
+        dF = -(d * d) * dSk - (d * kb1[own] * q - Nk * q - d * Nk * q * q)
+        res = cRb * (kRx0 / dF)[:, None]
+        out[part] = res.real if is_real else res
+    return out
+
+
+def _split_roots(mu):
+    """(keep, weight): one root of each conjugate pair and the real ones, weights 2 / 1;
+    None when the roots do not pair."""
+    tol = 1e-12 * np.maximum(np.abs(mu), 1.0)
+    real = np.abs(mu.imag) <= tol
+    upper = mu.imag > tol
+    if 2 * int(np.sum(upper)) + int(np.sum(real)) != mu.size:
+        return None
+    keep = real | upper
+    return keep, np.where(upper[keep], 2.0, 1.0)
+
+
+def solve(rp, t, h, limit):
+    """The response of the plan ``rp`` on ``t`` (step h): (trajectory of the outputs,
+    their names -> row indices, poles, growth, method, diverged, metadata).
+
+    The outputs are state rows ``(cq, cv)`` on ``[q, q']`` of the modal plant; with
+    static feedback the force is ``u = k^T x`` and an acceleration row is
+    ``[-w^2 phi, -2 zeta w phi] + (phi . b) k``.
+    """
+    model = rp.model
+    modes = model.modes(None, dofs=rp.dofs)          # the cached row-only solve
+    w = np.asarray(modes.omega, dtype=float)
+    zeta = np.asarray(model.damping_ratios(modes), dtype=float)
+    m = w.size
+    q0 = modes.project(rp.load) / w ** 2              # V^T M K^-1 f = V^T f / w^2
+    qd0 = np.zeros(m)
+    node_rows = {n: modes.rows([model.dof(n)])[0] for n in rp.nodes}
+    zero = np.zeros(m)
+    rows = []                          # (name, cq, cv)
+    for n in rp.nodes:
+        rows.append((("displacement", n), node_rows[n], zero))
+    for n in rp.nodes:
+        rows.append((("velocity", n), zero, node_rows[n]))
+    K = t.size
+    meta = {}
+    if rp.loop is None:
+        b = np.zeros(m)
+        kq = kv = np.zeros(m)
+        for n in rp.nodes:
+            rows.append((("acceleration", n), -node_rows[n] * w ** 2,
+                         -node_rows[n] * (2 * zeta * w)))
+        from ._eigen import open_loop_eig
+
+        mu, X, Y, weight, _ = open_loop_eig(w, zeta, factored=True)
+        if X is None:
+            raise ValueError("simulate on row-only modes: a critically damped or rigid-body "
+                             "mode (a double pole) needs the complete-modes path; call "
+                             "model.modes() first")
+        Cmat = np.array([np.concatenate([cq, cv]) for _, cq, cv in rows])     # (p, 2m)
+        resid = ((Cmat @ X) * (Y @ np.concatenate([q0, qd0]))[None, :]).T     # (r, p)
+        meta["eigen_path"] = "open loop: closed form per mode (row-only modes)"
+        method = "modal (open loop, closed form per mode, row-only modes)"
+    else:
+        kern, sec = rp.kernel, rp.sec
+        g = float(rp.loop.gain)
+        b = np.asarray(kern.b, dtype=float)
+        Kr = np.asarray(sec.Df, dtype=float) + g * np.asarray(sec.Dv, dtype=float)
+        C = np.asarray(kern.C, dtype=float)
+        D = np.asarray(kern.D, dtype=float)[:, 0]
+        den = 1.0 + float(Kr @ D)
+        if den == 0.0:
+            raise ValueError("the loop's feedthrough makes 1 + K D = 0 (an algebraic loop "
+                             "without a solution)")
+        kvec = -(Kr @ C) / den                        # u = k^T x
+        kq, kv = kvec[:m], kvec[m:]
+        for n in rp.nodes:
+            pb = float(node_rows[n] @ b)
+            rows.append((("acceleration", n), -node_rows[n] * w ** 2 + pb * kq,
+                         -node_rows[n] * (2 * zeta * w) + pb * kv))
+        rows.append((("force",), kq, kv))
+        Cs, Ds = np.asarray(kern.Cs, dtype=float), np.asarray(kern.Ds, dtype=float)
+        srow = Cs[0] + float(Ds[0, 0]) * kvec
+        rows.append((("sensor",), srow[:m], srow[m:]))
+        roots = sec.poles(g)
+        if roots is None:
+            raise ValueError(f"simulate on row-only modes: the closed-loop poles at gain "
+                             f"{g:g} could not be certified from the secular equation; call "
+                             "model.modes() first for the dense path (O(N^3))")
+        delta, oidx = roots
+        mu_all = sec.roots(delta, oidx)
+        split = _split_roots(mu_all)
+        if split is None or np.any(delta == 0):
+            raise ValueError("simulate on row-only modes: the closed loop has a pole on an "
+                             "open-loop pole (an uncoupled mode) or unpaired complex poles; "
+                             "call model.modes() first for the dense path (O(N^3))")
+        keep, weight = split
+        delta, oidx = delta[keep], oidx[keep]
+        mu = sec.roots(delta, oidx)
+        resid = _residues(sec, mu, oidx, weight == 1.0, rows, b, kq, kv, w, zeta, q0, qd0)
+        if not np.all(np.isfinite(resid)):
+            raise ValueError("simulate on row-only modes: a closed-loop residue is not "
+                             "finite (a double pole); call model.modes() first for the "
+                             "dense path (O(N^3))")
+        mu = np.where(weight == 1.0, mu.real + 0j, mu)
+        meta["eigen_path"] = ("rank-one loop on row-only modes: poles from the secular "
+                              "equation (control.secular), residues from the rows, O(N^2)")
+        method = "modal (secular-equation poles, residues from the mode-shape rows)"
+    # the command equals the force (no actuator lag on this path)
+    names = {name: i for i, (name, _, _) in enumerate(rows)}
+    if rp.loop is None:
+        names[("force",)] = None
+        names[("sensor",)] = None
+    growth = stability.growth_rate(mu)
+    unstable = stability.is_growing(growth, mu)
+    K_run = eng.growth_horizon(growth * h, K) if unstable else K
+    traj = eng.FreeTrajectory(np.exp(mu * h), resid.T, np.ones(mu.size), weight, K_run)
+    diverged = False
+    if unstable:
+        disp = [names[("displacement", n)] for n in rp.nodes]
+        sel = np.zeros((len(disp), len(rows)))
+        sel[np.arange(len(disp)), disp] = 1.0
+        y = traj.apply(sel)
+        over = np.flatnonzero(np.max(np.abs(y), axis=1) > limit)
+        n_keep = int(over[0]) + 1 if over.size else K_run
+        if n_keep < traj.n_samples:
+            traj = eng.Truncated(traj, n_keep)
+        diverged = traj.n_samples < K
+    poles = np.concatenate([mu, np.conj(mu[weight == 2.0])])
+    meta["n_states"] = 2 * m
+    meta["poles_max_real_per_s"] = growth
+    meta["row_only_nodes"] = list(rp.nodes)
+    return traj, names, len(rows), poles, growth, unstable, method, diverged, meta
+
+
+class RowSource:
+    """Outputs of a row-only solution on demand (the ``_source`` of the result)."""
+
+    def __init__(self, traj, names, n_rows, nodes, tip_node):
+        self.traj, self.names, self.n_rows = traj, names, n_rows
+        self.nodes, self.tip_node = tuple(nodes), tip_node
+        self.K = traj.n_samples
+
+    def _rows(self, keys):
+        sel = np.zeros((len(keys), self.n_rows))
+        sel[np.arange(len(keys)), [self.names[k] for k in keys]] = 1.0
+        return self.traj.apply(sel)
+
+    def get(self, name):
+        if name == "tip_displacement":
+            return self._rows([("displacement", self.tip_node)])[:, 0]
+        if name == "tip_velocity":
+            return self._rows([("velocity", self.tip_node)])[:, 0]
+        if name in ("displacement", "velocity", "acceleration"):
+            return self._rows([(name, n) for n in self.nodes])
+        if name in ("force", "command"):
+            if self.names[("force",)] is None:
+                return np.zeros(self.K)
+            return self._rows([("force",)])[:, 0]
+        if name == "sensor":
+            if self.names[("sensor",)] is None:
+                return np.zeros((self.K, 0))
+            return self._rows([("sensor",)])[:, 0]
+        what = {"kinetic": "kinetic energy", "potential": "potential energy",
+                "dissipated": "dissipated energy", "supplied": "supplied energy",
+                "disturbance_work": "disturbance work"}.get(name, name)
+        raise ValueError(ROW_ONLY_UNAVAILABLE.format(what=what))
+
+
+def simulate_rows(rp, t, h, limit, ic):
+    """The :class:`~.result.SimulationResult` of the plan ``rp`` (see :func:`solve`)."""
+    from .result import SimulationResult
+
+    traj, names, n_rows, poles, growth, unstable, method, diverged, meta = \
+        solve(rp, t, h, limit)
+    n = traj.n_samples
+    loop = rp.loop
+    meta = {"loop": "open" if loop is None else "continuous", "sample_rate_hz": 1 / h,
+            **meta, "tip_node": rp.tip_node}
+    return SimulationResult(
+        time_s=t[:n], method=method, stable=not unstable, growth_rate_per_s=growth,
+        diverged=diverged, stop_time_s=float(t[n - 1]) if diverged else None,
+        actuator_node=None if loop is None else int(loop.actuator_node),
+        sensor_node=None if loop is None else int(loop.sensor_node),
+        sensor_type=None if loop is None else loop.quantity,
+        initial=ic, metadata=meta, poles=poles, nodes=rp.nodes,
+        _source=RowSource(traj, names, n_rows, rp.nodes, rp.tip_node))
