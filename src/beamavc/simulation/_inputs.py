@@ -21,6 +21,7 @@ __all__ = [
     "ResolvedLoop",
     "check_controller_shape",
     "check_loop_settings",
+    "check_nodes",
     "modal_state_matrix",
     "output_steps_per_sample",
     "resolve_initial",
@@ -211,3 +212,14 @@ def sensor_noise_samples(n, p, sigma, seed):
         return np.zeros((n, p))
     return sigma * np.random.default_rng(seed).standard_normal((n, p))
 
+
+def check_nodes(model, nodes):
+    """The ``nodes`` argument: None, or a tuple of valid 1-based nodes (ascending)."""
+    if nodes is None:
+        return None
+    from .._validation import check_node
+
+    vals = np.atleast_1d(np.asarray(nodes, dtype=object)).tolist()
+    if not vals:
+        raise ValueError("nodes must name at least one node (1..N), got an empty list")
+    return tuple(sorted({check_node("nodes", v, model.n_nodes) for v in vals}))

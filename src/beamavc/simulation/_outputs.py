@@ -13,7 +13,7 @@ import numpy as np
 from ..lti.discretise import augmented_generator, interval_quadratic
 from .result import SimulationResult
 
-__all__ = ["ArraySource", "LinearSource", "finish"]
+__all__ = ["ArraySource", "LinearSource", "finish", "select_nodes"]
 
 
 class LinearSource:
@@ -141,4 +141,22 @@ def finish(t, traj, method, stable, growth, diverged, loop, ic, src, meta, poles
         diverged=diverged, stop_time_s=float(t[n - 1]) if diverged else None,
         actuator_node=loop.actuator, sensor_node=loop.sensor, sensor_type=loop.sensor_type,
         initial=ic, metadata=meta, poles=poles, _source=src)
+
+
+def select_nodes(res, model, node_list, why_not_rows):
+    """The record restricted to ``node_list`` (and the tip), with why the complete
+    modes were used when the model has a row-only solver."""
+    from dataclasses import replace
+
+    meta = dict(res.metadata)
+    from ..models.modal import BANDED_LIMIT, takes_rows
+
+    if why_not_rows and takes_rows(model) and model.n_dof > BANDED_LIMIT:
+        meta["row_only_fallback"] = why_not_rows
+    if node_list is None:
+        return replace(res, metadata=meta) if meta != res.metadata else res
+    tip = int(model.dof_map.nodes[model.tip_dof])
+    keep = tuple(sorted(set(node_list) | {tip}))
+    meta["tip_node"] = tip
+    return replace(res, metadata=meta, nodes=keep)     # the record keeps their columns
 

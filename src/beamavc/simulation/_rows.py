@@ -63,7 +63,7 @@ class RowPlan:
     """What a row-only simulation needs (internal): the loop, the rows and q0's load."""
 
     def __init__(self, model, loop, kernel, sec, dofs, load, nodes, tip_node):
-        self.model, self.loop, self.kernel, self.sec = model, loop, kernel, sec
+        self.model, self.loop, self.algebra, self.sec = model, loop, kernel, sec
         self.dofs, self.load, self.nodes, self.tip_node = dofs, load, nodes, tip_node
 
 
@@ -96,7 +96,7 @@ def plan(model, controller, ic, dists, gravity, actuator_model, sensor_noise, no
     from ..control.loop import FeedbackLoop
     from ..models.modal import modes_with_rows, takes_rows
 
-    if not takes_rows(model) or not hasattr(model, "banded_modes"):
+    if not takes_rows(model):
         return None, "the model has no row-only all-mode solver"
     why = []
     if dists:
@@ -162,7 +162,7 @@ def plan(model, controller, ic, dists, gravity, actuator_model, sensor_noise, no
                              "simulated")
         from ..control.secular import secular_problem
 
-        kernel = loop.kernel
+        kernel = loop.algebra()                  # the SISO loop's kernel (public accessor)
         sec, reason = secular_problem(kernel)
         if sec is None:
             return None, f"the loop has no secular problem ({reason})"
@@ -318,7 +318,7 @@ def solve(rp, t, h, limit):
         meta["eigen_path"] = "open loop: closed form per mode (row-only modes)"
         method = "modal (open loop, closed form per mode, row-only modes)"
     else:
-        kern, sec = rp.kernel, rp.sec
+        kern, sec = rp.algebra, rp.sec
         g = float(rp.loop.gain)
         b = np.asarray(kern.b, dtype=float)
         Kr = np.asarray(sec.Df, dtype=float) + g * np.asarray(sec.Dv, dtype=float)
@@ -423,10 +423,21 @@ class RowSource:
         raise ValueError(ROW_ONLY_UNAVAILABLE.format(what=what))
 
 
-def simulate_rows(rp, t, h, limit, ic):
-    """The :class:`~.result.SimulationResult` of the plan ``rp`` (see :func:`solve`)."""
+def simulate_rows(model, controller, ic, dists, gravity, actuator_model, sensor_noise,
+                  nodes, t, limit, explicit):
+    """``(SimulationResult, '')`` on row-only modes when :func:`plan` allows it, else
+    ``(None, reason)`` (the complete-modes path runs)."""
+    from .._memory import check_memory, estimate_record
     from .result import SimulationResult
 
+    rp, why = plan(model, controller, ic, dists, gravity, actuator_model, sensor_noise,
+                   nodes, explicit)
+    if rp is None:
+        return None, why
+    check_memory(f"a simulation record of {t.size} samples",
+                 estimate_record(t.size, 3 * len(rp.nodes) + 8),
+                 "shorten the duration or lower the sample rate")
+    h = float(t[1] - t[0])
     traj, names, n_rows, poles, growth, unstable, method, diverged, meta = \
         solve(rp, t, h, limit)
     n = traj.n_samples
@@ -440,4 +451,4 @@ def simulate_rows(rp, t, h, limit, ic):
         sensor_node=None if loop is None else int(loop.sensor_node),
         sensor_type=None if loop is None else loop.quantity,
         initial=ic, metadata=meta, poles=poles, nodes=rp.nodes,
-        _source=RowSource(traj, names, n_rows, rp.nodes, rp.tip_node))
+        _source=RowSource(traj, names, n_rows, rp.nodes, rp.tip_node)), ""

@@ -1,11 +1,11 @@
 """Time simulation of the beam, open or closed loop (section 4, eq. 25-26, Fig. 6-8).
 
 This module holds :func:`simulate` only; the work is split by job into
-package-internal modules: :mod:`._inputs` (input resolution),
-:mod:`._plant` (plant assembly, closed through
-:mod:`beamavc.control.closed_loop`), :mod:`._outputs` (outputs and
-energies), :mod:`._eigen` (structured eigen-solvers), :mod:`._solvers`
-(the exact linear solvers).
+package-internal modules: :mod:`._inputs` (input resolution), :mod:`._plant`
+(plant assembly, closed through :mod:`beamavc.control.closed_loop`),
+:mod:`._outputs` (outputs and energies), :mod:`._eigen` (structured
+eigen-solvers), :mod:`._solvers` (the exact linear solvers), :mod:`._rows`
+(row-only modes of a large model).
 
 :func:`simulate` assembles the linear system in modal coordinates
 (``y = V q``, states ``[q, q']`` of all N modes, plus the controller's and
@@ -14,8 +14,7 @@ the actuator's states) and solves it exactly on the output grid with
 eigen-decomposition of the closed-loop matrix, sampled-data loops through
 the exact ZOH recurrence at the controller period followed by the exact
 inter-sample response. A nonlinear actuator (saturation, Bouc-Wen
-hysteresis) goes to :mod:`.actuator` (fixed-step RK4, accuracy stated
-there).
+hysteresis) goes to :mod:`.actuator` (fixed-step RK4, accuracy stated there).
 """
 
 from __future__ import annotations
@@ -25,9 +24,12 @@ import math
 import numpy as np
 
 from .._blas import small_problem
+from .._memory import check_memory, estimate_record
 from .._validation import check_int, check_nonnegative, check_positive, check_sample_period
-from ._inputs import output_steps_per_sample, resolve_initial, resolve_loop
+from ._inputs import check_nodes, output_steps_per_sample, resolve_initial, resolve_loop
+from ._outputs import select_nodes
 from ._plant import PlantSystem
+from ._rows import simulate_rows
 from ._solvers import solve_continuous, solve_sampled
 from .actuator import check_actuator
 from .disturbances import check_disturbances
@@ -104,10 +106,8 @@ def simulate(model, duration: float = 1.0, sample_rate: float = 10_000.0, *,
     inputs : array_like, shape (K, m), optional
         A bare plant only: external plant inputs w held over each output step.
     nodes : sequence of int, optional
-        Nodes (1..N) whose displacement, velocity and acceleration are
-        recorded (``result.nodes``, the columns of ``result.displacements``
-        etc.; the tip is always added); default every node. On row-only
-        modes (below) the default is the tip alone.
+        Nodes (1..N) recorded in ``displacements`` etc. (``result.nodes``; the
+        tip is always added); default every node (row-only modes: the tip).
 
     A bare plant (a continuous ``StateSpace``, a ``(plant, controller)`` pair,
     a FeedbackLoop on a plant): see
@@ -141,32 +141,16 @@ def simulate(model, duration: float = 1.0, sample_rate: float = 10_000.0, *,
     * open loop: closed form per mode, O(N) per output sample and mode;
     * continuous loop with static SISO feedback (velocity, displacement, PD,
       acceleration; no actuator lag): ``A_cl = A_ol + b k^T`` is a rank-one
-      update of the modal plant. Its poles are the roots of the secular
-      equation, found in O(N^2) by Newton from the first-order roots
-      ``lambda_i + u_i v_i`` (a dense eigenvalue start, O(N^3), where that
-      does not converge, e.g. a gain that moves poles far), with closed-form
-      eigenvectors ``(mu - Lambda)^-1 u`` kept in factored form; certified by
-      the eigenvector condition (<= 1e6) or the dense route is taken. N = 1000
-      for 1 s at 10 kHz then costs about as much as the open loop (benchmark
-      ``simulate_closed_n1000``);
+      update of the modal plant: secular-equation roots by Newton from
+      ``lambda_i + u_i v_i`` (O(N^2); a dense start where that fails), factored
+      eigenvectors ``(mu - Lambda)^-1 u``, certified by their condition (<= 1e6);
     * dynamic controllers, an actuator lag, ill-conditioned rank-one
       eigenvectors: the dense eigen-decomposition of A_cl (O(N^3));
     * sampled loops: the dense eigen-decomposition of the discrete loop at Ts.
 
-    Row-only modes (a large model, e.g. a LumpedBeam with N > 500, whose
-    all-mode solve keeps only the mode-shape rows asked for,
-    :mod:`beamavc.models.banded_eigen`, O(N^2)): open loop or static SISO
-    feedback of a continuous loop, from rest or the static deflection under a
-    point force (the release test), without disturbances, gravity, noise or
-    an actuator model, needs only the rows of the actuator, the sensor, the
-    load and ``nodes`` (:mod:`._rows`: the closed-loop poles from the secular
-    equation of :mod:`beamavc.control.secular`, residues from the rows,
-    O(N^2) in all; ``metadata['eigen_path']`` says so). Such a record holds
-    the recorded nodes, force, command and sensor signal; the energies need
-    every row and raise a ValueError. Anything else takes the complete modes
-    (``model.modes()``, O(N^3) for a large model), as does a model whose
-    complete modes are already computed; ``metadata['row_only_fallback']``
-    says why.
+    Row-only modes of a large model: open loop or static SISO feedback from rest
+    or the release state is solved from the needed rows in O(N^2) (:mod:`._rows`,
+    no energies); else the complete modes (``metadata['row_only_fallback']``).
     """
     from ..control.analysis.modal_damping import quantity_argument
     from ..control.loop import FeedbackLoop
@@ -212,8 +196,7 @@ def simulate(model, duration: float = 1.0, sample_rate: float = 10_000.0, *,
     if displacement_limit is None:
         displacement_limit = model.dof_map.extent_m if model.dof_map.extent_m > 0 else 1.0
     displacement_limit = check_positive("displacement_limit", displacement_limit, "m")
-    h = 1.0 / fs
-    t = np.arange(n_samples) / fs
+    h, t = 1.0 / fs, np.arange(n_samples) / fs
     from ..transducers import has_transducers
 
     if has_transducers(actuator, sensor) and controller is not None \
@@ -233,20 +216,14 @@ def simulate(model, duration: float = 1.0, sample_rate: float = 10_000.0, *,
                              "simulated")
         model = controller.structure
     ic = resolve_initial(model, initial)
-    node_list = _check_nodes(model, nodes)
+    node_list = check_nodes(model, nodes)
     dists = check_disturbances(disturbances, model, T, fs, gravity)
-    from .._memory import check_memory, estimate_record
-    from . import _rows
-
-    explicit = {"actuator": actuator, "sensor": sensor, "quantity": sensor_type,
-                "sample_time": sample_time, "delay_samples": delay_samples}
-    rp, why_not_rows = _rows.plan(model, controller, ic, dists, gravity, actuator_model,
-                                  sensor_noise, node_list, explicit)
-    if rp is not None:
-        check_memory(f"a simulation record of {n_samples} samples",
-                     estimate_record(n_samples, 3 * len(rp.nodes) + 8),
-                     "shorten the duration or lower the sample rate")
-        return _rows.simulate_rows(rp, t, h, displacement_limit, ic)
+    res, why_not_rows = simulate_rows(model, controller, ic, dists, gravity, actuator_model,
+                                      sensor_noise, node_list, t, displacement_limit,
+                                      dict(actuator=actuator, sensor=sensor, quantity=sensor_type,
+                                           sample_time=sample_time, delay_samples=delay_samples))
+    if res is not None:
+        return res
     check_memory(f"a simulation record of {n_samples} samples",
                  estimate_record(n_samples, 4 * int(model.n_dof) + 8),
                  "shorten the duration or lower the sample rate")
@@ -259,58 +236,14 @@ def simulate(model, duration: float = 1.0, sample_rate: float = 10_000.0, *,
         if base.n_inputs != 1:        # saturation / hysteresis of one actuator's force
             raise ValueError(f"actuator_model: a nonlinear actuator (saturation, hysteresis) "
                              f"applies to one actuator; the loop has {base.n_inputs}")
-        return _select(simulate_nonlinear(base, t, loop, actuator_model, sensor_noise,
-                                          noise_seed, displacement_limit, substeps),
-                       model, node_list, why_not_rows)
-    tau = 0.0 if actuator_model is None else actuator_model.time_constant
-    sys = PlantSystem(model, loop, dists, t, ic, tau, gravity)
+        res = simulate_nonlinear(base, t, loop, actuator_model, sensor_noise, noise_seed,
+                                 displacement_limit, substeps)
+        return select_nodes(res, model, node_list, why_not_rows)
+    sys = PlantSystem(model, loop, dists, t, ic, 0.0 if actuator_model is None else
+                      actuator_model.time_constant, gravity)
     if loop.ctrl is None or loop.ctrl.dt is None:
         res = solve_continuous(sys, loop, t, h, sensor_noise, noise_seed, displacement_limit)
     else:
         res = solve_sampled(sys, loop, t, h, sensor_noise, noise_seed, displacement_limit)
-    return _select(res, model, node_list, why_not_rows)
-
-
-def _check_nodes(model, nodes):
-    """The ``nodes`` argument: None, or a tuple of valid 1-based nodes (ascending)."""
-    if nodes is None:
-        return None
-    from .._validation import check_node
-
-    vals = np.atleast_1d(np.asarray(nodes, dtype=object)).tolist()
-    if not vals:
-        raise ValueError("nodes must name at least one node (1..N), got an empty list")
-    return tuple(sorted({check_node("nodes", v, model.n_nodes) for v in vals}))
-
-
-def _select(res, model, node_list, why_not_rows):
-    """The record restricted to ``node_list`` (and the tip), with why the complete
-    modes were used when the model has a row-only solver."""
-    from dataclasses import replace
-
-    meta = dict(res.metadata)
-    from ..models.modal import BANDED_LIMIT
-
-    if why_not_rows and hasattr(model, "banded_modes") and model.n_dof > BANDED_LIMIT:
-        meta["row_only_fallback"] = why_not_rows
-    if node_list is None:
-        return replace(res, metadata=meta) if meta != res.metadata else res
-    tip = int(model.dof_map.nodes[model.tip_dof])
-    keep = tuple(sorted(set(node_list) | {tip}))
-    meta["tip_node"] = tip
-    return replace(res, metadata=meta, nodes=keep,
-                   _source=NodeColumns(res._source, [n - 1 for n in keep]))
-
-
-class NodeColumns:
-    """A record's source with the node quantities restricted to some columns."""
-
-    def __init__(self, source, columns):
-        self.source, self.columns = source, list(columns)
-
-    def get(self, name):
-        val = self.source.get(name)
-        if name in ("displacement", "velocity", "acceleration"):
-            return np.asarray(val)[:, self.columns]
-        return val
+    return select_nodes(res, model, node_list, why_not_rows)
 

@@ -174,7 +174,11 @@ class SimulationResult:
             raise AttributeError(f"the record of a bare plant has no {name} (no structural "
                                  "model: no nodes, masses or actuator force): read outputs "
                                  f"{list(self.output_names)} and states")
-        return _ro(self._source.get(name))
+        val = self._source.get(name)
+        if self.nodes and name in ("displacement", "velocity", "acceleration") and \
+                np.shape(val)[1] != len(self.nodes):     # every node computed: keep some
+            val = np.asarray(val)[:, [n - 1 for n in self.nodes]]
+        return _ro(val)
 
     @property
     def n_samples(self) -> int:
