@@ -48,12 +48,15 @@ from . import _engine as eng
 __all__ = ["ROW_ONLY_UNAVAILABLE", "RowSource", "plan", "simulate_rows", "solve"]
 
 #: the one line saying what a record on row-only modes does not have
-ROW_ONLY_UNAVAILABLE = ("a simulation on row-only modes (the large model's all-mode solve "
-                        "keeps the mode-shape rows of the transducers, the load and the "
-                        "asked-for nodes only) has no {what}: it needs every degree of "
-                        "freedom's row; ask simulate(..., nodes=[...]) for node "
-                        "responses, or call model.modes() first for the complete shapes "
-                        "(O(N^3))")
+ROW_ONLY_UNAVAILABLE = ("{what} of a simulation on row-only modes (N = {n}: the all-mode "
+                        "solve keeps the rows of the transducers, the load and "
+                        "simulate(..., nodes=[...]) only) needs every degree of freedom's "
+                        "mode-shape row; pass nodes=[...] for node responses, or call "
+                        "model.modes() before simulate for the complete shapes (O(N^3))")
+#: up to this many degrees of freedom a record on row-only modes computes what needs every
+#: row (every node's response, the energies) on first use by the complete-modes path
+#: (the record of simulate(..., nodes=None) keeps its shape; N = 2000: ~10 s, 0.3 GB)
+COMPLETE_ON_DEMAND_MAX = 2000
 
 #: entries (poles x modes) of one block of the residue sums (cache-sized, as secular.py)
 _BLOCK_ENTRIES = 1 << 15
@@ -139,8 +142,8 @@ def plan(model, controller, ic, dists, gravity, actuator_model, sensor_noise, no
     if load is not None and np.any(load):
         dofs.update(np.flatnonzero(load).tolist())
     tip_node = int(model.dof_map.nodes[model.tip_dof])
-    nodes = (tip_node,) if nodes is None else tuple(sorted(set(nodes) | {tip_node}))
-    for n in nodes:
+    nodes = () if nodes is None else tuple(sorted(set(nodes) | {tip_node}))
+    for n in nodes or (tip_node,):
         dofs.add(int(model.dof(n)))
     if loop is not None:
         from .._validation import check_node
@@ -291,19 +294,20 @@ def solve(rp, t, h, limit):
     m = w.size
     q0 = modes.project(rp.load) / w ** 2              # V^T M K^-1 f = V^T f / w^2
     qd0 = np.zeros(m)
-    node_rows = {n: modes.rows([model.dof(n)])[0] for n in rp.nodes}
+    recorded = rp.nodes or (rp.tip_node,)
+    node_rows = {n: modes.rows([model.dof(n)])[0] for n in recorded}
     zero = np.zeros(m)
     rows = []                          # (name, cq, cv)
-    for n in rp.nodes:
+    for n in recorded:
         rows.append((("displacement", n), node_rows[n], zero))
-    for n in rp.nodes:
+    for n in recorded:
         rows.append((("velocity", n), zero, node_rows[n]))
     K = t.size
     meta = {}
     if rp.loop is None:
         b = np.zeros(m)
         kq = kv = np.zeros(m)
-        for n in rp.nodes:
+        for n in recorded:
             rows.append((("acceleration", n), -node_rows[n] * w ** 2,
                          -node_rows[n] * (2 * zeta * w)))
         from ._eigen import open_loop_eig
@@ -330,7 +334,7 @@ def solve(rp, t, h, limit):
                              "without a solution)")
         kvec = -(Kr @ C) / den                        # u = k^T x
         kq, kv = kvec[:m], kvec[m:]
-        for n in rp.nodes:
+        for n in recorded:
             pb = float(node_rows[n] @ b)
             rows.append((("acceleration", n), -node_rows[n] * w ** 2 + pb * kq,
                          -node_rows[n] * (2 * zeta * w) + pb * kv))
@@ -373,7 +377,7 @@ def solve(rp, t, h, limit):
     traj = eng.FreeTrajectory(np.exp(mu * h), resid.T, np.ones(mu.size), weight, K_run)
     diverged = False
     if unstable:
-        disp = [names[("displacement", n)] for n in rp.nodes]
+        disp = [names[("displacement", n)] for n in recorded]
         sel = np.zeros((len(disp), len(rows)))
         sel[np.arange(len(disp)), disp] = 1.0
         y = traj.apply(sel)
@@ -385,29 +389,38 @@ def solve(rp, t, h, limit):
     poles = np.concatenate([mu, np.conj(mu[weight == 2.0])])
     meta["n_states"] = 2 * m
     meta["poles_max_real_per_s"] = growth
-    meta["row_only_nodes"] = list(rp.nodes)
+    meta["row_only_nodes"] = list(recorded)
     return traj, names, len(rows), poles, growth, unstable, method, diverged, meta
 
 
 class RowSource:
-    """Outputs of a row-only solution on demand (the ``_source`` of the result)."""
+    """Outputs of a row-only solution on demand (the ``_source`` of the result).
 
-    def __init__(self, traj, names, n_rows, nodes, tip_node):
+    ``complete``: a callable giving the complete-modes record of the same run,
+    used on first read of what needs every row (up to
+    :data:`COMPLETE_ON_DEMAND_MAX` degrees of freedom; beyond, a one-line
+    ValueError).
+    """
+
+    def __init__(self, traj, names, n_rows, nodes, tip_node, n_dof, complete):
         self.traj, self.names, self.n_rows = traj, names, n_rows
         self.nodes, self.tip_node = tuple(nodes), tip_node
+        self.n_dof, self.complete = int(n_dof), complete
         self.K = traj.n_samples
+        self._full = None
 
     def _rows(self, keys):
         sel = np.zeros((len(keys), self.n_rows))
         sel[np.arange(len(keys)), [self.names[k] for k in keys]] = 1.0
         return self.traj.apply(sel)
 
+    def tip_velocity(self):
+        return self._rows([("velocity", self.tip_node)])[:, 0]
+
     def get(self, name):
         if name == "tip_displacement":
             return self._rows([("displacement", self.tip_node)])[:, 0]
-        if name == "tip_velocity":
-            return self._rows([("velocity", self.tip_node)])[:, 0]
-        if name in ("displacement", "velocity", "acceleration"):
+        if name in ("displacement", "velocity", "acceleration") and self.nodes:
             return self._rows([(name, n) for n in self.nodes])
         if name in ("force", "command"):
             if self.names[("force",)] is None:
@@ -417,10 +430,22 @@ class RowSource:
             if self.names[("sensor",)] is None:
                 return np.zeros((self.K, 0))
             return self._rows([("sensor",)])[:, 0]
-        what = {"kinetic": "kinetic energy", "potential": "potential energy",
-                "dissipated": "dissipated energy", "supplied": "supplied energy",
-                "disturbance_work": "disturbance work"}.get(name, name)
-        raise ValueError(ROW_ONLY_UNAVAILABLE.format(what=what))
+        what = {"kinetic": "the kinetic energy", "potential": "the potential energy",
+                "dissipated": "the dissipated energy", "supplied": "the supplied energy",
+                "disturbance_work": "the disturbance work",
+                "displacement": "every node's displacement",
+                "velocity": "every node's velocity",
+                "acceleration": "every node's acceleration"}.get(name, name)
+        if self.n_dof > COMPLETE_ON_DEMAND_MAX or self.complete is None:
+            raise ValueError(ROW_ONLY_UNAVAILABLE.format(what=what, n=self.n_dof))
+        if self._full is None:
+            self._full = self.complete()
+        full = self._full
+        attr = {"displacement": "displacements", "velocity": "velocities",
+                "acceleration": "accelerations", "kinetic": "kinetic_energy",
+                "potential": "potential_energy", "dissipated": "dissipated_energy",
+                "supplied": "supplied_energy", "disturbance_work": "disturbance_work"}[name]
+        return np.asarray(getattr(full, attr))[:self.K]
 
 
 def simulate_rows(model, controller, ic, dists, gravity, actuator_model, sensor_noise,
@@ -440,6 +465,15 @@ def simulate_rows(model, controller, ic, dists, gravity, actuator_model, sensor_
     h = float(t[1] - t[0])
     traj, names, n_rows, poles, growth, unstable, method, diverged, meta = \
         solve(rp, t, h, limit)
+
+    def complete():
+        """The same run on the complete modes (what needs every row, on first read)."""
+        from .core import simulate
+
+        model.modes()                 # the complete shapes: simulate takes their path
+        return simulate(model, (t.size - 1) * h, 1.0 / h, initial=ic, controller=controller,
+                        displacement_limit=limit, **explicit)
+
     n = traj.n_samples
     loop = rp.loop
     meta = {"loop": "open" if loop is None else "continuous", "sample_rate_hz": 1 / h,
@@ -451,4 +485,5 @@ def simulate_rows(model, controller, ic, dists, gravity, actuator_model, sensor_
         sensor_node=None if loop is None else int(loop.sensor_node),
         sensor_type=None if loop is None else loop.quantity,
         initial=ic, metadata=meta, poles=poles, nodes=rp.nodes,
-        _source=RowSource(traj, names, n_rows, rp.nodes, rp.tip_node)), ""
+        _source=RowSource(traj, names, n_rows, rp.nodes, rp.tip_node, model.n_dof,
+                          complete)), ""

@@ -223,6 +223,8 @@ class SimulationResult:
     @property
     def tip_velocity(self) -> np.ndarray:
         """y_N' [m/s]."""
+        if hasattr(self._source, "tip_velocity"):          # row-only modes: the tip's row
+            return _ro(self._source.tip_velocity())
         if self.nodes:
             return self.velocities[:, self.nodes.index(int(self.metadata["tip_node"]))]
         return self.velocities[:, -1]
