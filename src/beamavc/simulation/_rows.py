@@ -449,9 +449,10 @@ class RowSource:
 
 
 def simulate_rows(model, controller, ic, dists, gravity, actuator_model, sensor_noise,
-                  nodes, t, limit, explicit):
+                  nodes, t, limit, explicit, simulate):
     """``(SimulationResult, '')`` on row-only modes when :func:`plan` allows it, else
-    ``(None, reason)`` (the complete-modes path runs)."""
+    ``(None, reason)`` (the complete-modes path runs); ``simulate``: the caller, to
+    rerun on the complete modes what needs every row."""
     from .._memory import check_memory, estimate_record
     from .result import SimulationResult
 
@@ -468,8 +469,6 @@ def simulate_rows(model, controller, ic, dists, gravity, actuator_model, sensor_
 
     def complete():
         """The same run on the complete modes (what needs every row, on first read)."""
-        from .core import simulate
-
         model.modes()                 # the complete shapes: simulate takes their path
         return simulate(model, (t.size - 1) * h, 1.0 / h, initial=ic, controller=controller,
                         displacement_limit=limit, **explicit)

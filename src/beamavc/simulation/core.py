@@ -221,12 +221,12 @@ def simulate(model, duration: float = 1.0, sample_rate: float = 10_000.0, *,
     res, why_not_rows = simulate_rows(model, controller, ic, dists, gravity, actuator_model,
                                       sensor_noise, node_list, t, displacement_limit,
                                       dict(actuator=actuator, sensor=sensor, quantity=sensor_type,
-                                           sample_time=sample_time, delay_samples=delay_samples))
+                                           sample_time=sample_time, delay_samples=delay_samples),
+                                      simulate)
     if res is not None:
         return res
-    check_memory(f"a simulation record of {n_samples} samples",
-                 estimate_record(n_samples, 4 * int(model.n_dof) + 8),
-                 "shorten the duration or lower the sample rate")
+    check_memory(f"a simulation record of {n_samples} samples", estimate_record(
+        n_samples, 4 * int(model.n_dof) + 8), "shorten the duration or lower the sample rate")
     loop = resolve_loop(model, controller, actuator, sensor, sensor_type, sample_time,
                          delay_samples)
     if actuator_model is not None and check_actuator(actuator_model).is_nonlinear:
