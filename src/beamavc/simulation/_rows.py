@@ -26,12 +26,19 @@ without disturbances, gravity, sensor noise or an actuator model. Then
   cache-sized blocks, no N x N array;
 * ``y(t_k) = sum_j w_j Re(r_j z_j^k)``, ``z_j = exp(mu_j h)``, by the power
   tables of :class:`._engine.FreeTrajectory` (``z^(a + B b) = z^a (z^B)^b``,
-  B ~ sqrt(K): round-off ~ 2 sqrt(K) eps per term).
+  B ~ sqrt(K): round-off ~ 2 sqrt(K) eps per term); the sample at t = 0 is
+  the initial state itself, ``c x0``.
 
 Accuracy: each term carries the pole's error times t (``|d mu| t``, with the
 certified roots' ``|d mu| ~ eps |mu|``, the dense path's eps ||A|| t bound
 restricted to the modes that have not decayed) plus the power tables'
-2 sqrt(K) eps, relative to ``sum_j |r_j|``.
+2 sqrt(K) eps, relative to ``sum_j |r_j|``. The small real poles of heavily
+overdamped modes cluster at -1/beta (Rayleigh damping), where the secular
+roots are not resolved individually (:mod:`beamavc.control.secular`): their
+residues are good only to ~ eps times the sum of their moduli (large for a
+velocity or acceleration output), an error that has decayed by
+``exp(-h / beta)`` at the first sample after t = 0 (e^-10 and less for the
+lumped beam at 10 kHz) - t = 0 itself is the exact initial state.
 
 What needs complete shapes (every degree of freedom's row) is not available
 on this path; the record says which nodes it holds (``result.nodes``) and
@@ -339,9 +346,9 @@ def solve(rp, t, h, limit):
             rows.append((("acceleration", n), -node_rows[n] * w ** 2 + pb * kq,
                          -node_rows[n] * (2 * zeta * w) + pb * kv))
         rows.append((("force",), kq, kv))
-        Cs, Ds = np.asarray(kern.Cs, dtype=float), np.asarray(kern.Ds, dtype=float)
-        srow = Cs[0] + float(Ds[0, 0]) * kvec
-        rows.append((("sensor",), srow[:m], srow[m:]))
+        for j in range(C.shape[0]):                   # the signals the controller reads
+            srow = C[j] + D[j] * kvec
+            rows.append((("sensor", j), srow[:m], srow[m:]))
         roots = sec.poles(g)
         if roots is None:
             raise ValueError(f"simulate on row-only modes: the closed-loop poles at gain "
@@ -368,9 +375,9 @@ def solve(rp, t, h, limit):
         method = "modal (secular-equation poles, residues from the mode-shape rows)"
     # the command equals the force (no actuator lag on this path)
     names = {name: i for i, (name, _, _) in enumerate(rows)}
+    start = np.array([cq @ q0 + cv @ qd0 for _, cq, cv in rows])    # c x0: y(0) exactly
     if rp.loop is None:
         names[("force",)] = None
-        names[("sensor",)] = None
     growth = stability.growth_rate(mu)
     unstable = stability.is_growing(growth, mu)
     K_run = eng.growth_horizon(growth * h, K) if unstable else K
@@ -390,7 +397,7 @@ def solve(rp, t, h, limit):
     meta["n_states"] = 2 * m
     meta["poles_max_real_per_s"] = growth
     meta["row_only_nodes"] = list(recorded)
-    return traj, names, len(rows), poles, growth, unstable, method, diverged, meta
+    return traj, names, start, poles, growth, unstable, method, diverged, meta
 
 
 class RowSource:
@@ -402,8 +409,9 @@ class RowSource:
     ValueError).
     """
 
-    def __init__(self, traj, names, n_rows, nodes, tip_node, n_dof, complete):
-        self.traj, self.names, self.n_rows = traj, names, n_rows
+    def __init__(self, traj, names, start, nodes, tip_node, n_dof, complete):
+        self.traj, self.names, self.start = traj, names, start
+        self.n_rows = start.size
         self.nodes, self.tip_node = tuple(nodes), tip_node
         self.n_dof, self.complete = int(n_dof), complete
         self.K = traj.n_samples
@@ -411,8 +419,11 @@ class RowSource:
 
     def _rows(self, keys):
         sel = np.zeros((len(keys), self.n_rows))
-        sel[np.arange(len(keys)), [self.names[k] for k in keys]] = 1.0
-        return self.traj.apply(sel)
+        idx = [self.names[k] for k in keys]
+        sel[np.arange(len(keys)), idx] = 1.0
+        y = self.traj.apply(sel)
+        y[0] = self.start[idx]          # t = 0: the initial state itself (c x0, exact)
+        return y
 
     def tip_velocity(self):
         return self._rows([("velocity", self.tip_node)])[:, 0]
@@ -427,9 +438,11 @@ class RowSource:
                 return np.zeros(self.K)
             return self._rows([("force",)])[:, 0]
         if name == "sensor":
-            if self.names[("sensor",)] is None:
+            keys = sorted(k for k in self.names if k[0] == "sensor")
+            if not keys:
                 return np.zeros((self.K, 0))
-            return self._rows([("sensor",)])[:, 0]
+            val = self._rows(keys)
+            return val[:, 0] if len(keys) == 1 else val
         what = {"kinetic": "the kinetic energy", "potential": "the potential energy",
                 "dissipated": "the dissipated energy", "supplied": "the supplied energy",
                 "disturbance_work": "the disturbance work",
@@ -464,7 +477,7 @@ def simulate_rows(model, controller, ic, dists, gravity, actuator_model, sensor_
                  estimate_record(t.size, 3 * len(rp.nodes) + 8),
                  "shorten the duration or lower the sample rate")
     h = float(t[1] - t[0])
-    traj, names, n_rows, poles, growth, unstable, method, diverged, meta = \
+    traj, names, start, poles, growth, unstable, method, diverged, meta = \
         solve(rp, t, h, limit)
 
     def complete():
@@ -484,5 +497,5 @@ def simulate_rows(model, controller, ic, dists, gravity, actuator_model, sensor_
         sensor_node=None if loop is None else int(loop.sensor_node),
         sensor_type=None if loop is None else loop.quantity,
         initial=ic, metadata=meta, poles=poles, nodes=rp.nodes,
-        _source=RowSource(traj, names, n_rows, rp.nodes, rp.tip_node, model.n_dof,
+        _source=RowSource(traj, names, start, rp.nodes, rp.tip_node, model.n_dof,
                           complete)), ""
