@@ -21,6 +21,7 @@ by ``expm``, accumulated in extended precision).
 from __future__ import annotations
 
 import sys
+import time
 from functools import cache
 from pathlib import Path
 
@@ -220,49 +221,77 @@ def forced_chirp_n5(quick: bool) -> Result:
                                                     "ratio": t_ls / t_ours}})
 
 
+def _row_modal_data(model):
+    """(omega, zeta, row of node 1, row of node N, q0) of the model's row-only modes
+    (the data the row-only simulation uses: q0 = V^T f / omega^2 for the 10 N tip load)."""
+    n = model.n_nodes
+    md = model.modes(dofs=[0, n - 1])
+    w = md.omega
+    row_n = md.rows([n - 1])[0]
+    return w, model.damping_ratios(md), md.rows([0])[0], row_n, row_n * -10.0 / w ** 2
+
+
+def _fresh_run(n, td, fs):
+    """ours end to end: a new model (its mode solve included), the loop, the tip record."""
+    model = LumpedBeam(Beam(), n_elements=n)
+    res = simulate(model, 1.0, fs, controller=FeedbackLoop(model, VelocityFeedback(td)))
+    _ = res.tip_displacement                 # the record evaluated (cached)
+    return model, res
+
+
 @case("simulate_closed_n1000", quick=False)
 def simulate_closed_n1000(quick: bool) -> Result:
     """The paper's loop (F_1 = -T_D v_N, T_D = 5) at N = 1000, release test, 1 s at 10 kHz.
 
-    Ours: the rank-one secular-equation path of :func:`simulate` (O(N^2)). Peers on the
-    same closed-loop state-space system (modal coordinates, 2000 states, same x0, same
-    10,001 output times): python-control ``initial_response`` and ``scipy.signal.lsim``.
+    Ours: :func:`simulate` on a new model, end to end (the all-mode solve that keeps the
+    transducer rows, O(N^2), the loop's secular-equation poles, the residues from the
+    rows; ``eigen_path`` in the record). Peers on the same closed-loop state-space system
+    (modal coordinates of the complete dense modes, 2000 states, same x0, same 10,001
+    output times): python-control ``initial_response`` and ``scipy.signal.lsim``.
     Errors vs the 30-digit secular-equation modal reference at 20 times in [0.05, 1] s,
-    relative to |y_N(0)| (float64 dense methods are limited by eps ||A|| t, ||A|| ~ 2e10
-    rad/s here). The record also gives the open-loop time at N = 200 and 1000 in the
-    same run (issue 20: the closed loop cost 13x the open loop at N = 200).
+    relative to |y_N(0)|, each on its own modal data: ours on the row-only modes, the
+    peers and today's complete-modes path (``dense_path_*``: ``model.modes()`` first,
+    O(N^3)) on the dense modes. The dense modes' own error (their SVD's singular-vector
+    error, ~ eps w_N / w_1 = 4e-11) shows as ``dense_path_vs_row_reference``. The record
+    also gives the open-loop time at N = 200 and 1000 (complete modes, as before).
     """
     import control
     from scipy.signal import lsim
 
     n, td, fs = 1000, 5.0, 10e3
-    model = LumpedBeam(Beam(), n_elements=n)
-    model.modes()
-    loop = FeedbackLoop(model, VelocityFeedback(td))
-    A, B, c, x0 = _closed_loop(model, td)
-    K = round(1.0 * fs) + 1
-    t = np.arange(K) / fs
+    t_ours, (model, res) = best_time(lambda: _fresh_run(n, td, fs), repeat=3, min_time=0.0)
+    K = res.n_samples
+    t = res.time_s
     idx = np.unique(np.linspace(K // 20, K - 1, 20).astype(int))
-    ref = mp_release_tip_response(model, td, t[idx])
-    scale = abs(float(c @ x0))
-
-    def ours():
-        return simulate(model, 1.0, fs, controller=loop)
-
-    t_ours, res = best_time(lambda: ours(), repeat=3, min_time=0.0)
-    e_ours = _err(res.tip_displacement, ref, idx, scale)
+    scale = abs(float(res.tip_displacement[0]))
+    ref_rows = mp_release_tip_response(model, td, t[idx], modal=_row_modal_data(model))
+    e_ours = _err(res.tip_displacement, ref_rows, idx, scale)
+    # today's path: the complete dense modes (cached first), the rank-one secular path
+    dense = LumpedBeam(Beam(), n_elements=n)
+    t0 = time.perf_counter()
+    dense.modes()
+    dense_modes_s = time.perf_counter() - t0
+    dloop = FeedbackLoop(dense, VelocityFeedback(td))
+    t_dense, dres = best_time(lambda: simulate(dense, 1.0, fs, controller=dloop
+                                               ).tip_displacement, repeat=3, min_time=0.0)
+    ref_dense = mp_release_tip_response(dense, td, t[idx])
+    A, B, c, x0 = _closed_loop(dense, td)
     sys_c = control.ss(A, B, c[None, :], np.zeros((1, 1)))
     t_pc, y_pc = best_time(lambda: control.initial_response(sys_c, t, x0).outputs, repeat=1,
                            min_time=0.0)
     t_ls, y_ls = best_time(lambda: lsim((A, B, c[None, :], np.zeros((1, 1))), np.zeros(K), t,
                                         X0=x0)[1], repeat=1, min_time=0.0)
-    e_pc, e_ls = _err(y_pc, ref, idx, scale), _err(y_ls, ref, idx, scale)
+    e_pc, e_ls = _err(y_pc, ref_dense, idx, scale), _err(y_ls, ref_dense, idx, scale)
     extra = {"note": "N = 1000 closed loop T_D = 5, release test, 1 s at 10 kHz (10,001 "
-                     "samples); error vs a 30-digit secular-equation modal reference at 20 "
-                     "times in [0.05, 1] s, relative to |y_N(0)|",
+                     "samples), ours end to end on a new model; errors vs a 30-digit "
+                     "secular-equation modal reference at 20 times in [0.05, 1] s on the "
+                     "same modal data, relative to |y_N(0)|",
              "method": res.method, "eigen_path": res.metadata.get("eigen_path"),
+             "dense_path_s": t_dense, "dense_path_modes_s": dense_modes_s,
+             "dense_path_error": _err(dres, ref_dense, idx, scale),
+             "dense_path_vs_row_reference": _err(dres, ref_rows, idx, scale),
              "peer:scipy.signal.lsim": {"s": t_ls, "error": e_ls, "ratio": t_ls / t_ours}}
-    for m_n in (200, 1000):   # closed vs open loop in the same run
+    for m_n in (200, 1000):   # closed vs open loop in the same run (complete modes)
         mdl = LumpedBeam(Beam(), n_elements=m_n)
         mdl.modes()
         lp = FeedbackLoop(mdl, VelocityFeedback(td))
@@ -274,3 +303,43 @@ def simulate_closed_n1000(quick: bool) -> Result:
         extra[f"closed_loop_n{m_n}_s"] = t_closed
         extra[f"closed_over_open_n{m_n}"] = t_closed / t_open
     return Result(t_ours, e_ours, "python-control initial_response", t_pc, e_pc, extra=extra)
+
+
+@case("simulate_closed_n10000", quick=False)
+def simulate_closed_n10000(quick: bool) -> Result:
+    """The paper's loop (F_1 = -T_D v_N, T_D = 5) at N = 10^4, release test, 1 s at 10 kHz.
+
+    Ours: :func:`simulate` on a new model, end to end (row-only all-mode solve, O(N^2);
+    secular-equation poles; residues from the rows; 256 MB peak). No peer runs here:
+    the complete-modes path and every dense peer need the 20,000-state closed loop
+    (3.2 GB per matrix, an O(N^3) mode solve of ~11 min, 6 GB) - the record gives the
+    dense path's measured scaling instead (N = 3000: 70 s wall, 2.6 GB). Error vs the
+    30-digit secular-equation modal reference on the same row-only modal data at 20
+    times in [0.05, 1] s (its Newton started at our live poles, Re(mu) t > -40, and
+    refined in 30 digits; residues in 30 digits), relative to |y_N(0)|; and y(0) (the
+    modal series of the exact flexibility) vs the static deflection
+    (``initial_error``).
+    """
+    n, td, fs = 10000, 5.0, 10e3
+    t_ours, (model, res) = best_time(lambda: _fresh_run(n, td, fs), repeat=1, min_time=0.0)
+    K = res.n_samples
+    t = res.time_s
+    idx = np.unique(np.linspace(K // 20, K - 1, 20).astype(int))
+    y = res.tip_displacement
+    y0 = float(model.static_deflection(model.point_load(n, -10.0))[-1])
+    mu = np.asarray(res.poles)
+    live = mu[(mu.real * t[idx[0]] > -40) & (mu.imag >= 0)]
+    live = np.concatenate([live, np.conj(live[live.imag > 0])])
+    t0 = time.perf_counter()
+    ref = mp_release_tip_response(model, td, t[idx], modal=_row_modal_data(model),
+                                  guesses=live)
+    ref_s = time.perf_counter() - t0
+    e_ours = _err(y, ref, idx, abs(y0))
+    return Result(t_ours, e_ours, None, None, None, extra={
+        "note": "N = 10^4 closed loop T_D = 5, release test, 1 s at 10 kHz, ours end to end "
+                "on a new model (target <= 10 s); error vs a 30-digit reference on the same "
+                "row-only modal data at 20 times in [0.05, 1] s, relative to |y_N(0)|",
+        "method": res.method, "eigen_path": res.metadata.get("eigen_path"),
+        "initial_error": abs(float(y[0]) - y0) / abs(y0), "live_poles": int(live.size),
+        "reference_s": ref_s, "dense_path_n3000_s_measured": 70.3,
+        "dense_path_n3000_peak_gb_measured": 2.6})

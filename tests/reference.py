@@ -72,7 +72,7 @@ def lumped_fundamental_mp(n_elements: int, mass_model: str = "uniform", dps: int
         return 1 / mu
 
 
-def mp_release_tip_response(model, td, times, dps=30, modal=None):
+def mp_release_tip_response(model, td, times, dps=30, modal=None, guesses=None):
     """Tip displacement of the release test under F_1 = -T_D v_N, in extended precision.
 
     Closed-loop poles mu solve the secular equation 1 = sum_i u_i v_i / (mu -
@@ -81,7 +81,9 @@ def mp_release_tip_response(model, td, times, dps=30, modal=None):
     zeta_n, v_n) come from beamavc. At time t the poles with Re(mu) t < -40
     are left out (their terms are below e^-40). Used by the tests and the benchmarks.
     ``modal``: optional (omega, zeta, row of node 1, row of node N, q0) instead of
-    the model's complete modes and ``q0 = V^T M y0``.
+    the model's complete modes and ``q0 = V^T M y0``; ``guesses``: optional starts
+    of the closed-loop poles (default: dense eigenvalues of the 2N x 2N loop, which
+    a large N cannot afford; each start is refined by Newton in ``dps`` digits).
     """
     from beamavc.simulation import release_state
 
@@ -91,12 +93,11 @@ def mp_release_tip_response(model, td, times, dps=30, modal=None):
         w, z, V = modes.omega, model.damping.ratios(modes.omega), modes.shapes
         y0 = release_state(model).displacement
         q0 = V.T @ (model.mass_matrix @ y0)
+        row1, rowN = V[0], V[N - 1]
     else:
         # given modal data: (omega, zeta, row of node 1, row of node N, q0), e.g. the
         # row-only modes of a large model with q0 = V^T f / omega^2
         w, z, row1, rowN, q0 = (np.asarray(a, dtype=float) for a in modal)
-        V = np.zeros((N, w.size))
-        V[0], V[N - 1] = row1, rowN
     out = []
     with mp.workdps(dps):
         lam, uu, vv, cc, x0t = [], [], [], [], []
@@ -110,18 +111,20 @@ def mp_release_tip_response(model, td, times, dps=30, modal=None):
                 roots = [-zn * wn + sq, -zn * wn - sq]
             for a, b in (roots, roots[::-1]):
                 # eigvec e_q + a e_q'; reciprocal row (b e_q - e_q') / (b - a)
-                uu.append(-mp.mpf(float(V[0, n])) / (b - a))          # Y_i B, B = V_1n e_q'
-                vv.append(-td * mp.mpf(float(V[N - 1, n])) * a)       # K C X_i, C = V_Nn e_q'
-                cc.append(mp.mpf(float(V[N - 1, n])))                 # tip row X_i
+                uu.append(-mp.mpf(float(row1[n])) / (b - a))          # Y_i B, B = V_1n e_q'
+                vv.append(-td * mp.mpf(float(rowN[n])) * a)       # K C X_i, C = V_Nn e_q'
+                cc.append(mp.mpf(float(rowN[n])))                 # tip row X_i
                 x0t.append(b * mp.mpf(float(q0[n])) / (b - a))        # Y_i x0 (q'(0) = 0)
                 lam.append(a)
 
         def h(mu):
             return 1 - mp.fsum(u * v / (mu - la) for u, v, la in zip(uu, vv, lam))
 
-        M = np.diag(np.array(lam, dtype=complex)) + np.outer(np.array(uu, dtype=complex),
-                                                             np.array(vv, dtype=complex))
-        guesses = np.linalg.eigvals(M)
+        if guesses is None:
+            M = np.diag(np.array(lam, dtype=complex)) + np.outer(
+                np.array(uu, dtype=complex), np.array(vv, dtype=complex))
+            guesses = np.linalg.eigvals(M)
+        guesses = np.asarray(guesses, dtype=complex)
         tmax = max(float(t) for t in times if t > 0) if any(t > 0 for t in times) else 1.0
         tmin = min([float(t) for t in times if t > 0] or [tmax])
         terms = []

@@ -65,6 +65,7 @@ ROW_ONLY_UNAVAILABLE = ("{what} of a simulation on row-only modes (N = {n}: the 
 #: (the record of simulate(..., nodes=None) keeps its shape; N = 2000: ~10 s, 0.3 GB)
 COMPLETE_ON_DEMAND_MAX = 2000
 
+EPS = float(np.finfo(float).eps)
 #: entries (poles x modes) of one block of the residue sums (cache-sized, as secular.py)
 _BLOCK_ENTRIES = 1 << 15
 
@@ -364,7 +365,12 @@ def solve(rp, t, h, limit):
         keep, weight = split
         delta, oidx = delta[keep], oidx[keep]
         mu = sec.roots(delta, oidx)
-        resid = _residues(sec, mu, oidx, weight == 1.0, rows, b, kq, kv, w, zeta, q0, qd0)
+        # a pole whose exp(mu h) underflows to 0 adds nothing after t = 0 (the exact
+        # initial state): its residue is not needed
+        live = np.exp(mu * h) != 0
+        resid = np.zeros((mu.size, len(rows)), complex)
+        resid[live] = _residues(sec, mu[live], oidx[live], weight[live] == 1.0, rows, b, kq,
+                                kv, w, zeta, q0, qd0)
         if not np.all(np.isfinite(resid)):
             raise ValueError("simulate on row-only modes: a closed-loop residue is not "
                              "finite (a double pole); call model.modes() first for the "
@@ -381,7 +387,13 @@ def solve(rp, t, h, limit):
     growth = stability.growth_rate(mu)
     unstable = stability.is_growing(growth, mu)
     K_run = eng.growth_horizon(growth * h, K) if unstable else K
-    traj = eng.FreeTrajectory(np.exp(mu * h), resid.T, np.ones(mu.size), weight, K_run)
+    # terms below eps^2 of the sum of their row's moduli from the first step on (every
+    # sample after t = 0) are dropped: far below the sum's rounding (~ eps sum |r|)
+    z = np.exp(mu * h)
+    big = np.abs(resid) * np.abs(z)[:, None] > EPS ** 2 * np.sum(np.abs(resid), axis=0)
+    use = np.any(big, axis=1)
+    traj = eng.FreeTrajectory(z[use], resid[use].T, np.ones(int(use.sum())), weight[use],
+                              K_run)
     diverged = False
     if unstable:
         disp = [names[("displacement", n)] for n in recorded]
