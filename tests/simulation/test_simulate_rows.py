@@ -208,3 +208,20 @@ def test_nodes_select_columns_on_the_complete_path():
     np.testing.assert_array_equal(some.displacements, full.displacements[:, [2, 6, 11]])
     np.testing.assert_array_equal(some.tip_velocity, full.tip_velocity)
     assert some.csv_header()[1:4] == ["y3_m", "y7_m", "y12_m"]
+
+
+def test_fe_beam_rows_equal_the_complete_modes_path(rows_only):
+    from beamavc import FEBeam
+
+    n = 20
+    model = FEBeam(Beam(), n_elements=n)
+    res = simulate(model, 0.1, 10e3, controller=FeedbackLoop(model, VelocityFeedback(5.0)),
+                   nodes=[3])
+    assert ROWS in res.metadata["eigen_path"] and res.nodes == (3, n)
+    dense = FEBeam(Beam(), n_elements=n)
+    w = dense.modes().omega
+    ref = simulate(dense, 0.1, 10e3, controller=FeedbackLoop(dense, VelocityFeedback(5.0)))
+    tol = 2 * EPS * w[-1] / w[0] * abs(ref.tip_displacement[0])
+    np.testing.assert_allclose(res.tip_displacement, ref.tip_displacement, rtol=0, atol=tol)
+    np.testing.assert_allclose(res.displacements, ref.displacements[:, [2, n - 1]], rtol=0,
+                               atol=tol)

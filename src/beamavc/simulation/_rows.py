@@ -167,7 +167,7 @@ def plan(model, controller, ic, dists, gravity, actuator_model, sensor_noise, no
     if loop is not None:
         from ._inputs import check_loop_settings
 
-        check_loop_settings(loop, {k: v for k, v in explicit.items()})
+        check_loop_settings(loop, explicit)
         if loop.model is not model and loop.model != model:
             raise ValueError("the FeedbackLoop was built on a different model than the one "
                              "simulated")
@@ -179,7 +179,7 @@ def plan(model, controller, ic, dists, gravity, actuator_model, sensor_noise, no
             return None, f"the loop has no secular problem ({reason})"
         if sec.n_controller:
             return None, "a dynamic controller (controller states)"
-        if not np.array_equal(sec.omega, modes.omega):
+        if not np.allclose(sec.omega, modes.omega, rtol=1e-12, atol=0.0):
             return None, "the loop's modes differ from the simulation's"
     return RowPlan(model, loop, kernel, sec, dofs, load, nodes, tip_node), ""
 
