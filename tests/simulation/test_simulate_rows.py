@@ -225,3 +225,23 @@ def test_fe_beam_rows_equal_the_complete_modes_path(rows_only):
     np.testing.assert_allclose(res.tip_displacement, ref.tip_displacement, rtol=0, atol=tol)
     np.testing.assert_allclose(res.displacements, ref.displacements[:, [2, n - 1]], rtol=0,
                                atol=tol)
+
+
+def test_an_unstable_loop_stops_where_the_complete_modes_path_stops(rows_only):
+    n, kw = 50, dict(displacement_limit=0.05)
+    model = LumpedBeam(Beam(), n_elements=n)
+    with pytest.warns(UserWarning):                # positive feedback (a negative T_D)
+        loop = FeedbackLoop(model, VelocityFeedback(-500.0))
+    res = simulate(model, 2.0, 10e3, controller=loop, **kw)
+    assert ROWS in res.metadata["eigen_path"]
+    dense = LumpedBeam(Beam(), n_elements=n)
+    w = dense.modes().omega
+    with pytest.warns(UserWarning):
+        dloop = FeedbackLoop(dense, VelocityFeedback(-500.0))
+    ref = simulate(dense, 2.0, 10e3, controller=dloop, **kw)
+    assert not res.stable and not ref.stable and res.diverged and ref.diverged
+    assert res.stop_time_s == ref.stop_time_s
+    assert res.growth_rate_per_s == pytest.approx(ref.growth_rate_per_s, rel=1e-10)
+    peak = float(np.max(np.abs(ref.tip_displacement)))
+    np.testing.assert_allclose(res.tip_displacement, ref.tip_displacement, rtol=0,
+                               atol=2 * EPS * w[-1] / w[0] * peak)
