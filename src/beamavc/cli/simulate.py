@@ -241,13 +241,25 @@ def compute(args):
                          f"actuator; the loop has {len(first.input_channels)} (several "
                          "--actuator channels)")
     ic = _initial(structure, args)
-    cands = participation_candidates(structure, ic.displacement)
+    from ..simulation.initial import static_load
+
+    # a large model's row-only modes serve a release test of a node loop (simulate's
+    # O(N^2) path): one all-mode solve with the rows of the load, the tip and the loop
+    plain = not o.transducers and not o.mimo and o.ts is None and not dists \
+        and not args.gravity and act is None and o.sigma == 0.0
+    load = static_load(structure, ic) if plain else None
+    rows = [] if first is None or load is None else \
+        [structure.dof(first.actuator_node), structure.dof(first.sensor_node)]
+    cands = participation_candidates(structure, ic.displacement, load=load, rows=rows)
     part = cands["amplitude"]                   # participation()'s default definition
     if o.ts is not None:       # the Nyquist guard (a warning) before the simulations run
         check_sample_time(o.ts, structure.modes())
     from ..models.guards import check_output_rate
+    from ..models.modal import modes_with_rows
 
-    check_output_rate(o.rate, structure.modes())   # a record that aliases mode 2: say so
+    # a record that aliases mode 2: say so (the frequencies only)
+    check_output_rate(o.rate, structure.modes() if load is None else
+                      modes_with_rows(structure, None, [structure.tip_dof] + rows))
     channel = first.plant.outputs[0] if o.transducers and not o.mimo else None
     results, runs = {}, []
     for i, td in enumerate(o.gains):
@@ -291,6 +303,9 @@ def compute(args):
         "gravity": bool(args.gravity),
         "model": structure.describe(), "beamavc_version": __version__,
     }
+    if np.all(np.isnan(cands["norm"])):
+        data["participation_note"] = ("'norm' needs every mode-shape row: not on the "
+                                      "row-only modes of a large model (null)")
     if o.mimo:
         data.update(_channel_data(first))
     elif o.transducers:

@@ -78,24 +78,6 @@ class RowPlan:
         self.dofs, self.load, self.nodes, self.tip_node = dofs, load, nodes, tip_node
 
 
-def _release_load(model, ic):
-    """The point load whose static deflection ``ic`` is (released from rest), zero for
-    the rest state, or None when ``ic`` is neither (it needs every row)."""
-    if np.any(ic.velocity != 0):
-        return None
-    if not np.any(ic.displacement != 0):
-        return np.zeros(model.n_dof)
-    d = ic.details if isinstance(ic.details, dict) else {}
-    if d.get("kind") != "release":
-        return None
-    try:
-        f = model.point_load(int(d["node"]), -float(d["force_N"]))
-        y0 = model.static_deflection(f)
-    except (KeyError, TypeError, ValueError):
-        return None
-    return f if np.array_equal(np.asarray(y0), ic.displacement) else None
-
-
 def plan(model, controller, ic, dists, gravity, actuator_model, sensor_noise, nodes,
          explicit):
     """A :class:`RowPlan` when the simulation needs only mode-shape rows and the model's
@@ -118,7 +100,9 @@ def plan(model, controller, ic, dists, gravity, actuator_model, sensor_noise, no
         why.append("an actuator model")
     if sensor_noise:
         why.append("sensor noise")
-    load = _release_load(model, ic)
+    from .initial import static_load
+
+    load = static_load(model, ic)
     if load is None:
         why.append(f"the initial state {ic.label!r} (not rest or the static deflection "
                    "under a point force)")

@@ -35,6 +35,7 @@ __all__ = [
     "participation_candidates",
     "release_state",
     "rest_state",
+    "static_load",
 ]
 
 #: The paper's release force [N] (eq. 26), acting downward at the tip.
@@ -182,8 +183,44 @@ def mode_state(model, mode: int = 1, tip_displacement: float = -1e-3) -> Initial
                             tip_dof=model.tip_dof)
 
 
-def participation_candidates(model, displacement) -> dict[str, np.ndarray]:
+def static_load(model, ic: InitialCondition) -> np.ndarray | None:
+    """The point load whose static deflection released from rest ``ic`` is (a
+    :func:`release_state`, checked against the model's exact flexibility), zeros for
+    a state at rest, None for any other state.
+
+    Such a state needs only the load's mode-shape row: with mass-normalised modes
+    ``alpha = V^T M K^-1 f = V^T f / omega^2``.
+    """
+    if np.any(ic.velocity != 0):
+        return None
+    if not np.any(ic.displacement != 0):
+        return np.zeros(model.n_dof)
+    d = ic.details if isinstance(ic.details, dict) else {}
+    if d.get("kind") != "release":
+        return None
+    try:
+        f = model.point_load(int(d["node"]), -float(d["force_N"]))
+        y0 = model.static_deflection(f)
+    except (KeyError, TypeError, ValueError):
+        return None
+    return f if np.array_equal(np.asarray(y0), ic.displacement) else None
+
+
+def participation_candidates(model, displacement, *, load=None,
+                             rows=()) -> dict[str, np.ndarray]:
     """Participation of each mode in ``displacement`` [%] for every definition.
+
+    Parameters
+    ----------
+    model : StructuralModel
+    displacement : array_like, shape (n_dof,)
+    load : array_like, optional
+        The force whose static deflection ``displacement`` is (:func:`static_load`):
+        then a large model's row-only modes serve (``alpha = V^T f / omega^2``, the
+        load's and the tip's rows), and 'norm', which needs every row, is NaN.
+    rows : sequence of int
+        Further degrees of freedom whose rows the modes should hold (with ``load``:
+        one all-mode solve for the caller's later needs too).
 
     Returns
     -------
@@ -195,19 +232,32 @@ def participation_candidates(model, displacement) -> dict[str, np.ndarray]:
     -----
     eq. 27 with alpha_n = v_n^T M y (mass-normalised v_n, eq. 18).
     """
-    from ..models.modal import participation_factors
+    from ..models.modal import modes_with_rows, participation_factors
 
-    modes = check_model("model", model).modes()
-    a = participation_factors(modes, model.mass_matrix, displacement)
+    model = check_model("model", model)
     y = np.asarray(displacement, dtype=float)
-    V, w = modes.shapes, modes.omega
-    tip = V[model.tip_dof, :]
+    modes = None
+    if load is not None:
+        f = np.asarray(load, dtype=float)
+        dofs = np.union1d(np.union1d(np.flatnonzero(f), [model.tip_dof]),
+                          np.asarray(rows, dtype=np.intp))
+        modes = modes_with_rows(model, None, dofs)
+    if modes is not None and not modes.complete:
+        w = modes.omega
+        a = modes.project(f) / w ** 2
+        tip = modes.rows([model.tip_dof])[0]
+        norms = np.full(a.shape, np.nan)             # ||v_n||_2 needs every row
+    else:
+        modes = model.modes()
+        a = participation_factors(modes, model.mass_matrix, displacement)
+        V, w = modes.shapes, modes.omega
+        tip = V[model.tip_dof, :]
+        norms = np.abs(a) * np.linalg.norm(V, axis=0)
 
     def share(x):
         s = np.sum(x)
         return 100.0 * x / s if s != 0 else np.full_like(x, np.nan)
 
-    norms = np.abs(a) * np.linalg.norm(V, axis=0)
     return {
         "amplitude": share(np.abs(a)),
         "squared": share(a ** 2),
