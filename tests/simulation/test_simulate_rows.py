@@ -245,3 +245,40 @@ def test_an_unstable_loop_stops_where_the_complete_modes_path_stops(rows_only):
     peak = float(np.max(np.abs(ref.tip_displacement)))
     np.testing.assert_allclose(res.tip_displacement, ref.tip_displacement, rtol=0,
                                atol=2 * EPS * w[-1] / w[0] * peak)
+
+
+def test_cli_release_test_on_row_only_modes(rows_only, capsys):
+    from _helpers import cli_json
+
+    from beamavc.simulation import participation_candidates
+
+    n = 60
+    data = cli_json(capsys, ["simulate", "-N", str(n), "--gain", "5", "--duration", "0.2",
+                             "--json"])
+    run = data["runs"][0]
+    assert "residues from the mode-shape rows" in run["method"]
+    assert "'norm'" in data["participation_note"]
+    assert all(v is None for v in data["participation_candidates_percent"]["norm"])
+    dense = LumpedBeam(Beam(), n_elements=n)
+    w = dense.modes().omega
+    ref = simulate(dense, 0.2, 10e3, controller=FeedbackLoop(dense, VelocityFeedback(5.0)))
+    rel = 2 * EPS * w[-1] / w[0]
+    assert run["peak_force_N"] == pytest.approx(float(np.max(np.abs(ref.force))), rel=10 * rel)
+    assert run["initial_tip_displacement_m"] == pytest.approx(ref.tip_displacement[0],
+                                                             rel=rel)
+    cands = participation_candidates(dense, release_state(dense).displacement)
+    np.testing.assert_allclose(data["participation_percent"], cands["amplitude"], rtol=0,
+                               atol=100 * 10 * rel)
+
+
+def test_cli_what_row_only_modes_lack_is_exit_2_one_line(rows_only, monkeypatch, tmp_path,
+                                                          capsys):
+    from beamavc.cli import main
+
+    monkeypatch.setattr(_rows, "COMPLETE_ON_DEMAND_MAX", 10)
+    out = tmp_path / "run.csv"
+    code = main(["simulate", "-N", "30", "--gain", "5", "--duration", "0.01", "--csv",
+                 str(out)])
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and "\n" not in err and "row-only" in err
+    assert not out.exists()
