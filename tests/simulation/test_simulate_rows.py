@@ -282,3 +282,15 @@ def test_cli_what_row_only_modes_lack_is_exit_2_one_line(rows_only, monkeypatch,
     err = capsys.readouterr().err.strip()
     assert code == 2 and "\n" not in err and "row-only" in err
     assert not out.exists()
+
+
+def test_what_needs_the_complete_shapes_is_named_when_they_do_not_fit(rows_only,
+                                                                       monkeypatch):
+    from beamavc._memory import ENV_LIMIT, ResourceError
+
+    model = LumpedBeam(Beam(), n_elements=40)
+    monkeypatch.setenv(ENV_LIMIT, "1K")
+    with pytest.raises(ResourceError) as exc:
+        simulate(model, 0.01, 10e3, controller=5.0, gravity=True)
+    msg = str(exc.value)
+    assert "\n" not in msg and "gravity=True" in msg and "row-only path" in msg

@@ -66,6 +66,8 @@ ROW_ONLY_UNAVAILABLE = ("{what} of a simulation on row-only modes (N = {n}: the 
 COMPLETE_ON_DEMAND_MAX = 2000
 
 EPS = float(np.finfo(float).eps)
+#: the reason of the complete-modes path when nothing needs it but the shapes are known
+AT_HAND = "the complete modes are at hand (small model or cached)"
 #: entries (poles x modes) of one block of the residue sums (cache-sized, as secular.py)
 _BLOCK_ENTRIES = 1 << 15
 
@@ -146,7 +148,7 @@ def plan(model, controller, ic, dists, gravity, actuator_model, sensor_noise, no
     dofs = np.array(sorted(dofs), dtype=np.intp)
     modes = modes_with_rows(model, None, dofs)
     if modes.complete:
-        return None, "the complete modes are at hand (small model or cached)"
+        return None, AT_HAND
     kernel = sec = None
     if loop is not None:
         from ._inputs import check_loop_settings
@@ -468,6 +470,21 @@ def simulate_rows(model, controller, ic, dists, gravity, actuator_model, sensor_
     rp, why = plan(model, controller, ic, dists, gravity, actuator_model, sensor_noise,
                    nodes, explicit)
     if rp is None:
+        from ..models.modal import BANDED_LIMIT, modes_with_rows, takes_rows
+
+        if why != AT_HAND and takes_rows(model) and model.n_dof > BANDED_LIMIT:
+            from .._memory import ResourceError, estimate_dense_eigen
+
+            # the complete shapes of a large model: say what needs them if they do not fit
+            try:
+                check_memory(f"the complete mode shapes (a dense eigen-solve of "
+                             f"{model.n_dof} degrees of freedom)",
+                             estimate_dense_eigen(model.n_dof),
+                             f"they are needed for {why}; without that the simulation "
+                             "takes the row-only path (O(N^2))")
+            except ResourceError:
+                if not modes_with_rows(model, None, [model.tip_dof]).complete:
+                    raise                                # (not already computed)
         return None, why
     check_memory(f"a simulation record of {t.size} samples",
                  estimate_record(t.size, 3 * len(rp.nodes) + 8),
