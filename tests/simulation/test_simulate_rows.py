@@ -294,3 +294,39 @@ def test_what_needs_the_complete_shapes_is_named_when_they_do_not_fit(rows_only,
         simulate(model, 0.01, 10e3, controller=5.0, gravity=True)
     msg = str(exc.value)
     assert "\n" not in msg and "gravity=True" in msg and "row-only path" in msg
+
+
+def test_heavily_overdamped_modes_concentrated_mass(rows_only):
+    """The concentrated-mass lumped model: zeta up to 3e3 (N = 100) .. 7e5 (N = 600),
+    poles spanning 16 decades; the row-only path against the 30-digit reference on its
+    modal data (closed loop) and the exact static deflection (open loop, whose 2 x 2
+    blocks are too ill-conditioned for the eigenvector route: closed-form residues)."""
+    n, td = 100, 5.0
+    model = LumpedBeam(Beam(), n_elements=n, mass_model="concentrated")
+    res = simulate(model, 0.2, 10e3, controller=FeedbackLoop(model, VelocityFeedback(td)))
+    assert ROWS in res.metadata["eigen_path"]
+    md = model.modes(dofs=[0, n - 1])
+    w, z = md.omega, model.damping_ratios(md)
+    assert z.max() > 1e3
+    rowN = md.rows([n - 1])[0]
+    idx = np.array([500, 1000, 2000])
+    t = res.time_s[idx]
+    ref = mp_release_tip_response(model, td, t, modal=(w, z, md.rows([0])[0], rowN,
+                                                       rowN * -10.0 / w ** 2))
+    mu = res.poles
+    live = mu[mu.real * t[0] > -40]
+    bound = 10 * EPS * (float(np.max(np.abs(live))) * t[-1] + 2 * math.sqrt(res.n_samples))
+    y0 = abs(res.tip_displacement[0])
+    assert np.max(np.abs(res.tip_displacement[idx] - ref)) / y0 <= bound
+    big = LumpedBeam(Beam(), n_elements=600, mass_model="concentrated")
+    free = simulate(big, 0.01, 10e3, nodes=[300])
+    assert "closed form per mode (row-only modes)" in free.metadata["eigen_path"]
+    y_static = big.static_deflection(big.point_load(600, -10.0))
+    np.testing.assert_allclose(free.displacements[0], y_static[[299, 599]], rtol=0,
+                               atol=600 * EPS * abs(y_static[-1]))
+    # the first step after t = 0 from the closed-form residues vs the dense modes' path
+    dense = LumpedBeam(Beam(), n_elements=600, mass_model="concentrated")
+    wd = dense.modes().omega
+    ref_free = simulate(dense, 0.01, 10e3)
+    np.testing.assert_allclose(free.tip_displacement, ref_free.tip_displacement, rtol=0,
+                               atol=2 * EPS * wd[-1] / wd[0] * abs(y_static[-1]))

@@ -72,6 +72,10 @@ AT_HAND = "the complete modes are at hand (small model or cached)"
 _BLOCK_ENTRIES = 1 << 15
 
 
+class RowsUnavailable(Exception):
+    """The row-only solve cannot be done (the reason): the complete-modes path runs."""
+
+
 class RowPlan:
     """What a row-only simulation needs (internal): the loop, the rows and q0's load."""
 
@@ -306,13 +310,21 @@ def solve(rp, t, h, limit):
                          -node_rows[n] * (2 * zeta * w)))
         from ._eigen import open_loop_eig
 
-        mu, X, Y, weight, _ = open_loop_eig(w, zeta, factored=True)
-        if X is None:
-            raise ValueError("simulate on row-only modes: a critically damped or rigid-body "
-                             "mode (a double pole) needs the complete-modes path; call "
-                             "model.modes() first")
-        Cmat = np.array([np.concatenate([cq, cv]) for _, cq, cv in rows])     # (p, 2m)
-        resid = ((Cmat @ X) * (Y @ np.concatenate([q0, qd0]))[None, :]).T     # (r, p)
+        mu, _, _, _, cond = open_loop_eig(w, zeta)
+        if not np.isfinite(cond):
+            raise RowsUnavailable("a critically damped or rigid-body mode (a double pole)")
+        # per kept pole l of mode n (partner l'): residue (cq + cv l)(q0 l' - q0') / (l' - l)
+        # in closed form: no eigenvector matrix, so no condition limit (the 2 x 2 blocks of
+        # heavily overdamped modes are ill-conditioned, their residues are not)
+        under = zeta < 1.0
+        counts = np.where(under, 1, 2)
+        mode = np.repeat(np.arange(m), counts)
+        weight = np.where(under[mode], 2.0, 1.0)
+        first = np.concatenate([[0], np.cumsum(counts)[:-1]])[~under]
+        partner = np.conj(mu)
+        partner[first], partner[first + 1] = mu[first + 1], mu[first]
+        lx = (q0[mode] * partner - qd0[mode]) / (partner - mu)
+        resid = np.column_stack([(cq[mode] + cv[mode] * mu) * lx for _, cq, cv in rows])
         meta["eigen_path"] = "open loop: closed form per mode (row-only modes)"
         method = "modal (open loop, closed form per mode, row-only modes)"
     else:
@@ -338,16 +350,14 @@ def solve(rp, t, h, limit):
             rows.append((("sensor", j), srow[:m], srow[m:]))
         roots = sec.poles(g)
         if roots is None:
-            raise ValueError(f"simulate on row-only modes: the closed-loop poles at gain "
-                             f"{g:g} could not be certified from the secular equation; call "
-                             "model.modes() first for the dense path (O(N^3))")
+            raise RowsUnavailable(f"the closed-loop poles at gain {g:g} not certified by "
+                                  "the secular equation")
         delta, oidx = roots
         mu_all = sec.roots(delta, oidx)
         split = _split_roots(mu_all)
         if split is None or np.any(delta == 0):
-            raise ValueError("simulate on row-only modes: the closed loop has a pole on an "
-                             "open-loop pole (an uncoupled mode) or unpaired complex poles; "
-                             "call model.modes() first for the dense path (O(N^3))")
+            raise RowsUnavailable("a closed-loop pole on an open-loop pole (an uncoupled "
+                                  "mode) or unpaired complex poles")
         keep, weight = split
         delta, oidx = delta[keep], oidx[keep]
         mu = sec.roots(delta, oidx)
@@ -358,9 +368,7 @@ def solve(rp, t, h, limit):
         resid[live] = _residues(sec, mu[live], oidx[live], weight[live] == 1.0, rows, b, kq,
                                 kv, w, zeta, q0, qd0)
         if not np.all(np.isfinite(resid)):
-            raise ValueError("simulate on row-only modes: a closed-loop residue is not "
-                             "finite (a double pole); call model.modes() first for the "
-                             "dense path (O(N^3))")
+            raise RowsUnavailable("a closed-loop residue not finite (a double pole)")
         mu = np.where(weight == 1.0, mu.real + 0j, mu)
         meta["eigen_path"] = ("rank-one loop on row-only modes: poles from the secular "
                               "equation (control.secular), residues from the rows, O(N^2)")
@@ -469,6 +477,15 @@ def simulate_rows(model, controller, ic, dists, gravity, actuator_model, sensor_
 
     rp, why = plan(model, controller, ic, dists, gravity, actuator_model, sensor_noise,
                    nodes, explicit)
+    if rp is not None:
+        check_memory(f"a simulation record of {t.size} samples",
+                     estimate_record(t.size, 3 * len(rp.nodes) + 8),
+                     "shorten the duration or lower the sample rate")
+        h = float(t[1] - t[0])
+        try:
+            out = solve(rp, t, h, limit)
+        except RowsUnavailable as exc:
+            rp, why = None, str(exc)
     if rp is None:
         from ..models.modal import BANDED_LIMIT, modes_with_rows, takes_rows
 
@@ -486,12 +503,7 @@ def simulate_rows(model, controller, ic, dists, gravity, actuator_model, sensor_
                 if not modes_with_rows(model, None, [model.tip_dof]).complete:
                     raise                                # (not already computed)
         return None, why
-    check_memory(f"a simulation record of {t.size} samples",
-                 estimate_record(t.size, 3 * len(rp.nodes) + 8),
-                 "shorten the duration or lower the sample rate")
-    h = float(t[1] - t[0])
-    traj, names, start, poles, growth, unstable, method, diverged, meta = \
-        solve(rp, t, h, limit)
+    traj, names, start, poles, growth, unstable, method, diverged, meta = out
 
     def complete():
         """The same run on the complete modes (what needs every row, on first read)."""
