@@ -1,11 +1,11 @@
 """Time simulation of the beam, open or closed loop (section 4, eq. 25-26, Fig. 6-8).
 
 This module holds :func:`simulate` only; the work is split by job into
-package-internal modules: :mod:`._inputs` (input resolution),
-:mod:`._plant` (plant assembly, closed through
-:mod:`beamavc.control.closed_loop`), :mod:`._outputs` (outputs and
-energies), :mod:`._eigen` (structured eigen-solvers), :mod:`._solvers`
-(the exact linear solvers).
+package-internal modules: :mod:`._inputs` (input resolution), :mod:`._plant`
+(plant assembly, closed through :mod:`beamavc.control.closed_loop`),
+:mod:`._outputs` (outputs and energies), :mod:`._eigen` (structured
+eigen-solvers), :mod:`._solvers` (the exact linear solvers), :mod:`._rows`
+(row-only modes of a large model).
 
 :func:`simulate` assembles the linear system in modal coordinates
 (``y = V q``, states ``[q, q']`` of all N modes, plus the controller's and
@@ -14,8 +14,7 @@ the actuator's states) and solves it exactly on the output grid with
 eigen-decomposition of the closed-loop matrix, sampled-data loops through
 the exact ZOH recurrence at the controller period followed by the exact
 inter-sample response. A nonlinear actuator (saturation, Bouc-Wen
-hysteresis) goes to :mod:`.actuator` (fixed-step RK4, accuracy stated
-there).
+hysteresis) goes to :mod:`.actuator` (fixed-step RK4, accuracy stated there).
 """
 
 from __future__ import annotations
@@ -25,9 +24,12 @@ import math
 import numpy as np
 
 from .._blas import small_problem
+from .._memory import check_memory, estimate_record
 from .._validation import check_int, check_nonnegative, check_positive, check_sample_period
-from ._inputs import output_steps_per_sample, resolve_initial, resolve_loop
+from ._inputs import check_nodes, output_steps_per_sample, resolve_initial, resolve_loop
+from ._outputs import select_nodes
 from ._plant import PlantSystem
+from ._rows import simulate_rows
 from ._solvers import solve_continuous, solve_sampled
 from .actuator import check_actuator
 from .disturbances import check_disturbances
@@ -46,7 +48,7 @@ def simulate(model, duration: float = 1.0, sample_rate: float = 10_000.0, *,
              disturbances=(), gravity: bool = False,
              sensor_noise: float = 0.0, noise_seed: int = 0, actuator_model=None,
              displacement_limit: float | None = None, substeps: int | None = None,
-             inputs=None, quantity: str | None = None) -> SimulationResult:
+             inputs=None, quantity: str | None = None, nodes=None) -> SimulationResult:
     """Time response of the beam, open or closed loop, exact for held inputs.
 
     Parameters
@@ -103,6 +105,9 @@ def simulate(model, duration: float = 1.0, sample_rate: float = 10_000.0, *,
         RK4 steps per output step on the nonlinear path (default: automatic).
     inputs : array_like, shape (K, m), optional
         A bare plant only: external plant inputs w held over each output step.
+    nodes : sequence of int, optional
+        Nodes (1..N) recorded in ``displacements`` etc. (``result.nodes``; the
+        tip is always added); default every node (row-only modes: the tip).
 
     A bare plant (a continuous ``StateSpace``, a ``(plant, controller)`` pair,
     a FeedbackLoop on a plant): see
@@ -136,17 +141,16 @@ def simulate(model, duration: float = 1.0, sample_rate: float = 10_000.0, *,
     * open loop: closed form per mode, O(N) per output sample and mode;
     * continuous loop with static SISO feedback (velocity, displacement, PD,
       acceleration; no actuator lag): ``A_cl = A_ol + b k^T`` is a rank-one
-      update of the modal plant. Its poles are the roots of the secular
-      equation, found in O(N^2) by Newton from the first-order roots
-      ``lambda_i + u_i v_i`` (a dense eigenvalue start, O(N^3), where that
-      does not converge, e.g. a gain that moves poles far), with closed-form
-      eigenvectors ``(mu - Lambda)^-1 u`` kept in factored form; certified by
-      the eigenvector condition (<= 1e6) or the dense route is taken. N = 1000
-      for 1 s at 10 kHz then costs about as much as the open loop (benchmark
-      ``simulate_closed_n1000``);
+      update of the modal plant: secular-equation roots by Newton from
+      ``lambda_i + u_i v_i`` (O(N^2); a dense start where that fails), factored
+      eigenvectors ``(mu - Lambda)^-1 u``, certified by their condition (<= 1e6);
     * dynamic controllers, an actuator lag, ill-conditioned rank-one
       eigenvectors: the dense eigen-decomposition of A_cl (O(N^3));
     * sampled loops: the dense eigen-decomposition of the discrete loop at Ts.
+
+    Row-only modes of a large model: open loop or static SISO feedback from rest
+    or the release state is solved from the needed rows in O(N^2) (:mod:`._rows`,
+    no energies); else the complete modes (``metadata['row_only_fallback']``).
     """
     from ..control.analysis.modal_damping import quantity_argument
     from ..control.loop import FeedbackLoop
@@ -182,11 +186,6 @@ def simulate(model, duration: float = 1.0, sample_rate: float = 10_000.0, *,
         from ..models.protocol import check_model
 
         check_model("model", model)
-    from .._memory import check_memory, estimate_record
-
-    check_memory(f"a simulation record of {n_samples} samples",
-                 estimate_record(n_samples, 4 * int(model.n_dof) + 8),
-                 "shorten the duration or lower the sample rate")
     if n_samples < 2:
         raise ValueError(f"duration * sample_rate must give at least 2 samples, got "
                          f"duration {T:g} s at {fs:g} Hz")
@@ -197,8 +196,7 @@ def simulate(model, duration: float = 1.0, sample_rate: float = 10_000.0, *,
     if displacement_limit is None:
         displacement_limit = model.dof_map.extent_m if model.dof_map.extent_m > 0 else 1.0
     displacement_limit = check_positive("displacement_limit", displacement_limit, "m")
-    h = 1.0 / fs
-    t = np.arange(n_samples) / fs
+    h, t = 1.0 / fs, np.arange(n_samples) / fs
     from ..transducers import has_transducers
 
     if has_transducers(actuator, sensor) and controller is not None \
@@ -218,9 +216,19 @@ def simulate(model, duration: float = 1.0, sample_rate: float = 10_000.0, *,
                              "simulated")
         model = controller.structure
     ic = resolve_initial(model, initial)
+    node_list = check_nodes(model, nodes)
+    dists = check_disturbances(disturbances, model, T, fs, gravity)
+    res, why_not_rows = simulate_rows(model, controller, ic, dists, gravity, actuator_model,
+                                      sensor_noise, node_list, t, displacement_limit,
+                                      dict(actuator=actuator, sensor=sensor, quantity=sensor_type,
+                                           sample_time=sample_time, delay_samples=delay_samples),
+                                      simulate)
+    if res is not None:
+        return res
+    check_memory(f"a simulation record of {n_samples} samples", estimate_record(
+        n_samples, 4 * int(model.n_dof) + 8), "shorten the duration or lower the sample rate")
     loop = resolve_loop(model, controller, actuator, sensor, sensor_type, sample_time,
                          delay_samples)
-    dists = check_disturbances(disturbances, model, T, fs, gravity)
     if actuator_model is not None and check_actuator(actuator_model).is_nonlinear:
         from .actuator import simulate_nonlinear
 
@@ -228,11 +236,14 @@ def simulate(model, duration: float = 1.0, sample_rate: float = 10_000.0, *,
         if base.n_inputs != 1:        # saturation / hysteresis of one actuator's force
             raise ValueError(f"actuator_model: a nonlinear actuator (saturation, hysteresis) "
                              f"applies to one actuator; the loop has {base.n_inputs}")
-        return simulate_nonlinear(base, t, loop, actuator_model, sensor_noise, noise_seed,
-                                  displacement_limit, substeps)
-    tau = 0.0 if actuator_model is None else actuator_model.time_constant
-    sys = PlantSystem(model, loop, dists, t, ic, tau, gravity)
+        res = simulate_nonlinear(base, t, loop, actuator_model, sensor_noise, noise_seed,
+                                 displacement_limit, substeps)
+        return select_nodes(res, model, node_list, why_not_rows)
+    sys = PlantSystem(model, loop, dists, t, ic, 0.0 if actuator_model is None else
+                      actuator_model.time_constant, gravity)
     if loop.ctrl is None or loop.ctrl.dt is None:
-        return solve_continuous(sys, loop, t, h, sensor_noise, noise_seed, displacement_limit)
-    return solve_sampled(sys, loop, t, h, sensor_noise, noise_seed, displacement_limit)
+        res = solve_continuous(sys, loop, t, h, sensor_noise, noise_seed, displacement_limit)
+    else:
+        res = solve_sampled(sys, loop, t, h, sensor_noise, noise_seed, displacement_limit)
+    return select_nodes(res, model, node_list, why_not_rows)
 
