@@ -32,7 +32,12 @@ its poles (an unobservable mode's pole is kept as the root delta = 0 of f).
 controller, a small dense matrix) and from the open-loop poles of the other
 modes, and accepts the result only when all n roots converged and are
 pairwise distinct (farther apart than their accuracy): n distinct roots of
-the degree-n characteristic polynomial are all of its roots. Otherwise it
+the degree-n characteristic polynomial are all of its roots. Converged: the
+last Newton (Aberth) step below 1e-12 |s|, or below 1e-8 |s| once the steps
+no longer shrink (rounding noise: the roots inside the cluster below) or the
+iterations are spent, that step being the root's accuracy in the
+distinctness test. A gain beside one solved starts from its roots and
+anchors (:meth:`newton`); points on the real axis are summed in real arithmetic. Otherwise it
 continues in the gain from 0 (:meth:`SecularProblem.locus`, steps halved
 when the check fails) and reports failure (None) when that does not certify
 either; callers then use the dense eigenvalues. One exception to
@@ -57,6 +62,8 @@ from __future__ import annotations
 
 import numpy as np
 import scipy.linalg as sla
+
+from ._secular_real import modal_sums_real
 
 __all__ = ["CERTIFY_MODES", "STACKED_STATES", "SecularProblem", "damping_is_proportional",
            "secular_problem"]
@@ -160,6 +167,10 @@ def secular_problem(kernel):
     -------
     (SecularProblem or None, str)
         The problem (None when not applicable) and a reason ('' when it is).
+        One per kernel, and the same for kernels of the same data (plant rows,
+        modes and controllers, in the same thread; the last few: :mod:`._secular_shared`), so
+        that a loop rebuilt on the same model and controller starts from the
+        certified roots of the gains already solved.
     """
     cache = getattr(kernel, "__dict__", {})
     if "_secular_problem" not in cache:
@@ -184,8 +195,11 @@ def _secular_problem(kernel):
     v = _pole_residue(kernel.variable, ny)
     if f is None or v is None:
         return None, "defective controller realisation"
-    return SecularProblem(w, z, kernel.b, kernel.C[:, :m], kernel.C[:, m:], kernel.D[:, 0],
-                          f, v, kernel.fixed, kernel.variable), ""
+    from ._secular_shared import shared
+
+    C, fx, vr = kernel.C, kernel.fixed, kernel.variable
+    return shared((w, z, kernel.b, C, kernel.D, fx, vr), lambda: SecularProblem(
+        w, z, kernel.b, C[:, :m], C[:, m:], kernel.D[:, 0], f, v, fx, vr)), ""
 
 
 class SecularProblem:
@@ -340,13 +354,25 @@ class SecularProblem:
         ``md`` (-1: none) left out. The (roots x modes) work is done in
         blocks of at most :data:`_BLOCK_ENTRIES` entries, so that its few
         passes stay in cache; the products only with the columns that are
-        not zero.
+        not zero. Points exactly on the real axis (the roots about the real
+        poles of overdamped modes: most of them in a Rayleigh-damped model)
+        are summed in real arithmetic (:func:`._secular_real.modal_sums_real`, the same
+        factored form; T_k is real there).
         """
         n = s.size
         w = self._bqv.shape[1]
         cols, B = self._cols, self._bqv_nz
         TB = np.zeros((n, w), complex)
         TdB = np.zeros((n, w), complex)
+        real = (s.imag == 0) & self.__dict__.get("_real_axis", True)
+        if real.any():
+            r = np.flatnonzero(real)
+            TB[r[:, None], cols], TdB[r[:, None], cols] = modal_sums_real(self, s.real[r],
+                                                                          md[r])
+            c = np.flatnonzero(~real)
+            if c.size:
+                TB[c], TdB[c] = self._modal_sums(s[c], md[c])
+            return TB, TdB
         rows = _block_rows(self.m)
         for c0 in range(0, n, rows):
             sc = s[c0:c0 + rows, None]
@@ -366,7 +392,8 @@ class SecularProblem:
         np.negative(TdB, out=TdB)
         return TB, TdB
 
-    def newton(self, delta, oidx, g, max_iter: int = 40, avoid=None, anchors=None):
+    def newton(self, delta, oidx, g, max_iter: int = 40, avoid=None, anchors=None,
+               stall: bool = False, anchor_error=None):
         """Newton's method on ``f`` from ``delta`` (vectorised over roots).
 
         ``g``: the gain, or one per root (roots of several gains at once).
@@ -385,6 +412,14 @@ class SecularProblem:
         is converged there (the step applied); only the others are iterated.
         Each call leaves the anchors of its roots in ``_anchors``.
 
+        ``stall``: a root whose step is below 1e-8 |s| and no longer shrinking (at
+        least half the last one: rounding noise, the roots inside the cluster of
+        overdamped poles) is converged at once instead of after ``max_iter`` steps
+        (the rule :meth:`aberth` uses). ``anchor_error`` (with ``stall`` and
+        ``anchors``): per root its last step at the anchors' gain, the step the first
+        one here is compared with (a root certified there at the rounding level needs
+        one evaluation here, not two).
+
         Returns
         -------
         delta : ndarray
@@ -399,6 +434,9 @@ class SecularProblem:
         scale = np.maximum(np.abs(self.origin[oidx]), 1e-300)
         conv = np.zeros(n, bool)
         last = np.full(n, np.inf)
+        prev_step = np.full(n, np.inf)        # the step before (for ``stall``)
+        if stall and anchors is not None and anchor_error is not None:
+            prev_step = np.where(anchors[3], np.asarray(anchor_error, dtype=float), np.inf)
         per_root = np.ndim(g) > 0                  # one gain per root (many gains at once)
         # anchors: per root its last evaluated point, the gain there, and (f, df/dg, f',
         # df'/dg) at it: f(g') = f + (g' - g) df/dg exactly (affine in g)
@@ -444,8 +482,13 @@ class SecularProblem:
             size = np.abs(step)
             s = np.abs(self.origin[oidx[idx]] + delta[idx])
             tol = 1e-12 * np.maximum(s, 1e-6 * scale[idx])
+            prev = prev_step[idx]
             last[idx] = np.where(ok, size, np.inf)
-            conv[idx[ok & (size <= tol)]] = True
+            prev_step[idx] = last[idx]
+            done = ok & (size <= tol)
+            if stall:
+                done |= ok & (size <= 1e4 * tol) & (size >= 0.5 * prev)
+            conv[idx[done]] = True
         s = np.abs(self.origin[oidx] + delta)
         conv |= last <= 1e-8 * np.maximum(s, 1e-6 * scale)
         self._last_error = np.where(np.isfinite(last), last, np.inf)
@@ -525,20 +568,25 @@ class SecularProblem:
         if close.size == 0:
             return none
         jc = j[close]
-        pairs, inv = np.unique(np.column_stack([np.maximum(close, jc), np.minimum(close, jc)]),
-                               axis=0, return_inverse=True)
+        # each pair once, as (larger, smaller) index: unique int64 keys (a 1-D sort)
+        key, inv = np.unique(np.maximum(close, jc).astype(np.int64) * s.size
+                             + np.minimum(close, jc), return_inverse=True)
+        pairs = np.column_stack([key // s.size, key % s.size])
         seen = np.zeros(pairs.shape[0], bool)
         seen[np.ravel(inv)[close > jc]] = True
         i, j = pairs[:, 0], pairs[:, 1]
         dj = np.abs(s[i] - s[j])
         tree = self._origin_tree()
         r = CLUSTER * np.abs(s[i])
-        crowd = np.asarray(tree.query_ball_point(          # counts, no index lists
-            np.column_stack([s[i].real, s[i].imag]), r, return_length=True))
+        # a crowd: at least two open-loop poles within r (closed ball) of the root - the
+        # second-nearest pole's distance (cheaper than counting the ball's members)
+        d2, _ = tree.query(np.column_stack([s[i].real, s[i].imag]), k=2,
+                           distance_upper_bound=float(np.nextafter(r.max(), np.inf)))
+        crowd = d2[:, 1] <= r
         # ... but not two exactly real roots on the same spot (a complex pair may be
         # lost: :meth:`_off_axis` splits them for the Aberth step)
         real_double = (dj == 0) & (s[i].imag == 0)
-        excused = ((crowd >= 2) & (dj <= r) & (s[i].real < -1e-3 * np.abs(s[i]))
+        excused = (crowd & (dj <= r) & (s[i].real < -1e-3 * np.abs(s[i]))
                    & ~real_double)
         return pairs[~excused], seen[~excused]
 
@@ -647,6 +695,9 @@ class SecularProblem:
             out = self._from_nearby(g, cache)
             if out is None:
                 out = self._direct(g, certify_modes)
+            if out is not None:       # f at the roots' last points, for a gain nearby
+                self.__dict__.setdefault("_anchor_cache", {})[g] = (self._anchors,
+                                                                    self._last_error)
             if out is None:
                 path = self.locus(np.array([0.0, g]))
                 out = None if path is None else path[-1]
@@ -663,13 +714,18 @@ class SecularProblem:
             return None
         g0 = min(near, key=lambda k: abs(np.log(g / k)))
         delta, oidx = cache[g0]
-        new, ok = self._settle(delta, oidx, g, every_root=False)
+        # the anchors of g0's solve (f is affine in g at a fixed point): the roots whose
+        # step at g is known below the tolerance without an evaluation are held
+        anchors, error = self.__dict__.get("_anchor_cache", {}).get(g0, (None, None))
+        new, ok = self._settle(delta, oidx, g, every_root=False, stall=True,
+                               anchors=anchors, anchor_error=error)
         return (new, oidx) if ok else None
 
     def remember(self, g: float, roots) -> None:
         """Keep certified roots (delta, oidx) at gain g for :meth:`poles` (last 8 gains)."""
         cache = self.__dict__.setdefault("_cache", {})
         if len(cache) >= 8:
+            self.__dict__.get("_anchor_cache", {}).pop(next(iter(cache)), None)
             cache.pop(next(iter(cache)))
         cache[float(g)] = roots
 
@@ -690,10 +746,17 @@ class SecularProblem:
         delta = np.concatenate([mu - self.origin[oi], np.zeros(rest.size, complex)])
         # 6 Newton steps: from the reduced problem's start a root settles in 3-5 or not
         # at all (inside the cluster at -1/beta, left to the Aberth iteration)
-        delta, ok = self._settle(delta, oidx, g, newton_iter=6)
-        if ok:
-            return delta, oidx
-        return None
+        out, ok = self._settle(delta, oidx, g, newton_iter=6, stall=True)
+        if not ok and self.__dict__.get("_real_axis", True):
+            # once more in complex arithmetic: its rounding lets two real roots merged
+            # inside the -1/beta cluster leave the axis (the exact real sums keep them
+            # on it, a double that the Aberth step may leave unresolved)
+            self._real_axis = False
+            try:
+                out, ok = self._settle(delta, oidx, g, newton_iter=6, stall=True)
+            finally:
+                self._real_axis = True
+        return (out, oidx) if ok else None
 
     def stacked_poles(self, gains):
         """All closed-loop poles at many gains at once (a small problem): :meth:`_direct`
@@ -751,12 +814,13 @@ class SecularProblem:
         return delta, oidx, ok
 
     def _settle(self, guess, oidx, g: float, every_root: bool = True, newton_iter: int = 12,
-                anchors=None):
+                anchors=None, stall: bool = False, anchor_error=None):
         """Newton on every root from ``guess`` (``anchors``: see :meth:`newton`), then the
         Aberth iteration on the roots Newton did not settle or merged, the others held
         (see :meth:`aberth`), then (``every_root``) on all roots; (delta, certified) as
         :meth:`refine`. ``_anchors`` is left valid for the roots Newton settled."""
-        new, conv = self.newton(guess, oidx, g, max_iter=newton_iter, anchors=anchors)
+        new, conv = self.newton(guess, oidx, g, max_iter=newton_iter, anchors=anchors,
+                                stall=stall, anchor_error=anchor_error)
         point, at, parts, valid = self._anchors
         err = self._last_error
         dup, seen = self._close_pairs(self.roots(new, oidx), err)
@@ -775,7 +839,16 @@ class SecularProblem:
         if ok or not every_root:
             self._anchors = (point, at, parts, valid & done)    # held by the Aberth step
             return new, ok
-        return self.refine(guess, oidx, g)                        # every root free
+        new, ok = self.refine(guess, oidx, g)                     # every root free
+        # exactly real roots that did not converge: the Aberth iteration keeps a real
+        # start real (the complex pair they may stand for is never formed): once more
+        # with them off the axis, alternately up and down
+        r = self.roots(new, oidx)
+        stuck = np.flatnonzero((r.imag == 0) & ~(self._last_error <= 1e-8 * np.abs(r)))
+        if ok or stuck.size == 0:
+            return new, ok
+        new[stuck] += 1e-3j * np.abs(r[stuck]) * (1 - 2 * (np.arange(stuck.size) % 2))
+        return self.refine(new, oidx, g)
 
     def _off_axis(self, delta, oidx, pairs):
         """The starts ``delta`` with each merged pair ``pairs`` whose two starts are
