@@ -232,13 +232,22 @@ def participation_candidates(model, displacement, *, load=None,
     -----
     eq. 27 with alpha_n = v_n^T M y (mass-normalised v_n, eq. 18).
     """
+    from .._validation import check_array
     from ..models.modal import modes_with_rows, participation_factors
 
     model = check_model("model", model)
-    y = np.asarray(displacement, dtype=float)
+
+    def vector(name, value, what):
+        want = f"{model.n_dof} finite {what}, one per dof"
+        v = check_array(name, value, want, ndim=(1,))
+        if v.shape != (model.n_dof,):
+            raise ValueError(f"{name} must be {want}, got {v.size}")
+        return v
+
+    y = vector("displacement", displacement, "displacements [m]")
     modes = None
     if load is not None:
-        f = np.asarray(load, dtype=float)
+        f = vector("load", load, "forces [N]")
         dofs = np.union1d(np.union1d(np.flatnonzero(f), [model.tip_dof]),
                           np.asarray(rows, dtype=np.intp))
         modes = modes_with_rows(model, None, dofs)
