@@ -36,7 +36,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["anchor_bounds", "certified_hold", "origin_anchors"]
+__all__ = ["anchor_bounds", "certified_hold", "origin_anchors", "start_anchors"]
 
 EPS = float(np.finfo(float).eps)
 #: the disc about an anchor: this fraction of the distance to the nearest other pole
@@ -65,6 +65,15 @@ def origin_anchors(sec):
         sec.__dict__["_origin_anchors"] = out
     p, a, parts, v = out
     return p.copy(), a.copy(), parts.copy(), v.copy()
+
+
+def start_anchors(sec, delta, oidx):
+    """The anchors a locus starts from: the origins' (:func:`origin_anchors`) when the
+    roots are the open-loop poles in origin order (``delta = 0``), else None."""
+    oidx = np.asarray(oidx)
+    if oidx.size == sec.n and np.array_equal(oidx, np.arange(sec.n)) and not np.any(delta):
+        return origin_anchors(sec)
+    return None
 
 
 def _store(sec):
