@@ -24,7 +24,8 @@ the own mode's (or own controller pole's) term,
 ``|1 / (s - l)| <= 1 / (|z - l| - rho)``: one O(modes) pass per anchor
 (:func:`anchor_bounds`, cached on the problem per origin and anchor point, so a
 held root pays it once), the controller (a few poles) bounded at each gain.
-The open-loop anchors (every root at its origin, ``delta = 0``) are one
+A stored disc serves every later anchor well inside it (the suprema hold on the
+sub-disc). The open-loop anchors (every root at its origin, ``delta = 0``) are one
 evaluation for every gain (:func:`origin_anchors`, cached): a locus from g = 0
 holds the roots that barely move from the first step on.
 
@@ -102,15 +103,22 @@ def anchor_bounds(sec, delta, oidx):
     delta = np.asarray(delta, dtype=complex)
     oidx = np.asarray(oidx)
     st = _store(sec)
-    have = st["delta"][oidx] == delta
+    # a stored disc that holds the new anchor well inside serves it: the bounds are
+    # suprema over that disc, so they hold on the sub-disc about the anchor of radius
+    # rho' - |delta - delta'| (the roots of high modes stay by their origins' discs)
+    with np.errstate(invalid="ignore"):
+        room = st["rho"][oidx] - np.abs(delta - st["delta"][oidx])
+    have = room >= 0.5 * st["rho"][oidx]
     todo = np.flatnonzero(~have)
     if todo.size:
         _compute(sec, st, delta[todo], oidx[todo])
     # two roots about one origin (a pole set started from a reduced problem): the later
-    # one's bounds are stored; any root whose anchor is not the stored one gets none
-    ok = st["delta"][oidx] == delta
-    return {"ok": ok, "rho": st["rho"][oidx], "P": st["P"][:, oidx], "N": st["N"][:, oidx],
-            "e": st["e"][oidx]}
+    # one's bounds are stored; a root whose anchor is outside the stored disc gets none
+    with np.errstate(invalid="ignore"):
+        room = st["rho"][oidx] - np.abs(delta - st["delta"][oidx])
+    ok = room >= 0.5 * st["rho"][oidx]
+    return {"ok": ok, "rho": np.where(ok, room, 0.0), "P": st["P"][:, oidx],
+            "N": st["N"][:, oidx], "e": st["e"][oidx]}
 
 
 def _compute(sec, st, delta, oidx):
