@@ -78,6 +78,7 @@ _CHUNK = 512
 _BLOCK_ENTRIES = 1 << 15
 #: open-loop poles closer than this (relative) form a cluster whose roots are not resolved
 CLUSTER = 1e-6
+CLUSTER_REACH = 10.0  #: a root this many cluster radii from such a cluster is inside it
 #: states up to which :meth:`SecularProblem.stacked_poles` (one stacked dense eigenvalue
 #: call for all gains) starts the roots of a root locus (above: continuation in g)
 STACKED_STATES = 40
@@ -406,11 +407,11 @@ class SecularProblem:
         gain there, and f, f' with their gain slopes at it (f is affine in g at a
         fixed point, :meth:`evaluate` with ``slopes``; the ``_anchors`` a previous
         call left, at another gain). A root whose Newton step from its anchor at
-        ``g`` - known without evaluating anything - is already below the
-        tolerance, and a thousand times nearer its anchor than any other
-        open-loop pole is (next to a pole o of f the step -(s - o) is small too),
-        is converged there (the step applied); only the others are iterated.
-        Each call leaves the anchors of its roots in ``_anchors``.
+        ``g`` - known without evaluating anything - is certified by Kantorovich's bound
+        to land within the tolerance of a root (:func:`~._secular_bounds.certified_hold`:
+        ``|f''|`` bounded on a disc about the anchor, one O(modes) pass per anchor) is
+        converged there (the step applied, its certified error its accuracy); only the
+        others are iterated. Each call leaves the anchors of its roots in ``_anchors``.
 
         ``stall``: a root whose step is below 1e-8 |s| and no longer shrinking (at
         least half the last one: rounding noise, the roots inside the cluster of
@@ -443,24 +444,12 @@ class SecularProblem:
         point, at = delta.copy(), np.zeros(n)
         parts, valid = np.zeros((4, n), complex), np.zeros(n, bool)
         if anchors is not None:
+            from ._secular_bounds import certified_hold
             a_point, a_at, a_parts, a_valid = anchors
-            with np.errstate(all="ignore"):
-                dg = g - a_at
-                fa, da = a_parts[0] + dg * a_parts[1], a_parts[2] + dg * a_parts[3]
-                step = np.where(fa == 0, 0.0, fa / da)
-            new = a_point - step
-            size = np.abs(step)
-            tol = 1e-12 * np.maximum(np.abs(self.origin[oidx] + new), 1e-6 * scale)
-            held = a_valid & np.isfinite(step) & (size <= tol)
-            # ... and far from every other open-loop pole (a pole of f): next to a pole o
-            # the Newton step -(s - o) is small too
-            k = np.flatnonzero(held)
-            if k.size:
-                sk = self.origin[oidx[k]] + new[k]
-                d, j = self._origin_tree().query(np.column_stack([sk.real, sk.imag]), k=2)
-                other = np.where(j[:, 0] == oidx[k], d[:, 1], d[:, 0])
-                held[k] = other >= 1e3 * size[k]
-            delta[held], conv[held], last[held] = new[held], True, size[held]
+            tol = 1e-12 * np.maximum(np.abs(self.origin[oidx] + a_point), 1e-6 * scale)
+            held, new, err = certified_hold(self, anchors, oidx, g, tol)
+            err = np.maximum(err, EPS * np.abs(self.origin[oidx] + new))
+            delta[held], conv[held], last[held] = new[held], True, err[held]
             point[held], at[held], valid[held] = a_point[held], a_at[held], True
             parts[:, held] = a_parts[:, held]
         for _ in range(max_iter):
@@ -537,7 +526,8 @@ class SecularProblem:
         nearest other root (two on the same spot included, whichever the
         k-d tree lists first), every close pair reported once. Excused:
         pairs inside a cluster of open-loop poles tighter than
-        :data:`CLUSTER` (relative) well left of the imaginary axis, unless
+        :data:`CLUSTER` (relative) well left of the imaginary axis (or within
+        :data:`CLUSTER_REACH` times that radius of two origins that close), unless
         the two are exactly real and on the same spot (see the module
         docstring).
         """
@@ -579,10 +569,12 @@ class SecularProblem:
         tree = self._origin_tree()
         r = CLUSTER * np.abs(s[i])
         # a crowd: at least two open-loop poles within r (closed ball) of the root - the
-        # second-nearest pole's distance (cheaper than counting the ball's members)
-        d2, _ = tree.query(np.column_stack([s[i].real, s[i].imag]), k=2,
-                           distance_upper_bound=float(np.nextafter(r.max(), np.inf)))
-        crowd = d2[:, 1] <= r
+        # second-nearest pole's distance (cheaper than counting the ball's members), or
+        # two that close within CLUSTER_REACH r (a cluster's roots leave the axis farther)
+        d2, j2 = tree.query(np.column_stack([s[i].real, s[i].imag]), k=2, distance_upper_bound=
+                            float(np.nextafter(CLUSTER_REACH * r.max(), np.inf)))
+        o2, d2 = self.origin[np.where(np.isfinite(d2[:, 1:]), j2, 0)], d2[:, 1]
+        crowd = (d2 <= r) | ((np.abs(o2[:, 0] - o2[:, 1]) <= r) & (d2 <= CLUSTER_REACH * r))
         # ... but not two exactly real roots on the same spot (a complex pair may be
         # lost: :meth:`_off_axis` splits them for the Aberth step)
         real_double = (dj == 0) & (s[i].imag == 0)
@@ -924,6 +916,14 @@ class SecularProblem:
             target = g0 + 0.5 * (target - g0)
         return delta
 
+    def block_rows(self) -> int:
+        """Roots per cache-sized block of a pass over the modes (:data:`_BLOCK_ENTRIES`)."""
+        return _block_rows(self.m)
+
+    def origin_tree(self):
+        """The k-d tree of the origins (open-loop poles) in the plane, built once."""
+        return self._origin_tree()
+
     def _separation(self) -> np.ndarray:
         """Per origin: the distance to the nearest other origin (open-loop pole)."""
         if getattr(self, "_sep", None) is None:
@@ -938,10 +938,9 @@ class SecularProblem:
 
         Each step predicts the roots by the secant of the last step (only
         over at most 4 times that step's length), takes as converged the roots
-        whose Newton step from their last evaluated point is already below the
-        tolerance at the new gain (f is affine in g at a fixed point,
-        :meth:`affine`: no evaluation; most roots of a large model barely move),
-        runs Newton on every other root
+        whose Newton step from their last evaluated point (from the open loop: their
+        origin) is certified the root at the new gain (f is affine in g at a fixed point,
+        :meth:`affine`; :mod:`._secular_bounds`), runs Newton (6 steps) on every other root
         and the Aberth iteration on the roots Newton did not settle or merged,
         the settled ones held (:meth:`_settle`; all roots free only when that
         fails), and accepts the set by the certificate of :meth:`refine`.
@@ -970,7 +969,8 @@ class SecularProblem:
         delta, oidx = first
         out = [(delta, oidx)]
         g0, slope, h_prev = float(gains[0]), None, 0.0
-        anchors = None                       # f at the last evaluated points, for any gain
+        from ._secular_bounds import start_anchors  # f at the last evaluated points
+        anchors = start_anchors(self, delta, oidx)
         for g1 in gains[1:]:
             g1 = float(g1)
             target, halvings = g1, 0
@@ -982,7 +982,7 @@ class SecularProblem:
                 guess = delta if slope is None or h > 4.0 * h_prev else delta + slope * h
                 # Newton first (no O(n) repulsion sum per root), Aberth on the roots it
                 # did not settle or merged (the others held), on all of them last
-                new, ok = self._settle(guess, oidx, target, anchors=anchors)
+                new, ok = self._settle(guess, oidx, target, anchors=anchors, newton_iter=6)
                 if ok:
                     anchors = self._anchors
                     slope, h_prev = (new - delta) / h, h
