@@ -324,3 +324,31 @@ def test_fe_pd_loop_with_real_doubles_in_the_cluster_is_certified():
     out = sec._direct(g, S.CERTIFY_MODES)
     assert out is not None
     _assert_equal_to_dense(sec, sec.roots(*out), K.state_matrix(g))
+
+
+def test_complex_sums_is_scoped_and_the_locus_uses_it():
+    """The continuation sums at real points in complex arithmetic (its rounding lets
+    merged real roots leave the axis); the flag is restored after, also on an error."""
+    from beamavc import LumpedBeam
+    from beamavc.control._secular_real import complex_sums
+    from beamavc.control.loop import as_loop
+    from beamavc.control.secular import secular_problem
+
+    sec, _ = secular_problem(as_loop(LumpedBeam(n_elements=30)).kernel)
+    seen = []
+    real = sec._modal_sums
+
+    def spy(s, md):
+        seen.append(sec.__dict__.get("_real_axis", True))
+        return real(s, md)
+
+    sec._modal_sums = spy
+    try:
+        assert sec.locus(np.array([0.0, 10.0, 20.0])) is not None
+        assert seen and not any(seen)                     # complex arithmetic throughout
+        assert sec.__dict__.get("_real_axis", True)       # ... and restored
+        with pytest.raises(RuntimeError), complex_sums(sec):
+            raise RuntimeError("inside")
+        assert sec.__dict__.get("_real_axis", True)
+    finally:
+        del sec._modal_sums

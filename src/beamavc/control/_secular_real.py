@@ -10,11 +10,34 @@ the complex ones per root-mode pair. Used by
 
 from __future__ import annotations
 
+import contextlib
+
 import numpy as np
 
 #: entries (roots x modes) of one block of real work: the complex path's cache-sized
 #: block (``secular._BLOCK_ENTRIES``) in bytes
 _BLOCK_ENTRIES = 1 << 16
+
+
+@contextlib.contextmanager
+def complex_sums(problem):
+    """Within: ``problem`` sums at real points in complex arithmetic too.
+
+    Its rounding lets two real roots merged inside the -1/beta cluster leave the
+    axis to form the complex pair they may stand for; the exact real sums keep
+    them on it, until :meth:`~beamavc.control.secular.SecularProblem._off_axis`
+    pushes them 1e-6 |s| away and the Aberth iteration brings them back to the
+    pair 1e-9 |s| from the axis linearly (ratio ~0.94 per iteration). The
+    continuation of a root locus meets such pairs at every gain step (``rlocus
+    -N 1000`` 10 s with the real sums, 5.6-6.1 s without); the one-gain solve
+    tries the real sums first (a third of the work per pair at N = 10^4).
+    """
+    old = problem.__dict__.get("_real_axis", True)
+    problem._real_axis = False
+    try:
+        yield problem
+    finally:
+        problem._real_axis = old
 
 
 def modal_sums_real(problem, x, md):

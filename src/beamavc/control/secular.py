@@ -63,7 +63,7 @@ from __future__ import annotations
 import numpy as np
 import scipy.linalg as sla
 
-from ._secular_real import modal_sums_real
+from ._secular_real import complex_sums, modal_sums_real
 
 __all__ = ["CERTIFY_MODES", "STACKED_STATES", "SecularProblem", "damping_is_proportional",
            "secular_problem"]
@@ -740,14 +740,8 @@ class SecularProblem:
         # at all (inside the cluster at -1/beta, left to the Aberth iteration)
         out, ok = self._settle(delta, oidx, g, newton_iter=6, stall=True)
         if not ok and self.__dict__.get("_real_axis", True):
-            # once more in complex arithmetic: its rounding lets two real roots merged
-            # inside the -1/beta cluster leave the axis (the exact real sums keep them
-            # on it, a double that the Aberth step may leave unresolved)
-            self._real_axis = False
-            try:
+            with complex_sums(self):            # once more in complex arithmetic
                 out, ok = self._settle(delta, oidx, g, newton_iter=6, stall=True)
-            finally:
-                self._real_axis = True
         return (out, oidx) if ok else None
 
     def stacked_poles(self, gains):
@@ -959,8 +953,14 @@ class SecularProblem:
         Returns
         -------
         list of (delta, oidx) or None
-            One per gain, every root on its branch (same order throughout).
+            One per gain, every root on its branch (same order throughout); summed in
+            complex arithmetic also at real points (:func:`._secular_real.complex_sums`).
         """
+        with complex_sums(self):
+            return self._continue(gains, max_halvings, start)
+
+    def _continue(self, gains, max_halvings: int, start):
+        """:meth:`locus` in the arithmetic it chose."""
         gains = np.asarray(gains, dtype=float)
         first = start if start is not None else self.start() if gains[0] == 0.0 else \
             self.poles(gains[0])
