@@ -87,3 +87,16 @@ def pytest_runtest_setup(item):
     reasons = missing(*names)
     if reasons:
         pytest.skip("needs " + "; ".join(dict.fromkeys(reasons)))
+
+
+# ------------------------------------------------------------------ isolation
+@pytest.fixture(autouse=True)
+def _fresh_secular_problems():
+    """Each test starts without the secular problems an earlier test left to share
+    (``control._secular_shared``: certified roots, anchors, frequency grids), so which
+    path a test takes does not depend on the tests before it. Imported only when a test
+    has loaded it (the CLI start-up tests check what is imported)."""
+    yield
+    shared = sys.modules.get("beamavc.control._secular_shared")
+    if shared is not None:
+        shared.forget()

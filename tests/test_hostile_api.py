@@ -129,3 +129,25 @@ def test_the_probe_passes_a_checked_parameter():
     case = Case("good", lambda: _good, lambda: dict(x=1.0))
     rows = list(probe(case))
     assert len(rows) == 16 and problems(rows) == []
+
+
+def test_check_array_refuses_complex_values_for_a_real_parameter():
+    """numpy's float conversion of a complex array drops the imaginary part with only a
+    ComplexWarning: a real parameter given complex values is one ValueError naming it;
+    a complex array whose imaginary part is zero is its real part, silently."""
+    import warnings
+
+    import numpy as np
+
+    from beamavc._validation import check_array
+
+    with pytest.raises(ValueError, match=r"^load must be forces \[N\] \(real\), got complex "
+                                         r"values \(\|imag\| up to 2\)$"):
+        check_array("load", np.array([1.0, 2.0 - 2.0j]), "forces [N]")
+    with pytest.raises(ValueError, match="got complex values"):
+        check_array("load", [1.0, 3j], "forces [N]")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        a = check_array("load", np.array([1.0 + 0j, 2.0]), "forces [N]")
+    assert a.dtype == float and a.tolist() == [1.0, 2.0]
+    assert check_array("h", np.array([1j]), "responses", complex_=True)[0] == 1j

@@ -228,6 +228,17 @@ def check_array(name: str, value: object, expected: str = "finite numbers",
     import numpy as np
 
     a = None
+    if not complex_ and value is not None and not isinstance(value, (str, bytes)):
+        try:
+            cplx = np.iscomplexobj(value)
+        except Exception:      # an object numpy cannot read: the message below
+            cplx = False
+        if cplx:                # numpy would drop the imaginary part with a warning
+            imag = float(np.max(np.abs(np.imag(value)), initial=0.0))
+            if imag != 0.0:
+                raise ValueError(f"{name} must be {expected} (real), got complex values "
+                                 f"(|imag| up to {imag:.3g})")
+            value = np.real(value)
     if value is not None and not isinstance(value, (str, bytes)):
         try:
             a = np.asarray(value, dtype=complex if complex_ else float)

@@ -352,3 +352,30 @@ def test_complex_sums_is_scoped_and_the_locus_uses_it():
         assert sec.__dict__.get("_real_axis", True)
     finally:
         del sec._modal_sums
+
+
+def test_a_problem_solves_one_call_at_a_time():
+    """A loop's kernel caches its secular problem, and a loop may be used from several
+    threads: the solves keep their last iteration's state on the problem (anchors,
+    errors), so they hold its lock. While this thread holds it, another thread's poles()
+    waits; after, it gives the serial answer."""
+    import threading
+
+    from beamavc import LumpedBeam
+    from beamavc.control.loop import as_loop
+    from beamavc.control.secular import secular_problem
+
+    sec, _ = secular_problem(as_loop(LumpedBeam(n_elements=40)).kernel)
+    ref = sec.roots(*sec.poles(50.0))
+    got = {}
+    worker = threading.Thread(target=lambda: got.setdefault("r", sec.roots(*sec.poles(80.0))))
+    with sec._lock:
+        worker.start()
+        worker.join(0.5)
+        assert worker.is_alive() and "r" not in got         # waiting for the lock
+    worker.join(60)
+    assert not worker.is_alive()
+    dense = np.linalg.eigvals(as_loop(LumpedBeam(n_elements=40)).kernel.state_matrix(80.0))
+    assert np.allclose(np.sort_complex(got["r"]), np.sort_complex(dense), rtol=1e-8,
+                       atol=1e-8 * np.max(np.abs(dense)))
+    assert np.array_equal(sec.roots(*sec.poles(50.0)), ref)

@@ -77,18 +77,8 @@ def test_fe_banded_equals_dense(N, mass_model):
 
     model = FEBeam(n_elements=N, mass_model=mass_model)
     n = model.n_dof
-    dense = model.dense_modes()
     dofs = np.array(sorted({0, 1, n // 2, n - 2, n - 1}))   # w and theta rows
-    banded = model.banded_modes(n, dofs)
-    assert banded.count == n and not banded.complete and banded.holds(dofs)
-    lam_d, lam_b = dense.omega ** 2, banded.omega ** 2
-    top, kl = lam_d[-1], _kappa_l(model)
-    tol = EIG_C * EPS * kl * (1.0 + np.sqrt(top / lam_d))
-    assert np.all(np.abs(lam_b - lam_d) <= tol * lam_d)
-    norm = np.linalg.norm(dense.shapes, axis=0)
-    vtol = VEC_C * EPS * kl * top / _gaps(lam_d) + EIG_C * EPS
-    err = np.max(np.abs(banded.rows(dofs) - dense.shapes[dofs]), axis=0) / norm
-    assert np.all(err <= vtol), (int(np.argmax(err / vtol)), float(np.max(err / vtol)))
+    _check_against_dense(model, model.banded_modes(n, dofs), dofs)
 
 
 def test_pencil_eigenvalues_match_eigh():

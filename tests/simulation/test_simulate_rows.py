@@ -330,3 +330,34 @@ def test_heavily_overdamped_modes_concentrated_mass(rows_only):
     ref_free = simulate(dense, 0.01, 10e3)
     np.testing.assert_allclose(free.tip_displacement, ref_free.tip_displacement, rtol=0,
                                atol=2 * EPS * wd[-1] / wd[0] * abs(y_static[-1]))
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    ({"displacement": "release", "load": None, "rows": ()}, None),
+    ({"displacement": "other", "load": "release", "rows": ()}, "load must be the force whose"),
+    ({"displacement": "release", "load": "release", "rows": [1.5]}, "rows must be an integer"),
+    ({"displacement": "release", "load": "release", "rows": ["a"]}, "rows must be an integer"),
+    ({"displacement": "release", "load": "release", "rows": [-1]}, "rows must be an integer"),
+    ({"displacement": "release", "load": "release", "rows": [[1, 2]]}, "rows must be a seq"),
+    ({"displacement": "complex", "load": None, "rows": ()}, "got complex values"),
+])
+def test_participation_candidates_checks_its_arguments(rows_only, kwargs, message):
+    """The row-only participation trusts ``load`` to be the displacement's static force
+    (it never reads the displacement then): it checks that, and each row index, by name;
+    a complex displacement is refused (numpy dropped its imaginary part with a warning)."""
+    from beamavc.simulation.initial import participation_candidates, static_load
+
+    model = LumpedBeam(Beam(), n_elements=50)
+    ic = release_state(model)
+    f = static_load(model, ic)
+    y = {"release": ic.displacement, "other": np.full(model.n_dof, 1e-3),
+         "complex": ic.displacement + 1e-9j}[kwargs["displacement"]]
+    load = None if kwargs["load"] is None else f
+    if message is None:
+        ref = participation_candidates(model, y)["amplitude"]
+        assert np.allclose(participation_candidates(model, y, load=f)["amplitude"], ref,
+                           rtol=1e-9)
+        return
+    with pytest.raises(ValueError, match=message) as info:
+        participation_candidates(model, y, load=load, rows=kwargs["rows"])
+    assert "\n" not in str(info.value)

@@ -5,27 +5,52 @@ A loop rebuilt on the same plant and controller (``loop.with_gain``, a fresh
 the best gain and the margins on three) gets the same
 :class:`~beamavc.control.secular.SecularProblem`, with the certified roots of
 the gains already solved (its gains are the scanned gain g of ``K_f + g K_v``,
-the same in each). Per thread: a problem keeps its last iteration's state
-(``_last_error``, ``_anchors``) between calls.
+the same in each). Each thread keeps its own last few problems; a problem's
+solves (:meth:`~beamavc.control.secular.SecularProblem.poles`, ``locus``,
+``stacked_poles``) hold its lock (:func:`serialised`), since they keep their last
+iteration's state on it (``_last_error``, ``_anchors``) and a loop object (its
+kernel caches its problem) may be used from several threads.
 """
 
 from __future__ import annotations
 
+import functools
 import threading
 
 import numpy as np
 
-#: the last few problems by thread and data (:func:`key`), most recently used last
-PROBLEMS: dict = {}
-#: how many are kept
+#: per thread, the last few problems by data (:func:`key`), most recently used last
+_LOCAL = threading.local()
+#: how many each thread keeps
 KEPT = 2
+#: guards the creation of the problems' locks
 _LOCK = threading.Lock()
 
 
+def _problems() -> dict:
+    """This thread's problems (dropped with the thread)."""
+    if not hasattr(_LOCAL, "problems"):
+        _LOCAL.problems = {}
+    return _LOCAL.problems
+
+
+def serialised(method):
+    """A problem's method run under the problem's own (re-entrant) lock."""
+    @functools.wraps(method)
+    def run(self, *args, **kwargs):
+        lock = self.__dict__.get("_lock")
+        if lock is None:
+            with _LOCK:
+                lock = self.__dict__.setdefault("_lock", threading.RLock())
+        with lock:
+            return method(self, *args, **kwargs)
+    return run
+
+
 def key(parts) -> tuple:
-    """The thread and everything a problem is built from: the bytes of each array (and
-    of the controllers' state-space matrices; None for no controller)."""
-    out = [threading.get_ident()]
+    """Everything a problem is built from: the bytes of each array (and of the
+    controllers' state-space matrices; None for no controller)."""
+    out = []
     for p in parts:
         arrs = [p] if p is None or isinstance(p, np.ndarray) else \
             [getattr(p, k, None) for k in ("A", "B", "C", "D")]
@@ -41,17 +66,16 @@ def key(parts) -> tuple:
 def shared(parts, build):
     """The problem of the data ``parts`` (built by ``build()`` the first time)."""
     k = key(parts)
-    with _LOCK:
-        sec = PROBLEMS.pop(k, None)
-        if sec is None:
-            sec = build()
-        while len(PROBLEMS) >= KEPT:
-            PROBLEMS.pop(next(iter(PROBLEMS)))
-        PROBLEMS[k] = sec
+    problems = _problems()
+    sec = problems.pop(k, None)
+    if sec is None:
+        sec = build()
+    while len(problems) >= KEPT:
+        problems.pop(next(iter(problems)))
+    problems[k] = sec
     return sec
 
 
 def forget() -> None:
-    """Drop every shared problem (the next loop solves from scratch)."""
-    with _LOCK:
-        PROBLEMS.clear()
+    """Drop this thread's shared problems (its next loop solves from scratch)."""
+    _problems().clear()

@@ -64,6 +64,7 @@ import numpy as np
 import scipy.linalg as sla
 
 from ._secular_real import complex_sums, modal_sums_real
+from ._secular_shared import serialised, shared
 
 __all__ = ["CERTIFY_MODES", "STACKED_STATES", "SecularProblem", "damping_is_proportional",
            "secular_problem"]
@@ -196,8 +197,6 @@ def _secular_problem(kernel):
     v = _pole_residue(kernel.variable, ny)
     if f is None or v is None:
         return None, "defective controller realisation"
-    from ._secular_shared import shared
-
     C, fx, vr = kernel.C, kernel.fixed, kernel.variable
     return shared((w, z, kernel.b, C, kernel.D, fx, vr), lambda: SecularProblem(
         w, z, kernel.b, C[:, :m], C[:, m:], kernel.D[:, 0], f, v, fx, vr)), ""
@@ -663,6 +662,7 @@ class SecularProblem:
         return delta, bool(conv.all() and self._distinct(self.roots(delta, oidx),
                                                          self._last_error))
 
+    @serialised
     def poles(self, g: float, certify_modes: int = CERTIFY_MODES):
         """All closed-loop poles at gain g, certified, or None.
 
@@ -744,6 +744,7 @@ class SecularProblem:
                 out, ok = self._settle(delta, oidx, g, newton_iter=6, stall=True)
         return (out, oidx) if ok else None
 
+    @serialised
     def stacked_poles(self, gains):
         """All closed-loop poles at many gains at once (a small problem): :meth:`_direct`
         vectorised over the gains, with every mode in the dense problem.
@@ -927,6 +928,7 @@ class SecularProblem:
             self._sep = d[:, -1] if d.ndim == 2 else np.full(self.n, np.inf)
         return self._sep
 
+    @serialised
     def locus(self, gains, max_halvings: int = 40, start=None):
         """Tracked roots along ascending gains (continuation + Newton), or None.
 

@@ -15,7 +15,7 @@ import numpy as np
 
 from . import _engine as eng
 
-__all__ = ["EPS", "open_loop_eig", "rank_one_eig"]
+__all__ = ["EPS", "conjugate_halves", "open_loop_eig", "rank_one_eig"]
 
 EPS = float(np.finfo(float).eps)
 #: Newton iterations of the O(N^2) secular solve before the dense start is used
@@ -290,15 +290,23 @@ def _rank_one_dense(lam, u, v, uv, basis, guess):
             step = f / df
         ok = np.isfinite(step) & (np.abs(step) < 1e-6 * np.maximum(np.abs(mu), 1.0))
         delta = np.where(ok, delta - step, delta)
-    mu = lam[near] + delta
-    # keep one eigenvalue of each conjugate pair (and the real ones)
+    split = conjugate_halves(lam[near] + delta)
+    if split is None:
+        return None
+    keep = split[0]
+    return _eigvecs(lam, u, v, near[keep], delta[keep], basis)
+
+
+def conjugate_halves(mu):
+    """(keep, weight): one root of each conjugate pair (weight 2) and the real ones
+    (weight 1), or None when the roots ``mu`` do not pair (to 1e-12 relative)."""
     tol = 1e-12 * np.maximum(np.abs(mu), 1.0)
     real = np.abs(mu.imag) <= tol
     upper = mu.imag > tol
     if 2 * int(np.sum(upper)) + int(np.sum(real)) != mu.size:
         return None
     keep = real | upper
-    return _eigvecs(lam, u, v, near[keep], delta[keep], basis)
+    return keep, np.where(upper[keep], 2.0, 1.0)
 
 
 def _eigvecs(lam, u, v, near, delta, basis):

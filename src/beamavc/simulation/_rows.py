@@ -51,6 +51,7 @@ import numpy as np
 
 from ..lti import stability
 from . import _engine as eng
+from ._eigen import conjugate_halves
 
 __all__ = ["ROW_ONLY_UNAVAILABLE", "RowSource", "plan", "simulate_rows", "solve"]
 
@@ -265,18 +266,6 @@ def _residues(sec, mu, oidx, real, rows, b, kq, kv, w, zeta, q0, qd0):
     return out
 
 
-def _split_roots(mu):
-    """(keep, weight): one root of each conjugate pair and the real ones, weights 2 / 1;
-    None when the roots do not pair."""
-    tol = 1e-12 * np.maximum(np.abs(mu), 1.0)
-    real = np.abs(mu.imag) <= tol
-    upper = mu.imag > tol
-    if 2 * int(np.sum(upper)) + int(np.sum(real)) != mu.size:
-        return None
-    keep = real | upper
-    return keep, np.where(upper[keep], 2.0, 1.0)
-
-
 def solve(rp, t, h, limit):
     """The response of the plan ``rp`` on ``t`` (step h): (trajectory of the outputs,
     their names -> row indices, poles, growth, method, diverged, metadata).
@@ -354,7 +343,7 @@ def solve(rp, t, h, limit):
                                   "the secular equation")
         delta, oidx = roots
         mu_all = sec.roots(delta, oidx)
-        split = _split_roots(mu_all)
+        split = conjugate_halves(mu_all)
         if split is None or np.any(delta == 0):
             raise RowsUnavailable("a closed-loop pole on an open-loop pole (an uncoupled "
                                   "mode) or unpaired complex poles")

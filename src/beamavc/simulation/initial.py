@@ -248,8 +248,16 @@ def participation_candidates(model, displacement, *, load=None,
     modes = None
     if load is not None:
         f = vector("load", load, "forces [N]")
+        if not np.array_equal(np.asarray(model.static_deflection(f)), y):
+            raise ValueError("load must be the force whose static deflection displacement "
+                             "is (model.static_deflection(load) == displacement), or None")
+        if np.ndim(rows) > 1:
+            raise ValueError(f"rows must be a sequence of degree-of-freedom indices "
+                             f"(0 .. {model.n_dof - 1}), got {np.ndim(rows)} dimensions")
+        extra = [check_int("rows", r, 0, model.n_dof - 1)
+                 for r in np.ravel(np.asarray(rows, dtype=object))]
         dofs = np.union1d(np.union1d(np.flatnonzero(f), [model.tip_dof]),
-                          np.asarray(rows, dtype=np.intp))
+                          np.asarray(extra, dtype=np.intp))
         modes = modes_with_rows(model, None, dofs)
     if modes is not None and not modes.complete:
         w = modes.omega
