@@ -362,6 +362,7 @@ def test_a_problem_solves_one_call_at_a_time():
     import threading
 
     from beamavc import LumpedBeam
+    from beamavc.control._secular_shared import lock_of
     from beamavc.control.loop import as_loop
     from beamavc.control.secular import secular_problem
 
@@ -369,7 +370,7 @@ def test_a_problem_solves_one_call_at_a_time():
     ref = sec.roots(*sec.poles(50.0))
     got = {}
     worker = threading.Thread(target=lambda: got.setdefault("r", sec.roots(*sec.poles(80.0))))
-    with sec._lock:
+    with lock_of(sec):
         worker.start()
         worker.join(0.5)
         assert worker.is_alive() and "r" not in got         # waiting for the lock
@@ -379,3 +380,20 @@ def test_a_problem_solves_one_call_at_a_time():
     assert np.allclose(np.sort_complex(got["r"]), np.sort_complex(dense), rtol=1e-8,
                        atol=1e-8 * np.max(np.abs(dense)))
     assert np.array_equal(sec.roots(*sec.poles(50.0)), ref)
+
+
+
+def test_a_loop_that_ran_an_analysis_still_pickles():
+    """Its kernel caches the secular problem; the problem's lock lives outside it, so the
+    loop still goes to a process pool (robust workers) after a critical gain."""
+    import pickle
+
+    from beamavc import FeedbackLoop, LumpedBeam, VelocityFeedback
+    from beamavc.control import all_margins, critical_gain
+
+    loop = FeedbackLoop(LumpedBeam(n_elements=400), VelocityFeedback(1.0), 1, 400,
+                        "velocity")
+    gain = critical_gain(loop).gain
+    all_margins(loop)
+    back = pickle.loads(pickle.dumps(loop))
+    assert critical_gain(back).gain == pytest.approx(gain, rel=1e-12)

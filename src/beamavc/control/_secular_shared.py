@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import functools
 import threading
+import weakref
 
 import numpy as np
 
@@ -23,7 +24,7 @@ import numpy as np
 _LOCAL = threading.local()
 #: how many each thread keeps
 KEPT = 2
-#: guards the creation of the problems' locks
+#: guards the creation of the problems' locks (:func:`lock_of`)
 _LOCK = threading.Lock()
 
 
@@ -34,15 +35,25 @@ def _problems() -> dict:
     return _LOCAL.problems
 
 
+#: each problem's own re-entrant lock (kept here, not on the problem: a loop that has
+#: run an analysis still pickles, e.g. for a process pool)
+_LOCKS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def lock_of(problem) -> threading.RLock:
+    """The lock of ``problem`` (made on first use)."""
+    with _LOCK:
+        lock = _LOCKS.get(problem)
+        if lock is None:
+            lock = _LOCKS[problem] = threading.RLock()
+    return lock
+
+
 def serialised(method):
-    """A problem's method run under the problem's own (re-entrant) lock."""
+    """A problem's method run under the problem's own lock (:func:`lock_of`)."""
     @functools.wraps(method)
     def run(self, *args, **kwargs):
-        lock = self.__dict__.get("_lock")
-        if lock is None:
-            with _LOCK:
-                lock = self.__dict__.setdefault("_lock", threading.RLock())
-        with lock:
+        with lock_of(self):
             return method(self, *args, **kwargs)
     return run
 
