@@ -1,11 +1,16 @@
-"""The secular function's modal sums at real points, in real arithmetic.
+"""The modal sums of the secular function and of its residues, in blocks.
 
-The roots about the real poles of overdamped modes - most of them in a
-Rayleigh-damped model at N = 10^4 - stay exactly on the real axis (the
-secular function of a real plant is real there), where every term
-``T_k = 1 / ((s - l_k+)(s - l_k-))`` is real: real arrays cost a third of
-the complex ones per root-mode pair. Used by
-:meth:`beamavc.control.secular.SecularProblem._modal_sums`.
+``sum_k T_k(s) B_k`` and ``sum_k T'_k(s) B_k`` with ``T_k = 1 / ((s - l_k+)(s -
+l_k-))`` in its factored form (no cancellation next to a pole), each point's
+own mode left out, in cache-sized blocks: at real points in real arithmetic
+(:func:`modal_sums_real`; the roots about the real poles of overdamped modes -
+most of them in a Rayleigh-damped model at N = 10^4 - stay exactly on the real
+axis, where every T_k is real: real arrays cost a third of the complex ones
+per root-mode pair), elsewhere in complex arithmetic
+(:func:`modal_sums_complex`). Used by
+:meth:`beamavc.control.secular.SecularProblem._modal_sums` (the problem's
+numerators) and by the row-only simulation's residues
+(:mod:`beamavc.simulation._rows`, its own numerators).
 """
 
 from __future__ import annotations
@@ -14,8 +19,11 @@ import contextlib
 
 import numpy as np
 
-#: entries (roots x modes) of one block of real work: the complex path's cache-sized
-#: block (``secular._BLOCK_ENTRIES``) in bytes
+#: entries (roots x modes) of one block of complex work: a block's few passes stay in
+#: cache (with 128 roots per block at 10^4 modes, 20 MB arrays, each pair cost 33 ns
+#: instead of 6 ns)
+COMPLEX_ENTRIES = 1 << 15
+#: entries of one block of real work: the complex block in bytes
 _BLOCK_ENTRIES = 1 << 16
 
 
@@ -40,13 +48,49 @@ def complex_sums(problem):
         problem._real_axis = old
 
 
-def modal_sums_real(problem, x, md):
-    """``_modal_sums`` of ``problem`` at real points ``x`` on its non-zero columns.
+def modal_sums_complex(problem, s, md, B):
+    """``sum_k T_k(s) B_k`` and ``sum_k T'_k(s) B_k`` at complex points ``s``.
+
+    ``T_k = 1 / ((s - l_k+)(s - l_k-))`` of ``problem``'s modes (its ``lp``,
+    ``lm``), ``-dT/ds = (2 s - l+ - l-) T^2``, the term of each point's own mode
+    ``md`` (-1: none) left out; ``B``: (modes, columns) complex numerators.
+
+    Returns
+    -------
+    TB, TdB : ndarray
+        (n, columns) complex sums with T and with dT/ds.
+    """
+    n = s.size
+    TB = np.empty((n, B.shape[1]), complex)
+    TdB = np.empty((n, B.shape[1]), complex)
+    rows = max(1, COMPLEX_ENTRIES // max(problem.m, 1))
+    for c0 in range(0, n, rows):
+        sc = s[c0:c0 + rows, None]
+        a = sc - problem.lp[None, :]
+        b = sc - problem.lm[None, :]
+        T = a * b
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+            np.reciprocal(T, out=T)               # the own mode's entry (maybe 1/0) dropped
+            a += b
+            a *= T
+            a *= T
+        own = md[c0:c0 + rows]
+        k = np.flatnonzero(own >= 0)
+        T[k, own[k]] = 0.0
+        a[k, own[k]] = 0.0
+        TB[c0:c0 + rows] = T @ B
+        TdB[c0:c0 + rows] = a @ B
+    np.negative(TdB, out=TdB)
+    return TB, TdB
+
+
+def modal_sums_real(problem, x, md, B=None):
+    """:func:`modal_sums_complex` at real points ``x``, in real arithmetic.
 
     ``(s - l+)(s - l-)`` is ``(x - l+)(x - l-)`` for an overdamped mode (real
     poles) and ``(x - Re l)^2 + (Im l)^2`` for an underdamped one, both without
-    cancellation; ``-dT/ds = (2 x - l+ - l-) T^2``; the term of each point's own
-    mode ``md`` (-1: none) left out.
+    cancellation. ``B``: (modes, columns) real numerators, by default the
+    problem's non-zero columns of ``[bq, bv]``.
 
     Returns
     -------
@@ -55,13 +99,14 @@ def modal_sums_real(problem, x, md):
     """
     cache = problem.__dict__
     if "_real_modes" not in cache:
-        B = np.hstack([problem.bq, problem.bv])
-        cols = np.flatnonzero(np.any(B != 0, axis=0))     # the problem's non-zero columns
+        Bp = np.hstack([problem.bq, problem.bv])
+        cols = np.flatnonzero(np.any(Bp != 0, axis=0))    # the problem's non-zero columns
         cache["_real_modes"] = (np.ascontiguousarray(problem.lp.real),
                                 np.ascontiguousarray(problem.lm.real),
                                 np.ascontiguousarray(problem.lp.imag ** 2),
-                                np.ascontiguousarray(B[:, cols], dtype=float))
-    rp, rm, im2, B = cache["_real_modes"]
+                                np.ascontiguousarray(Bp[:, cols], dtype=float))
+    rp, rm, im2, Bp = cache["_real_modes"]
+    B = Bp if B is None else np.ascontiguousarray(B, dtype=float)
     with_im = bool(np.any(im2))
     n = x.size
     TB = np.empty((n, B.shape[1]))

@@ -63,20 +63,19 @@ from __future__ import annotations
 import numpy as np
 import scipy.linalg as sla
 
-from ._secular_real import complex_sums, modal_sums_real
+from ._secular_real import COMPLEX_ENTRIES, complex_sums, modal_sums_complex, modal_sums_real
 from ._secular_shared import serialised, shared
 
 __all__ = ["CERTIFY_MODES", "STACKED_STATES", "SecularProblem", "damping_is_proportional",
-           "secular_problem"]
+           "modal_sums_complex", "modal_sums_real", "secular_problem"]
 
 EPS = float(np.finfo(float).eps)
 #: modes of the reduced secular problem whose dense eigenvalues start Newton
 CERTIFY_MODES = 60
 _CHUNK = 512
-#: entries (roots x modes) of one block of the secular function's modal sums and of the
-#: Aberth sums: a block's few passes stay in cache (with 128 roots per block at 10^4
-#: modes, 20 MB arrays, each pair cost 33 ns instead of 6 ns)
-_BLOCK_ENTRIES = 1 << 15
+#: entries (roots x points) of one block of the Aberth sums: the modal sums' cache-sized
+#: complex block (:data:`._secular_real.COMPLEX_ENTRIES`)
+_BLOCK_ENTRIES = COMPLEX_ENTRIES
 #: open-loop poles closer than this (relative) form a cluster whose roots are not resolved
 CLUSTER = 1e-6
 CLUSTER_REACH = 10.0  #: a root this many cluster radii from such a cluster is inside it
@@ -349,15 +348,10 @@ class SecularProblem:
     def _modal_sums(self, s, md):
         """``sum_k T_k(s) [bq_k, bv_k]`` and the same with ``dT_k/ds``, (n, 2 ny) each.
 
-        ``T_k = 1 / ((s - l_k+)(s - l_k-))`` in its factored form (no
-        cancellation next to a pole), the term of each root's own mode
-        ``md`` (-1: none) left out. The (roots x modes) work is done in
-        blocks of at most :data:`_BLOCK_ENTRIES` entries, so that its few
-        passes stay in cache; the products only with the columns that are
-        not zero. Points exactly on the real axis (the roots about the real
-        poles of overdamped modes: most of them in a Rayleigh-damped model)
-        are summed in real arithmetic (:func:`._secular_real.modal_sums_real`, the same
-        factored form; T_k is real there).
+        ``T_k = 1 / ((s - l_k+)(s - l_k-))`` in its factored form, the term of
+        each root's own mode ``md`` (-1: none) left out, in cache-sized blocks,
+        the products only with the columns that are not zero; points exactly on
+        the real axis in real arithmetic (:mod:`._secular_real`).
         """
         n = s.size
         w = self._bqv.shape[1]
@@ -365,31 +359,13 @@ class SecularProblem:
         TB = np.zeros((n, w), complex)
         TdB = np.zeros((n, w), complex)
         real = (s.imag == 0) & self.__dict__.get("_real_axis", True)
-        if real.any():
-            r = np.flatnonzero(real)
+        r, c = np.flatnonzero(real), np.flatnonzero(~real)
+        if r.size:
             TB[r[:, None], cols], TdB[r[:, None], cols] = modal_sums_real(self, s.real[r],
                                                                           md[r])
-            c = np.flatnonzero(~real)
-            if c.size:
-                TB[c], TdB[c] = self._modal_sums(s[c], md[c])
-            return TB, TdB
-        rows = _block_rows(self.m)
-        for c0 in range(0, n, rows):
-            sc = s[c0:c0 + rows, None]
-            a = sc - self.lp[None, :]
-            b = sc - self.lm[None, :]
-            T = a * b
-            np.reciprocal(T, out=T)
-            a += b                                # -dT/ds = (2 s - l+ - l-) T^2
-            a *= T
-            a *= T
-            own = md[c0:c0 + rows]
-            k = np.flatnonzero(own >= 0)
-            T[k, own[k]] = 0.0
-            a[k, own[k]] = 0.0
-            TB[c0:c0 + rows, cols] = T @ B
-            TdB[c0:c0 + rows, cols] = a @ B
-        np.negative(TdB, out=TdB)
+        if c.size:
+            TB[c[:, None], cols], TdB[c[:, None], cols] = modal_sums_complex(self, s[c],
+                                                                             md[c], B)
         return TB, TdB
 
     def newton(self, delta, oidx, g, max_iter: int = 40, avoid=None, anchors=None,

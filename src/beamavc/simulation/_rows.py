@@ -69,8 +69,6 @@ COMPLETE_ON_DEMAND_MAX = 2000
 EPS = float(np.finfo(float).eps)
 #: the reason of the complete-modes path when nothing needs it but the shapes are known
 AT_HAND = "the complete modes are at hand (small model or cached)"
-#: entries (poles x modes) of one block of the residue sums (cache-sized, as secular.py)
-_BLOCK_ENTRIES = 1 << 15
 
 
 class RowsUnavailable(Exception):
@@ -179,53 +177,24 @@ def _modal_sums(s, own, sec, N0, N1, k0, k1):
     """Bulk modal sums of the residues at the roots ``s`` (their own modes ``own``
     left out): ``S = sum_k T_k (N0_k + s N1_k)`` (r, c) and for the feedback
     columns ``k0, k1`` (m,) also ``Sk = sum_k T_k (k0_k + s k1_k)`` and its
-    derivative ``dSk`` (r,), ``T_k = 1 / ((s - l_k+)(s - l_k-))``.
-
-    Real roots are done in real arithmetic: ``(s - l+)(s - l-)`` is
-    ``(s - a)(s - b)`` for an overdamped mode (a, b its real poles) and
-    ``(s - Re l)^2 + (Im l)^2`` for an underdamped one, both without
-    cancellation; complex roots in complex arithmetic. Cache-sized blocks.
+    derivative ``dSk`` (r,), ``T_k = 1 / ((s - l_k+)(s - l_k-))``: the secular
+    problem's blocked sums with these numerators (real roots in real arithmetic:
+    :func:`beamavc.control.secular.modal_sums_real`).
     """
-    m = sec.m
-    real = np.isrealobj(s)
-    lp, lm = sec.lp, sec.lm
-    if real:
-        under = np.abs(lp.imag) > 0
-        a = lp.real
-        b = np.where(under, lp.real, lm.real)
-        c = np.where(under, lp.imag ** 2, 0.0)
-    cols = np.column_stack([N0, k0])
-    cols1 = np.column_stack([N1, k1])
+    from ..control.secular import modal_sums_complex, modal_sums_real
+
     nc = N0.shape[1]
-    dt = float if real else complex
-    S = np.empty((s.size, nc), dt)
-    Sk = np.empty(s.size, dt)
-    dSk = np.empty(s.size, dt)
-    rows = max(1, _BLOCK_ENTRIES // max(m, 1))
-    for c0 in range(0, s.size, rows):
-        sl = slice(c0, c0 + rows)
-        sc = s[sl, None]
-        if real:
-            da, db = sc - a[None, :], sc - b[None, :]
-            T = da * db
-            T += c[None, :]
+    B = np.column_stack([N0, k0, N1, k1])          # columns: N0 | k0 | N1 | k1
+    with np.errstate(divide="ignore", invalid="ignore"):   # the own mode's 1/0, dropped
+        if np.isrealobj(s):
+            TB, TdB = modal_sums_real(sec, s, own, B)
         else:
-            da, db = sc - lp[None, :], sc - lm[None, :]
-            T = da * db
-        with np.errstate(divide="ignore", invalid="ignore"):
-            np.reciprocal(T, out=T)          # the own mode's entry (maybe 1/0) is dropped
-        o = own[sl]
-        k = np.arange(o.size)
-        T[k, o] = 0.0
-        da += db
-        da *= T
-        da *= T                                  # -dT/ds = (2 s - l+ - l-) T^2
-        A0 = T @ cols
-        A1 = T @ cols1
-        S[sl] = A0[:, :nc] + s[sl, None] * A1[:, :nc]
-        Sk[sl] = A0[:, nc] + s[sl] * A1[:, nc]
-        # d/ds sum T_k (k0 + s k1) = sum T_k k1 + T_k' (k0 + s k1)
-        dSk[sl] = A1[:, nc] - (da @ k0 + s[sl] * (da @ k1))
+            TB, TdB = modal_sums_complex(sec, s, own, B.astype(complex))
+    A0, A1 = TB[:, :nc + 1], TB[:, nc + 1:]
+    S = A0[:, :nc] + s[:, None] * A1[:, :nc]
+    Sk = A0[:, nc] + s * A1[:, nc]
+    # d/ds sum T_k (k0 + s k1) = sum T_k k1 + T_k' (k0 + s k1)
+    dSk = A1[:, nc] + TdB[:, nc] + s * TdB[:, 2 * nc + 1]
     return S, Sk, dSk
 
 
