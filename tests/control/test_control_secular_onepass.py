@@ -376,6 +376,15 @@ def test_a_problem_solves_one_call_at_a_time():
         assert worker.is_alive() and "r" not in got         # waiting for the lock
     worker.join(60)
     assert not worker.is_alive()
+    delta, oidx = sec.poles(50.0)                  # newton: analyses call it directly
+    newton = threading.Thread(target=lambda: got.setdefault("n", sec.newton(delta, oidx,
+                                                                            50.0)))
+    with lock_of(sec):
+        newton.start()
+        newton.join(0.5)
+        assert newton.is_alive() and "n" not in got
+    newton.join(60)
+    assert np.all(got["n"][1])
     dense = np.linalg.eigvals(as_loop(LumpedBeam(n_elements=40)).kernel.state_matrix(80.0))
     assert np.allclose(np.sort_complex(got["r"]), np.sort_complex(dense), rtol=1e-8,
                        atol=1e-8 * np.max(np.abs(dense)))

@@ -7,9 +7,10 @@ the best gain and the margins on three) gets the same
 the gains already solved (its gains are the scanned gain g of ``K_f + g K_v``,
 the same in each). Each thread keeps its own last few problems; a problem's
 solves (:meth:`~beamavc.control.secular.SecularProblem.poles`, ``locus``,
-``stacked_poles``) hold its lock (:func:`serialised`), since they keep their last
-iteration's state on it (``_last_error``, ``_anchors``) and a loop object (its
-kernel caches its problem) may be used from several threads.
+``stacked_poles``, and ``newton``, which analyses call too) hold its lock
+(:func:`serialised`), since they keep their last iteration's state on it
+(``_last_error``, ``_anchors``) and a loop object (its kernel caches its
+problem) may be used from several threads.
 """
 
 from __future__ import annotations

@@ -368,6 +368,7 @@ class SecularProblem:
                                                                              md[c], B)
         return TB, TdB
 
+    @serialised
     def newton(self, delta, oidx, g, max_iter: int = 40, avoid=None, anchors=None,
                stall: bool = False, anchor_error=None):
         """Newton's method on ``f`` from ``delta`` (vectorised over roots).
